@@ -1,0 +1,1 @@
+"""One folder per platform service; each imports `shared`, never another service."""

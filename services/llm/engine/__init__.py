@@ -1,0 +1,1 @@
+"""The LLM server's domain core: weights, batched sampling, embeddings. No HTTP imports."""

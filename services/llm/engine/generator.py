@@ -1,0 +1,183 @@
+"""Batched text generation with a shared prefill.
+
+All samples of a request are decoded in one batch (the `n` samples of CLARA's context
+sampling cost about one forward per token, not n). Identical prompts are prefilled once and
+their KV cache rows repeated; different prompts are left-padded into the same batch. Rows
+that finish (EOS, stop string, length) leave the batch so the rest decode at full speed.
+One generation runs at a time (a lock), so concurrent requests never share a cache or RNG.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from services.llm.engine.sampling import request_generator, sample_next
+
+
+class PromptTooLong(ValueError):
+    def __init__(self, index: int, tokens: int, limit: int) -> None:
+        super().__init__(f"prompt {index} has {tokens} tokens; with max_tokens the limit is "
+                         f"{limit}")
+        self.index = index
+
+
+@dataclass(frozen=True)
+class GenerationParams:
+    n: int = 1
+    temperature: float = 1.0
+    top_p: float = 1.0
+    max_tokens: int = 16
+    stop: tuple[str, ...] = ()
+    top_logprobs: int | None = None  # None: no logprobs at all
+    seed: int | None = None
+
+
+@dataclass
+class Sample:
+    prompt_index: int
+    sample_index: int
+    token_ids: list[int] = field(default_factory=list)
+    token_logprobs: list[float] = field(default_factory=list)
+    top_logprobs: list[dict[int, float]] = field(default_factory=list)
+    text: str | None = None  # set when a stop string cut it; else decoded at the end
+    finish_reason: str = "length"
+
+
+@dataclass
+class GenerationResult:
+    samples: list[Sample]
+    prompt_tokens: int
+
+    @property
+    def completion_tokens(self) -> int:
+        return sum(len(s.token_ids) for s in self.samples)
+
+
+class TextGenerator:
+    def __init__(self, model: Any, tokenizer: Any, *, max_batch_rows: int = 64,
+                 context_length: int = 8192) -> None:
+        self.model = model.eval()
+        self.tokenizer = tokenizer
+        self.max_batch_rows = max_batch_rows
+        self.context_length = context_length
+        self.pad_id = tokenizer.pad_token_id if tokenizer.pad_token_id is not None else 0
+        eos = model.generation_config.eos_token_id
+        eos_ids = set(eos if isinstance(eos, list) else [eos] if eos is not None else [])
+        if tokenizer.eos_token_id is not None:
+            eos_ids.add(tokenizer.eos_token_id)
+        self.eos_ids = eos_ids
+        self._lock = threading.Lock()
+
+    @classmethod
+    def from_checkpoint(cls, path: Path, *, dtype: torch.dtype, **kwargs: Any) -> TextGenerator:
+        from transformers import AutoModelForCausalLM, AutoTokenizer
+
+        tokenizer = AutoTokenizer.from_pretrained(path)
+        model = AutoModelForCausalLM.from_pretrained(path, dtype=dtype)
+        return cls(model, tokenizer, **kwargs)
+
+    def encode(self, text: str) -> list[int]:
+        return list(self.tokenizer(text)["input_ids"])
+
+    def decode(self, ids: list[int]) -> str:
+        return str(self.tokenizer.decode(ids, skip_special_tokens=False))
+
+    def generate(self, prompts: list[str], params: GenerationParams) -> GenerationResult:
+        encoded = [self.encode(p) for p in prompts]
+        limit = self.context_length - params.max_tokens
+        for i, ids in enumerate(encoded):
+            if len(ids) > limit or not ids:
+                raise PromptTooLong(i, len(ids), limit)
+        slots = [Sample(p, j) for p in range(len(prompts)) for j in range(params.n)]
+        rng = request_generator(params.seed)
+        with self._lock, torch.inference_mode():
+            for start in range(0, len(slots), self.max_batch_rows):
+                self._decode_batch(encoded, slots[start:start + self.max_batch_rows], params, rng)
+        return GenerationResult(slots, prompt_tokens=sum(len(e) for e in encoded))
+
+    def _prefill(self, encoded: list[list[int]], rows: list[Sample]) -> tuple[Any, ...]:
+        unique = sorted({s.prompt_index for s in rows})
+        width = max(len(encoded[p]) for p in unique)
+        ids = torch.full((len(unique), width), self.pad_id, dtype=torch.long)
+        mask = torch.zeros((len(unique), width), dtype=torch.long)
+        for r, p in enumerate(unique):  # left padding keeps every row's last token aligned
+            ids[r, width - len(encoded[p]):] = torch.tensor(encoded[p])
+            mask[r, width - len(encoded[p]):] = 1
+        positions = (mask.cumsum(-1) - 1).clamp(min=0)
+        out = self.model(input_ids=ids, attention_mask=mask, position_ids=positions,
+                         use_cache=True, logits_to_keep=1)
+        expand = torch.tensor([unique.index(s.prompt_index) for s in rows])
+        cache = out.past_key_values
+        cache.batch_select_indices(expand)
+        return cache, out.logits[:, -1][expand], mask[expand], positions[:, -1][expand]
+
+    def _decode_batch(self, encoded: list[list[int]], rows: list[Sample],
+                      params: GenerationParams, rng: torch.Generator) -> None:
+        cache, logits, mask, last_pos = self._prefill(encoded, rows)
+        active = list(rows)
+        longest_stop = max((len(s) for s in params.stop), default=0)
+        for step in range(params.max_tokens):
+            logprobs = torch.log_softmax(logits.float(), dim=-1)
+            next_ids = sample_next(logprobs, params.temperature, params.top_p, rng)
+            chosen = logprobs.gather(1, next_ids[:, None]).squeeze(1).tolist()
+            top = None
+            if params.top_logprobs:
+                values, indices = logprobs.topk(params.top_logprobs, dim=-1)
+                top = (values.tolist(), indices.tolist())
+            keep: list[int] = []
+            for r, (sample, token) in enumerate(zip(active, next_ids.tolist(), strict=True)):
+                if token in self.eos_ids:
+                    sample.finish_reason = "stop"
+                    continue
+                sample.token_ids.append(token)
+                if params.top_logprobs is not None:
+                    sample.token_logprobs.append(chosen[r])
+                    sample.top_logprobs.append(
+                        dict(zip(top[1][r], top[0][r], strict=True)) if top else {})
+                if params.stop and self._hit_stop(sample, params.stop, longest_stop):
+                    sample.finish_reason = "stop"
+                    continue
+                if step + 1 < params.max_tokens:
+                    keep.append(r)
+            if not keep:
+                break
+            if len(keep) < len(active):
+                index = torch.tensor(keep)
+                cache.batch_select_indices(index)
+                next_ids, mask, last_pos = next_ids[index], mask[index], last_pos[index]
+                active = [active[r] for r in keep]
+            mask = torch.cat([mask, torch.ones((len(active), 1), dtype=mask.dtype)], dim=1)
+            last_pos = last_pos + 1
+            out = self.model(input_ids=next_ids[:, None], attention_mask=mask,
+                             position_ids=last_pos[:, None], cache=cache,
+                             use_cache=True)
+            logits = out.logits[:, -1]
+        for sample in rows:
+            if sample.text is None:
+                sample.text = self.decode(sample.token_ids)
+
+    def _hit_stop(self, sample: Sample, stops: tuple[str, ...], longest: int) -> bool:
+        text = self.decode(sample.token_ids)
+        tail_from = max(0, len(text) - longest - 8)
+        cut = min((pos for s in stops if (pos := text.find(s, tail_from)) >= 0), default=-1)
+        if cut < 0:
+            return False
+        sample.text = text[:cut]
+        # Drop tokens that lie wholly past the cut so logprobs match the returned text.
+        while sample.token_ids and len(self.decode(sample.token_ids[:-1])) >= cut:
+            sample.token_ids.pop()
+            if sample.token_logprobs:
+                sample.token_logprobs.pop()
+                sample.top_logprobs.pop()
+        return True
+
+
+def chat_prompt(tokenizer: Any, messages: list[dict[str, str]]) -> str:
+    """The model's own chat template, ending where the assistant's reply begins."""
+    return str(tokenizer.apply_chat_template(messages, tokenize=False,
+                                             add_generation_prompt=True))

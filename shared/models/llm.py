@@ -1,0 +1,177 @@
+"""The OpenAI-compatible LLM contract (`/v1/models`, `/v1/completions`,
+`/v1/chat/completions`, `/v1/embeddings`): the subset of OpenAI's API that the platform uses,
+so the same client talks to the embedded server, vLLM, llama.cpp server, Ollama or OpenAI."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+Prompt = Annotated[str, Field(max_length=32_000)]
+StopList = Annotated[list[Annotated[str, Field(min_length=1, max_length=64)]],
+                     Field(max_length=4)]
+
+
+class _Request(BaseModel):
+    # OpenAI clients send fields we do not implement (e.g. `user`); accept and ignore them
+    # rather than break a client that works against other servers.
+    model_config = ConfigDict(extra="ignore")
+
+
+class SamplingParams(_Request):
+    model: str | None = Field(default=None, max_length=200,
+                              description="Model id; the served model when omitted.")
+    n: int = Field(default=1, ge=1, le=128,
+                   description="Samples per prompt, generated in one batched pass.")
+    temperature: float = Field(default=1.0, ge=0.0, le=2.0,
+                               description="0 is greedy decoding.")
+    top_p: float = Field(default=1.0, gt=0.0, le=1.0, description="Nucleus sampling mass.")
+    max_tokens: int = Field(default=16, ge=1, le=8192,
+                            description="Tokens to generate at most (server cap applies).")
+    stop: str | StopList | None = Field(default=None,
+                                        description="Up to 4 strings that end a sample.")
+    seed: int | None = Field(default=None, ge=0, le=2**63 - 1,
+                             description="Makes sampling reproducible.")
+
+    @field_validator("stop")
+    @classmethod
+    def _stop_list(cls, value: str | list[str] | None) -> list[str] | None:
+        if isinstance(value, str):
+            if not value or len(value) > 64:
+                raise ValueError("a stop string must be 1 to 64 characters")
+            return [value]
+        return value
+
+    def stop_list(self) -> list[str]:
+        return list(self.stop or [])
+
+
+class CompletionRequest(SamplingParams):
+    prompt: Prompt | Annotated[list[Prompt], Field(min_length=1, max_length=64)] = Field(
+        description="One prompt or a list; each gets `n` samples.")
+    logprobs: int | None = Field(default=None, ge=0, le=5,
+                                 description="Return the sampled tokens' logprobs and this "
+                                 "many top alternatives per position.")
+    echo: Literal[False] = Field(default=False, description="Not supported; must be false.")
+    stream: Literal[False] = Field(default=False, description="Not supported; must be false.")
+
+    def prompts(self) -> list[str]:
+        return [self.prompt] if isinstance(self.prompt, str) else list(self.prompt)
+
+
+class CompletionLogprobs(BaseModel):
+    tokens: list[str] = Field(description="The generated tokens as text.")
+    token_logprobs: list[float] = Field(description="Log probability of each generated token.")
+    top_logprobs: list[dict[str, float]] | None = Field(
+        default=None, description="Most likely alternatives at each position.")
+    text_offset: list[int] = Field(description="Character offset of each token in `text`.")
+
+
+FinishReason = Literal["stop", "length"]
+
+
+class CompletionChoice(BaseModel):
+    index: int = Field(description="Position: prompt i, sample j has index i * n + j.")
+    text: str = Field(description="The generated text (stop string excluded).")
+    logprobs: CompletionLogprobs | None = Field(default=None, description="When requested.")
+    finish_reason: FinishReason = Field(description="`stop` (EOS or stop string) or `length`.")
+
+
+class Usage(BaseModel):
+    prompt_tokens: int = Field(description="Tokens in the prompt(s).")
+    completion_tokens: int = Field(default=0, description="Tokens generated in all samples.")
+    total_tokens: int = Field(description="Sum of both.")
+
+
+class CompletionResponse(BaseModel):
+    id: str = Field(description="Completion id.")
+    object: Literal["text_completion"] = "text_completion"
+    created: int = Field(description="Unix time.")
+    model: str = Field(description="Model that answered.")
+    choices: list[CompletionChoice] = Field(description="len(prompts) * n choices.")
+    usage: Usage
+
+
+class ChatMessage(BaseModel):
+    role: Literal["system", "user", "assistant"] = Field(description="Author of the message.")
+    content: str = Field(max_length=32_000, description="Message text.")
+
+
+class ChatCompletionRequest(SamplingParams):
+    messages: list[ChatMessage] = Field(min_length=1, max_length=256,
+                                        description="The conversation so far.")
+    max_completion_tokens: int | None = Field(default=None, ge=1, le=8192,
+                                              description="Alias of max_tokens (newer API).")
+    logprobs: bool = Field(default=False, description="Return logprobs of the sampled tokens.")
+    top_logprobs: int | None = Field(default=None, ge=0, le=5,
+                                     description="Alternatives per position (needs logprobs).")
+    stream: Literal[False] = Field(default=False, description="Not supported; must be false.")
+
+
+class TopLogprob(BaseModel):
+    token: str = Field(description="Token text.")
+    logprob: float = Field(description="Its log probability.")
+
+
+class TokenLogprob(TopLogprob):
+    top_logprobs: list[TopLogprob] = Field(default_factory=list,
+                                           description="Most likely alternatives.")
+
+
+class ChoiceLogprobs(BaseModel):
+    content: list[TokenLogprob] = Field(description="One entry per generated token.")
+
+
+class ChatChoice(BaseModel):
+    index: int = Field(description="Sample index.")
+    message: ChatMessage = Field(description="The assistant's reply.")
+    logprobs: ChoiceLogprobs | None = Field(default=None, description="When requested.")
+    finish_reason: FinishReason = Field(description="`stop` or `length`.")
+
+
+class ChatCompletionResponse(BaseModel):
+    id: str = Field(description="Completion id.")
+    object: Literal["chat.completion"] = "chat.completion"
+    created: int = Field(description="Unix time.")
+    model: str = Field(description="Model that answered.")
+    choices: list[ChatChoice] = Field(description="`n` choices.")
+    usage: Usage
+
+
+class EmbeddingRequest(_Request):
+    model: str | None = Field(default=None, max_length=200, description="Embedding model id.")
+    input: Annotated[str, Field(max_length=8192)] | Annotated[
+        list[Annotated[str, Field(max_length=8192)]], Field(min_length=1, max_length=512)
+    ] = Field(description="Text or list of texts to embed.")
+    encoding_format: Literal["float", "base64"] = Field(
+        default="float", description="`base64` packs little-endian float32.")
+
+    def texts(self) -> list[str]:
+        return [self.input] if isinstance(self.input, str) else list(self.input)
+
+
+class Embedding(BaseModel):
+    object: Literal["embedding"] = "embedding"
+    index: int = Field(description="Position of the input.")
+    embedding: list[float] | str = Field(description="Unit-norm vector (or base64 float32).")
+
+
+class EmbeddingResponse(BaseModel):
+    object: Literal["list"] = "list"
+    data: list[Embedding] = Field(description="One embedding per input.")
+    model: str = Field(description="Model that answered.")
+    usage: Usage
+
+
+class ModelCard(BaseModel):
+    id: str = Field(description="Model id to pass as `model`.")
+    object: Literal["model"] = "model"
+    created: int = Field(description="Unix time the server loaded it.")
+    owned_by: str = Field(description="Who publishes it.")
+    kind: Literal["completion", "embedding"] = Field(description="Which endpoints serve it.")
+
+
+class ModelList(BaseModel):
+    object: Literal["list"] = "list"
+    data: list[ModelCard] = Field(description="Served models.")

@@ -1,0 +1,32 @@
+"""Settings every service has: where it listens, how much it accepts, where Redis is."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import AliasChoices, Field, RedisDsn
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+DEFAULT_REDIS_URL = "redis://127.0.0.1:6379/0"
+
+
+class ServiceSettings(BaseSettings):
+    model_config = SettingsConfigDict(extra="ignore", validate_default=True)
+
+    environment: Literal["development", "production"] = Field(
+        default="development",
+        validation_alias=AliasChoices("HRI_ENV"),
+        description="`production` refuses development secrets.",
+    )
+    host: str = Field(default="127.0.0.1", description="Interface to listen on.")
+    port: int = Field(default=8000, ge=1, le=65535, description="TCP port to listen on.")
+    log_level: Literal["debug", "info", "warning", "error"] = Field(
+        default="info", validation_alias=AliasChoices("HRI_LOG_LEVEL"))
+    max_body_bytes: int = Field(default=8 * 1024 * 1024, ge=1024,
+                                description="Largest request body accepted (413 above).")
+    redis_url: RedisDsn = Field(
+        default=RedisDsn(DEFAULT_REDIS_URL),
+        validation_alias=AliasChoices("REDIS_URL"),
+        description="Redis for all cross-request state. The launcher sets it to its embedded "
+        "server when unset.",
+    )
