@@ -73,6 +73,7 @@ def create_service_app(
     routers: Sequence[APIRouter],
     lifespan: Lifespan | None = None,
     readiness_checks: Sequence[ReadinessCheck] = (),
+    serve_openapi: bool = True,
 ) -> FastAPI:
     @asynccontextmanager
     async def app_lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -83,7 +84,9 @@ def create_service_app(
                 yield
 
     app = FastAPI(title=title, description=description, version=shared.__version__,
-                  lifespan=app_lifespan, generate_unique_id_function=operation_id)
+                  lifespan=app_lifespan, generate_unique_id_function=operation_id,
+                  openapi_url="/openapi.json" if serve_openapi else None,
+                  docs_url="/docs" if serve_openapi else None, redoc_url=None)
     app.state.settings = settings
     app.state.service_name = name
     app.state.metrics = ServiceMetrics(name)

@@ -1,0 +1,5 @@
+import sys
+
+from shared.launcher.cli import main
+
+sys.exit(main())

@@ -1,0 +1,95 @@
+"""The `make demo` scenario: a short tour of the running platform through the gateway,
+printing what each step did. Later services add their steps to `STEPS`."""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from collections.abc import Awaitable, Callable
+
+import httpx
+import numpy as np
+
+from shared.clients.base import ServiceError
+from shared.clients.llm import LLMClient
+from shared.models.llm import ChatCompletionRequest, ChatMessage, CompletionRequest, EmbeddingRequest
+from shared.settings.gateway import DEV_API_KEY
+
+Step = Callable[[str, httpx.AsyncClient, LLMClient], Awaitable[None]]
+
+
+async def step_health(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> None:
+    ready = (await http.get(f"{gateway}/readyz")).json()
+    checks = ", ".join(f"{c['name']}={'ok' if c['ok'] else 'DOWN'}" for c in ready["checks"])
+    print(f"  readiness: {ready['status']} ({checks})")
+
+
+async def step_auth(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> None:
+    response = await http.get(f"{gateway}/v1/llm/v1/models")
+    print(f"  without a key: {response.status_code} {response.json()['detail']}")
+    models = await llm.models()
+    print(f"  with the key: models {[m.id for m in models.data]}")
+
+
+async def step_sampling(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> None:
+    prompt = "A robot in the kitchen is asked to"
+    started = time.perf_counter()
+    result = await llm.complete(CompletionRequest(prompt=prompt, n=8, max_tokens=16,
+                                                  temperature=1.0, stop=["\n"]))
+    elapsed = time.perf_counter() - started
+    texts = [c.text.strip() for c in result.choices]
+    print(f"  n=8 samples of {prompt!r} in {elapsed:.2f} s "
+          f"({len(set(texts))} distinct, one batched pass):")
+    for text in texts:
+        print(f"    - {text}")
+
+
+async def step_chat(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> None:
+    reply = await llm.chat(ChatCompletionRequest(messages=[ChatMessage(
+        role="user", content="In one sentence: what should a robot do when a command is "
+        "ambiguous?")], max_tokens=40, temperature=0.0))
+    print(f"  chat: {reply.choices[0].message.content.strip()}")
+
+
+async def step_embeddings(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> None:
+    texts = ["pick up the red block", "grab the red cube", "heat the soup"]
+    result = await llm.embed(EmbeddingRequest(input=texts))
+    vectors = np.array([d.embedding for d in result.data], dtype=np.float32)
+    sims = vectors @ vectors.T
+    print(f"  cosine({texts[0]!r}, {texts[1]!r}) = {sims[0, 1]:.2f}; "
+          f"cosine({texts[0]!r}, {texts[2]!r}) = {sims[0, 2]:.2f}")
+
+
+async def step_errors(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> None:
+    try:
+        await llm.complete(CompletionRequest.model_construct(prompt="x", n=0))
+    except ServiceError as exc:
+        fields = [e.field for e in exc.problem.errors or []] if exc.problem else []
+        print(f"  bad input answered {exc.status} problem+json naming {fields}")
+    doc = (await http.get(f"{gateway}/openapi.json")).json()
+    operations = sum(len(item) for item in doc["paths"].values())
+    print(f"  aggregated OpenAPI: {operations} operations over {len(doc['paths'])} paths")
+
+
+STEPS: list[tuple[str, Step]] = [
+    ("gateway readiness", step_health),
+    ("API keys", step_auth),
+    ("LLM: batched sampling (CLARA's context sampling runs on this)", step_sampling),
+    ("LLM: chat", step_chat),
+    ("LLM: embeddings (CLARA's sigma is built on these)", step_embeddings),
+    ("bad input and the API document", step_errors),
+]
+
+
+async def _run(gateway: str) -> int:
+    async with httpx.AsyncClient(timeout=120, trust_env=False) as http:
+        llm = LLMClient(f"{gateway}/v1/llm/v1", api_key=DEV_API_KEY, client=http)
+        for title, step in STEPS:
+            print(f"\n== {title}")
+            await step(gateway, http, llm)
+    print("\ndemo finished")
+    return 0
+
+
+def run_demo(gateway: str) -> int:
+    return asyncio.run(_run(gateway))
