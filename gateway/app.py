@@ -34,23 +34,32 @@ PROXY_METHODS = ["GET", "POST", "PUT", "PATCH", "DELETE", "HEAD", "OPTIONS"]
 @asynccontextmanager
 async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings: GatewaySettings = app.state.settings
-    limits = httpx.Limits(max_connections=settings.max_connections,
-                          max_keepalive_connections=settings.max_connections)
-    timeout = httpx.Timeout(settings.upstream_timeout_s, connect=settings.connect_timeout_s,
-                            pool=settings.connect_timeout_s)
-    client = httpx.AsyncClient(limits=limits, timeout=timeout, follow_redirects=False,
-                               trust_env=False)
+    limits = httpx.Limits(
+        max_connections=settings.max_connections, max_keepalive_connections=settings.max_connections
+    )
+    timeout = httpx.Timeout(
+        settings.upstream_timeout_s,
+        connect=settings.connect_timeout_s,
+        pool=settings.connect_timeout_s,
+    )
+    client = httpx.AsyncClient(
+        limits=limits, timeout=timeout, follow_redirects=False, trust_env=False
+    )
     store = RedisStore(str(settings.redis_url))
     metrics = app.state.metrics
     app.state.store = store
     app.state.client = client
     app.state.access = AccessControl(settings, store)
     app.state.http_proxy = HttpProxy(client, settings.upstreams, metrics, settings.retry_after_s)
-    app.state.ws_proxy = WebSocketProxy(settings.upstreams, metrics,
-                                        open_timeout_s=settings.connect_timeout_s + 4,
-                                        max_message_bytes=settings.ws_max_message_bytes)
-    app.state.openapi_source = AggregatedOpenAPI(client, settings.upstreams, app.openapi(),
-                                                 settings.openapi_cache_s)
+    app.state.ws_proxy = WebSocketProxy(
+        settings.upstreams,
+        metrics,
+        open_timeout_s=settings.connect_timeout_s + 4,
+        max_message_bytes=settings.ws_max_message_bytes,
+    )
+    app.state.openapi_source = AggregatedOpenAPI(
+        client, settings.upstreams, app.openapi(), settings.openapi_cache_s
+    )
     try:
         yield
     finally:
@@ -62,7 +71,7 @@ async def _redis_ready(app: FastAPI) -> CheckResult:
     return await run_check("redis", app.state.store.ping)
 
 
-def _upstream_check(name: str):  # type: ignore[no-untyped-def]
+def _upstream_check(name: str):
     async def check(app: FastAPI) -> CheckResult:
         base = app.state.settings.upstreams[name]
 
@@ -93,8 +102,9 @@ async def _proxy_http(request: Request) -> Response:
     app = request.app
     _, refusal = await app.state.access.admit(request.headers.get("authorization"))
     if refusal is not None:
-        return problem_response(refusal.status, refusal.detail, headers=refusal.headers,
-                                instance=request.url.path)
+        return problem_response(
+            refusal.status, refusal.detail, headers=refusal.headers, instance=request.url.path
+        )
     service = request.path_params["service"]
     proxy: HttpProxy = app.state.http_proxy
     if service not in proxy.upstreams:
@@ -105,8 +115,9 @@ async def _proxy_http(request: Request) -> Response:
 async def _proxy_ws(websocket: WebSocket) -> None:
     app = websocket.app
     proxy: WebSocketProxy = app.state.ws_proxy
-    _, refusal = await app.state.access.admit(websocket.headers.get("authorization"),
-                                              websocket.query_params.get("access_token"))
+    _, refusal = await app.state.access.admit(
+        websocket.headers.get("authorization"), websocket.query_params.get("access_token")
+    )
     if refusal is not None:
         await proxy.refuse(websocket, refusal.status, refusal.detail, refusal.headers)
         return
@@ -133,7 +144,8 @@ def create_app(settings: GatewaySettings | None = None) -> FastAPI:
         serve_openapi=False,
     )
     for path in ("/v1/{service}/{path:path}", "/v1/{service}"):
-        app.router.routes.append(Route(path, _proxy_http, methods=PROXY_METHODS,
-                                       include_in_schema=False))
+        app.router.routes.append(
+            Route(path, _proxy_http, methods=PROXY_METHODS, include_in_schema=False)
+        )
         app.router.routes.append(WebSocketRoute(path, _proxy_ws))
     return app

@@ -5,19 +5,35 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-HOP_BY_HOP = frozenset({
-    b"connection", b"keep-alive", b"proxy-authenticate", b"proxy-authorization", b"te",
-    b"trailer", b"transfer-encoding", b"upgrade", b"host", b"content-length",
-})
+HOP_BY_HOP = frozenset(
+    {
+        b"connection",
+        b"keep-alive",
+        b"proxy-authenticate",
+        b"proxy-authorization",
+        b"te",
+        b"trailer",
+        b"transfer-encoding",
+        b"upgrade",
+        b"host",
+        b"content-length",
+    }
+)
 NOT_FORWARDED = HOP_BY_HOP | {b"authorization", b"x-request-id"}
-WS_HANDSHAKE = frozenset({
-    b"sec-websocket-key", b"sec-websocket-version", b"sec-websocket-extensions",
-    b"sec-websocket-protocol", b"sec-websocket-accept",
-})
+WS_HANDSHAKE = frozenset(
+    {
+        b"sec-websocket-key",
+        b"sec-websocket-version",
+        b"sec-websocket-extensions",
+        b"sec-websocket-protocol",
+        b"sec-websocket-accept",
+    }
+)
 
 
-def upstream_request_headers(raw: Iterable[tuple[bytes, bytes]], request_id: str,
-                             client_host: str | None, prefix: str) -> list[tuple[bytes, bytes]]:
+def upstream_request_headers(
+    raw: Iterable[tuple[bytes, bytes]], request_id: str, client_host: str | None, prefix: str
+) -> list[tuple[bytes, bytes]]:
     headers = [(k, v) for k, v in raw if k.lower() not in NOT_FORWARDED]
     headers.append((b"x-request-id", request_id.encode()))
     headers.append((b"x-forwarded-prefix", prefix.encode()))

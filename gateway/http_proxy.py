@@ -27,50 +27,70 @@ BUFFER_LIMIT = 1024 * 1024
 
 
 class HttpProxy:
-    def __init__(self, client: httpx.AsyncClient, upstreams: dict[str, str],
-                 metrics: ServiceMetrics, retry_after_s: int) -> None:
+    def __init__(
+        self,
+        client: httpx.AsyncClient,
+        upstreams: dict[str, str],
+        metrics: ServiceMetrics,
+        retry_after_s: int,
+    ) -> None:
         self.client = client
         self.upstreams = upstreams
         self.retry_after = str(retry_after_s)
-        self.requests = metrics.counter("gateway_upstream_requests_total",
-                                        "Requests forwarded, by service and outcome",
-                                        ["service", "status"])
-        self.latency = metrics.histogram("gateway_upstream_duration_seconds",
-                                         "Upstream time to response headers", ["service"])
+        self.requests = metrics.counter(
+            "gateway_upstream_requests_total",
+            "Requests forwarded, by service and outcome",
+            ["service", "status"],
+        )
+        self.latency = metrics.histogram(
+            "gateway_upstream_duration_seconds", "Upstream time to response headers", ["service"]
+        )
 
     def unknown_service(self, service: str, path: str) -> Response:
         known = ", ".join(sorted(self.upstreams))
-        return problem_response(404, f"unknown service {service!r}; known services: {known}",
-                                instance=path)
+        return problem_response(
+            404, f"unknown service {service!r}; known services: {known}", instance=path
+        )
 
     async def forward(self, request: Request, service: str, path: str) -> Response:
         base = self.upstreams[service]
         url = httpx.URL(f"{base}/{path}", query=request.url.query.encode("latin-1"))
         headers = upstream_request_headers(
-            request.scope["headers"], current_request_id() or new_request_id(),
-            request.client.host if request.client else None, f"/v1/{service}")
+            request.scope["headers"],
+            current_request_id() or new_request_id(),
+            request.client.host if request.client else None,
+            f"/v1/{service}",
+        )
         body = await request.body()
         started = time.perf_counter()
         try:
             upstream = await self.client.send(
                 self.client.build_request(request.method, url, headers=headers, content=body),
-                stream=True)
+                stream=True,
+            )
         except (httpx.ConnectError, httpx.ConnectTimeout, httpx.PoolTimeout) as exc:
             self.requests.labels(service, "503").inc()
             log.warning("upstream unreachable", extra={"service": service, "error": repr(exc)})
-            return problem_response(503, f"service {service!r} is unavailable",
-                                    headers={"Retry-After": self.retry_after},
-                                    instance=request.url.path)
+            return problem_response(
+                503,
+                f"service {service!r} is unavailable",
+                headers={"Retry-After": self.retry_after},
+                instance=request.url.path,
+            )
         except httpx.TimeoutException:
             self.requests.labels(service, "504").inc()
-            return problem_response(504, f"service {service!r} did not answer in time",
-                                    headers={"Retry-After": self.retry_after},
-                                    instance=request.url.path)
+            return problem_response(
+                504,
+                f"service {service!r} did not answer in time",
+                headers={"Retry-After": self.retry_after},
+                instance=request.url.path,
+            )
         except httpx.HTTPError as exc:
             self.requests.labels(service, "502").inc()
             log.warning("upstream failed", extra={"service": service, "error": repr(exc)})
-            return problem_response(502, f"service {service!r} failed to answer",
-                                    instance=request.url.path)
+            return problem_response(
+                502, f"service {service!r} failed to answer", instance=request.url.path
+            )
         self.latency.labels(service).observe(time.perf_counter() - started)
         self.requests.labels(service, str(upstream.status_code)).inc()
         response_headers = downstream_response_headers(upstream.headers.raw)
@@ -80,14 +100,18 @@ class HttpProxy:
                 # Raw bytes: the body keeps its content-encoding, exactly as the service sent it.
                 content = b"".join([chunk async for chunk in upstream.aiter_raw()])
             except httpx.HTTPError:
-                return problem_response(502, f"service {service!r} broke off its answer",
-                                        instance=request.url.path)
+                return problem_response(
+                    502, f"service {service!r} broke off its answer", instance=request.url.path
+                )
             finally:
                 await upstream.aclose()
             response = Response(content, status_code=upstream.status_code)
         else:
-            response = StreamingResponse(upstream.aiter_raw(), status_code=upstream.status_code,
-                                         background=BackgroundTask(upstream.aclose))
+            response = StreamingResponse(
+                upstream.aiter_raw(),
+                status_code=upstream.status_code,
+                background=BackgroundTask(upstream.aclose),
+            )
         response.raw_headers = [h for h in response_headers if h[0].lower() != b"x-request-id"]
         if length is not None and not isinstance(response, StreamingResponse):
             response.raw_headers.append((b"content-length", str(len(response.body)).encode()))

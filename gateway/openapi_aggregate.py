@@ -37,20 +37,26 @@ def _rewrite_refs(node: Any, renames: dict[str, str]) -> Any:
     return node
 
 
-def merge_openapi(gateway: dict[str, Any], services: dict[str, dict[str, Any]],
-                  unavailable: list[str] | None = None) -> dict[str, Any]:
+def merge_openapi(
+    gateway: dict[str, Any],
+    services: dict[str, dict[str, Any]],
+    unavailable: list[str] | None = None,
+) -> dict[str, Any]:
     merged = copy.deepcopy(gateway)
     schemas: dict[str, Any] = merged.setdefault("components", {}).setdefault("schemas", {})
     merged["components"]["securitySchemes"] = {
-        "bearerAuth": {"type": "http", "scheme": "bearer",
-                       "description": "An API key from HRI_API_KEYS."}}
+        "bearerAuth": {
+            "type": "http",
+            "scheme": "bearer",
+            "description": "An API key from HRI_API_KEYS.",
+        }
+    }
     paths: dict[str, Any] = merged.setdefault("paths", {})
     tags = {t["name"]: t for t in merged.get("tags", [])}
     for name in sorted(services):
         doc = services[name]
         theirs = doc.get("components", {}).get("schemas", {})
-        renames = {k: f"{k}_{name}" for k, v in theirs.items()
-                   if k in schemas and schemas[k] != v}
+        renames = {k: f"{k}_{name}" for k, v in theirs.items() if k in schemas and schemas[k] != v}
         for key, value in theirs.items():
             schemas[renames.get(key, key)] = _rewrite_refs(value, renames)
         tags[name] = {"name": name, "description": doc.get("info", {}).get("description", "")}
@@ -64,8 +70,7 @@ def merge_openapi(gateway: dict[str, Any], services: dict[str, dict[str, Any]],
                 operation["security"] = [{"bearerAuth": []}]
                 responses = operation.setdefault("responses", {})
                 for code, description in GATEWAY_RESPONSES.items():
-                    responses.setdefault(code, {"description": description,
-                                                "content": _PROBLEM})
+                    responses.setdefault(code, {"description": description, "content": _PROBLEM})
             paths[f"/v1/{name}{path}"] = new_item
     merged["tags"] = [tags[k] for k in sorted(tags)]
     if unavailable:

@@ -16,8 +16,13 @@ from gateway.openapi_aggregate import merge_openapi
 
 
 class AggregatedOpenAPI:
-    def __init__(self, client: httpx.AsyncClient, upstreams: dict[str, str],
-                 own: dict[str, Any], cache_s: float) -> None:
+    def __init__(
+        self,
+        client: httpx.AsyncClient,
+        upstreams: dict[str, str],
+        own: dict[str, Any],
+        cache_s: float,
+    ) -> None:
         self.client = client
         self.upstreams = upstreams
         self.own = own

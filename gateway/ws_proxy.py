@@ -35,57 +35,96 @@ def sendable(code: int | None) -> int:
 
 
 class WebSocketProxy:
-    def __init__(self, upstreams: dict[str, str], metrics: ServiceMetrics, *,
-                 open_timeout_s: float, max_message_bytes: int) -> None:
+    def __init__(
+        self,
+        upstreams: dict[str, str],
+        metrics: ServiceMetrics,
+        *,
+        open_timeout_s: float,
+        max_message_bytes: int,
+    ) -> None:
         self.upstreams = upstreams
         self.open_timeout_s = open_timeout_s
         self.max_message_bytes = max_message_bytes
-        self.open_sockets = metrics.gauge("gateway_websockets_open", "Proxied sockets open",
-                                          ["service"])
-        self.messages = metrics.counter("gateway_websocket_messages_total",
-                                        "Frames relayed", ["service", "direction"])
+        self.open_sockets = metrics.gauge(
+            "gateway_websockets_open", "Proxied sockets open", ["service"]
+        )
+        self.messages = metrics.counter(
+            "gateway_websocket_messages_total", "Frames relayed", ["service", "direction"]
+        )
 
-    async def refuse(self, websocket: WebSocket, status: int, detail: str,
-                     headers: dict[str, str] | None = None, close_code: int = 1008) -> None:
+    async def refuse(
+        self,
+        websocket: WebSocket,
+        status: int,
+        detail: str,
+        headers: dict[str, str] | None = None,
+        close_code: int = 1008,
+    ) -> None:
         """Deny with an HTTP response when the server supports it (ASGI denial extension),
         otherwise accept-and-close with a code and the reason."""
         if "websocket.http.response" in websocket.scope.get("extensions", {}):
             await websocket.send_denial_response(
-                problem_response(status, detail, headers=headers, instance=websocket.url.path))
+                problem_response(status, detail, headers=headers, instance=websocket.url.path)
+            )
             return
         await websocket.accept()
         await websocket.close(code=close_code, reason=detail[:120])
 
-    async def _connect(self, websocket: WebSocket, service: str,
-                       path: str) -> ClientConnection | None:
-        base = self.upstreams[service].replace("http://", "ws://", 1).replace("https://",
-                                                                               "wss://", 1)
+    async def _connect(
+        self, websocket: WebSocket, service: str, path: str
+    ) -> ClientConnection | None:
+        base = (
+            self.upstreams[service].replace("http://", "ws://", 1).replace("https://", "wss://", 1)
+        )
         query = websocket.url.query
         url = f"{base}/{path}" + (f"?{query}" if query else "")
-        headers = [(k.decode("latin-1"), v.decode("latin-1")) for k, v in upstream_request_headers(
-            websocket.scope["headers"], current_request_id() or new_request_id(),
-            websocket.client.host if websocket.client else None, f"/v1/{service}")
-            if k.lower() not in WS_HANDSHAKE]
+        headers = [
+            (k.decode("latin-1"), v.decode("latin-1"))
+            for k, v in upstream_request_headers(
+                websocket.scope["headers"],
+                current_request_id() or new_request_id(),
+                websocket.client.host if websocket.client else None,
+                f"/v1/{service}",
+            )
+            if k.lower() not in WS_HANDSHAKE
+        ]
         protocols = [websockets.Subprotocol(p) for p in websocket.scope.get("subprotocols", [])]
         try:
             return await websockets.connect(
-                url, additional_headers=headers, subprotocols=protocols or None,
-                open_timeout=self.open_timeout_s, max_size=self.max_message_bytes,
-                compression=None, ping_interval=None, user_agent_header=None)
+                url,
+                additional_headers=headers,
+                subprotocols=protocols or None,
+                open_timeout=self.open_timeout_s,
+                max_size=self.max_message_bytes,
+                compression=None,
+                ping_interval=None,
+                user_agent_header=None,
+            )
         except InvalidStatus as exc:
             upstream = exc.response
             if "websocket.http.response" in websocket.scope.get("extensions", {}):
                 content_type = upstream.headers.get("content-type", "application/json")
-                await websocket.send_denial_response(Response(
-                    upstream.body or b"", status_code=upstream.status_code,
-                    media_type=content_type))
+                await websocket.send_denial_response(
+                    Response(
+                        upstream.body or b"",
+                        status_code=upstream.status_code,
+                        media_type=content_type,
+                    )
+                )
             else:
                 await self.refuse(websocket, upstream.status_code, "upstream refused")
         except (OSError, TimeoutError, websockets.InvalidHandshake) as exc:
-            log.warning("websocket upstream unreachable",
-                        extra={"service": service, "error": repr(exc)})
-            await self.refuse(websocket, 503, f"service {service!r} is unavailable",
-                              {"Retry-After": "2"}, close_code=1013)
+            log.warning(
+                "websocket upstream unreachable", extra={"service": service, "error": repr(exc)}
+            )
+            await self.refuse(
+                websocket,
+                503,
+                f"service {service!r} is unavailable",
+                {"Retry-After": "2"},
+                close_code=1013,
+            )
         return None
 
     async def relay(self, websocket: WebSocket, service: str, path: str) -> None:
@@ -109,8 +148,9 @@ class WebSocketProxy:
             while True:
                 message = await websocket.receive()
                 if message["type"] == "websocket.disconnect":
-                    await upstream.close(code=sendable(message.get("code")),
-                                         reason=message.get("reason") or "")
+                    await upstream.close(
+                        code=sendable(message.get("code")), reason=message.get("reason") or ""
+                    )
                     return
                 data = message.get("bytes")
                 await upstream.send(data if data is not None else message.get("text", ""))
@@ -126,16 +166,17 @@ class WebSocketProxy:
                     to_client.inc()
             except ConnectionClosed:
                 pass
-            rcvd = upstream.close_rcvd
-            code = sendable(rcvd.code if rcvd else 1006)
-            reason = rcvd.reason if rcvd else "upstream connection lost"
+            code = sendable(upstream.close_code if upstream.close_code is not None else 1006)
+            reason = upstream.close_reason or ("upstream connection lost" if code == 1011 else "")
             try:
                 await websocket.close(code=code, reason=reason)
             except (RuntimeError, WebSocketDisconnect):
                 pass  # the client left first
 
-        tasks = [asyncio.create_task(client_to_upstream()),
-                 asyncio.create_task(upstream_to_client())]
+        tasks = [
+            asyncio.create_task(client_to_upstream()),
+            asyncio.create_task(upstream_to_client()),
+        ]
         try:
             done, pending = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
             for task in pending:

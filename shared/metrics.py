@@ -12,21 +12,46 @@ from starlette.requests import Request
 from starlette.responses import Response
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-LATENCY_BUCKETS = (0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.25, 0.5, 1, 2.5, 5, 10,
-                   30, 60)
+LATENCY_BUCKETS = (
+    0.0005,
+    0.001,
+    0.0025,
+    0.005,
+    0.01,
+    0.025,
+    0.05,
+    0.1,
+    0.25,
+    0.5,
+    1,
+    2.5,
+    5,
+    10,
+    30,
+    60,
+)
 
 
 class ServiceMetrics:
     def __init__(self, service: str) -> None:
         self.service = service
         self.registry = CollectorRegistry()
-        self.requests = Counter("http_requests_total", "HTTP requests handled",
-                                ["service", "method", "route", "status"], registry=self.registry)
-        self.latency = Histogram("http_request_duration_seconds", "HTTP request latency",
-                                 ["service", "method", "route"], buckets=LATENCY_BUCKETS,
-                                 registry=self.registry)
-        self.in_flight = Gauge("http_requests_in_flight", "Requests being handled",
-                               ["service"], registry=self.registry)
+        self.requests = Counter(
+            "http_requests_total",
+            "HTTP requests handled",
+            ["service", "method", "route", "status"],
+            registry=self.registry,
+        )
+        self.latency = Histogram(
+            "http_request_duration_seconds",
+            "HTTP request latency",
+            ["service", "method", "route"],
+            buckets=LATENCY_BUCKETS,
+            registry=self.registry,
+        )
+        self.in_flight = Gauge(
+            "http_requests_in_flight", "Requests being handled", ["service"], registry=self.registry
+        )
 
     def counter(self, name: str, doc: str, labels: list[str]) -> Counter:
         return Counter(name, doc, labels, registry=self.registry)
@@ -74,10 +99,11 @@ class MetricsMiddleware:
             route = route_label(scope)
             m.requests.labels(m.service, scope["method"], route, str(status)).inc()
             m.latency.labels(m.service, scope["method"], route).observe(
-                time.perf_counter() - started)
+                time.perf_counter() - started
+            )
 
 
-def metrics_endpoint(metrics: ServiceMetrics):  # type: ignore[no-untyped-def]
+def metrics_endpoint(metrics: ServiceMetrics):
     async def endpoint(request: Request) -> Response:
         return metrics.exposition()
 

@@ -42,8 +42,9 @@ class RequestContextMiddleware:
             nonlocal status
             if message["type"] == "http.response.start":
                 status = message["status"]
-                headers = [(k, v) for k, v in message.get("headers", [])
-                           if k.lower() != b"x-request-id"]
+                headers = [
+                    (k, v) for k, v in message.get("headers", []) if k.lower() != b"x-request-id"
+                ]
                 headers.append((REQUEST_ID_HEADER.encode(), encoded_id))
                 message["headers"] = headers
             await send(message)
@@ -52,9 +53,15 @@ class RequestContextMiddleware:
             await self.app(scope, receive, send_wrapper)
         finally:
             if self.log_access and scope["type"] == "http":
-                access_log.info("request", extra={
-                    "method": scope["method"], "path": scope["path"], "status": status,
-                    "duration_ms": round((time.perf_counter() - started) * 1000, 3)})
+                access_log.info(
+                    "request",
+                    extra={
+                        "method": scope["method"],
+                        "path": scope["path"],
+                        "status": status,
+                        "duration_ms": round((time.perf_counter() - started) * 1000, 3),
+                    },
+                )
             request_id_var.reset(token)
 
 
@@ -85,32 +92,45 @@ class BodyLimitMiddleware:
                     return
                 break
         received = 0
+        too_large = False
+        replaced = False
         started = False
 
         async def limited_receive() -> Message:
-            nonlocal received
+            nonlocal received, too_large
             message = await receive()
             if message["type"] == "http.request":
                 received += len(message.get("body", b""))
                 if received > self.max_bytes:
+                    too_large = True
                     raise BodyTooLarge
             return message
 
-        async def tracking_send(message: Message) -> None:
-            nonlocal started
-            if message["type"] == "http.response.start":
-                started = True
+        async def guarded_send(message: Message) -> None:
+            # Frameworks may catch the read error and answer 400 themselves (FastAPI does);
+            # whatever the app then sends is replaced by the 413 it deserves.
+            nonlocal replaced, started
+            if too_large:
+                if not replaced and not started:
+                    replaced = True
+                    await self._reject(scope, receive, send, received)
+                return
+            started = started or message["type"] == "http.response.start"
             await send(message)
 
         try:
-            await self.app(scope, limited_receive, tracking_send)
+            await self.app(scope, limited_receive, guarded_send)
         except BodyTooLarge:
-            if not started:
+            if not replaced and not started:
+                replaced = True
                 await self._reject(scope, receive, send, received)
 
     async def _reject(self, scope: Scope, receive: Receive, send: Send, size: int) -> None:
-        detail = (f"request body exceeds the {self.max_bytes}-byte limit" if size >= 0
-                  else "invalid Content-Length header")
+        detail = (
+            f"request body exceeds the {self.max_bytes}-byte limit"
+            if size >= 0
+            else "invalid Content-Length header"
+        )
         status = 413 if size >= 0 else 400
         response = problem_response(status, detail, instance=scope.get("path"))
         await response(scope, receive, send)

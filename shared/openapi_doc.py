@@ -25,7 +25,9 @@ def operation_id(route: APIRoute) -> str:
 
 
 def _problem_responses(codes: dict[str, str]) -> dict[str, Any]:
-    return {code: {"description": desc, "content": _PROBLEM_CONTENT} for code, desc in codes.items()}
+    return {
+        code: {"description": desc, "content": _PROBLEM_CONTENT} for code, desc in codes.items()
+    }
 
 
 def finish_openapi(schema: dict[str, Any]) -> dict[str, Any]:
@@ -43,16 +45,26 @@ def finish_openapi(schema: dict[str, Any]) -> dict[str, Any]:
             has_input = bool(operation.get("parameters") or operation.get("requestBody"))
             if has_input or "422" in responses:
                 responses["422"] = _problem_responses({"422": "Invalid input (field named)"})["422"]
-            responses.update({k: v for k, v in _problem_responses({
-                "default": "Error (problem+json)"}).items() if k not in responses})
+            responses.update(
+                {
+                    k: v
+                    for k, v in _problem_responses({"default": "Error (problem+json)"}).items()
+                    if k not in responses
+                }
+            )
     return schema
 
 
 def install_openapi(app: FastAPI, *, servers: list[dict[str, str]] | None = None) -> None:
     def build() -> dict[str, Any]:
         if app.openapi_schema is None:
-            schema = get_openapi(title=app.title, version=app.version,
-                                 description=app.description, routes=app.routes, servers=servers)
+            schema = get_openapi(
+                title=app.title,
+                version=app.version,
+                description=app.description,
+                routes=app.routes,
+                servers=servers,
+            )
             app.openapi_schema = finish_openapi(schema)
         return app.openapi_schema
 

@@ -63,9 +63,7 @@ class ProblemError(Exception):
     @classmethod
     def invalid_field(cls, field: str, message: str, status: int = 422) -> ProblemError:
         """A semantic check that pydantic could not express (e.g. a limit from settings)."""
-        return cls(
-            status, f"{field}: {message}", errors=[FieldError(field=field, message=message)]
-        )
+        return cls(status, f"{field}: {message}", errors=[FieldError(field=field, message=message)])
 
 
 def problem_response(
@@ -77,6 +75,7 @@ def problem_response(
     headers: Mapping[str, str] | None = None,
     instance: str | None = None,
     type_: str = "about:blank",
+    request_id: str | None = None,
 ) -> JSONResponse:
     body = Problem(
         type=type_,
@@ -84,7 +83,7 @@ def problem_response(
         status=status,
         detail=detail,
         instance=instance,
-        request_id=current_request_id(),
+        request_id=request_id or current_request_id(),
         errors=list(errors) or None,
     )
     return JSONResponse(
@@ -101,37 +100,55 @@ def field_path(loc: Sequence[Any]) -> str:
 
 def validation_field_errors(errors: Sequence[Mapping[str, Any]]) -> list[FieldError]:
     return [
-        FieldError(field=field_path(e.get("loc", ())), message=str(e.get("msg", "")),
-                   type=str(e.get("type", "")) or None)
+        FieldError(
+            field=field_path(e.get("loc", ())),
+            message=str(e.get("msg", "")),
+            type=str(e.get("type", "")) or None,
+        )
         for e in errors
     ]
 
 
 async def _on_problem(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, ProblemError)
-    return problem_response(exc.status, exc.detail, title=exc.title, errors=exc.errors,
-                            headers=exc.headers, instance=request.url.path, type_=exc.type)
+    return problem_response(
+        exc.status,
+        exc.detail,
+        title=exc.title,
+        errors=exc.errors,
+        headers=exc.headers,
+        instance=request.url.path,
+        type_=exc.type,
+    )
 
 
 async def _on_validation(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, RequestValidationError)
     errors = validation_field_errors(exc.errors())
     fields = ", ".join(e.field for e in errors) or "request"
-    return problem_response(422, f"invalid input at {fields}", errors=errors,
-                            instance=request.url.path)
+    return problem_response(
+        422, f"invalid input at {fields}", errors=errors, instance=request.url.path
+    )
 
 
 async def _on_http(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, StarletteHTTPException)
     detail = exc.detail if isinstance(exc.detail, str) else _TITLES.get(exc.status_code, "")
-    return problem_response(exc.status_code, detail, headers=exc.headers,
-                            instance=request.url.path)
+    return problem_response(exc.status_code, detail, headers=exc.headers, instance=request.url.path)
 
 
 async def _on_unexpected(request: Request, exc: Exception) -> JSONResponse:
-    log.exception("unhandled error", extra={"path": request.url.path})
-    return problem_response(500, "unexpected server error; quote the request id when reporting",
-                            instance=request.url.path)
+    # Runs outside the request-context middleware (Starlette's outermost error layer), so
+    # the request id comes from the scope and the header is set here.
+    request_id = request.scope.get("state", {}).get("request_id")
+    log.exception("unhandled error", extra={"path": request.url.path, "request_id": request_id})
+    return problem_response(
+        500,
+        "unexpected server error; quote the request id when reporting",
+        instance=request.url.path,
+        request_id=request_id,
+        headers={"x-request-id": request_id} if request_id else None,
+    )
 
 
 def install_problem_handlers(app: FastAPI) -> None:

@@ -44,8 +44,13 @@ class RedisStore:
     def __init__(self, url: str, *, namespace: str = "hri") -> None:
         self.url = url
         self.namespace = namespace
-        self.redis = aioredis.from_url(url, decode_responses=False, socket_connect_timeout=2,
-                                       socket_timeout=5, health_check_interval=30)
+        self.redis = aioredis.from_url(
+            url,
+            decode_responses=False,
+            socket_connect_timeout=2,
+            socket_timeout=5,
+            health_check_interval=30,
+        )
         self._gcra = self.redis.register_script(_GCRA)
 
     def key(self, *parts: str) -> str:

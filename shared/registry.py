@@ -38,19 +38,37 @@ class ServiceSpec:
 
     def command(self, host: str, port: int | None = None) -> list[str]:
         """The process command, shared by the launcher and docker-compose."""
-        return ["python", "-m", "shared.serve", self.app, "--name", self.name,
-                "--host", host, "--port", str(port if port is not None else self.port)]
+        return [
+            "python",
+            "-m",
+            "shared.serve",
+            self.app,
+            "--name",
+            self.name,
+            "--host",
+            host,
+            "--port",
+            str(port if port is not None else self.port),
+        ]
 
 
-GATEWAY = ServiceSpec("gateway", "gateway.app:create_app", 8000,
-                      "One front door: routing, auth, limits, WebSocket proxy, OpenAPI.")
+GATEWAY = ServiceSpec(
+    "gateway",
+    "gateway.app:create_app",
+    8000,
+    "One front door: routing, auth, limits, WebSocket proxy, OpenAPI.",
+)
 
 SERVICES: dict[str, ServiceSpec] = {
     spec.name: spec
     for spec in (
-        ServiceSpec("llm", "services.llm.app:create_app", 8101,
-                    "OpenAI-compatible LLM and embeddings (SmolLM2-135M, all-MiniLM-L6-v2)",
-                    startup_timeout_s=240.0),
+        ServiceSpec(
+            "llm",
+            "services.llm.app:create_app",
+            8101,
+            "OpenAI-compatible LLM and embeddings (SmolLM2-135M, all-MiniLM-L6-v2)",
+            startup_timeout_s=240.0,
+        ),
     )
 }
 

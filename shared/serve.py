@@ -20,8 +20,17 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     level = os.environ.get("HRI_LOG_LEVEL", "info")
     configure_logging(args.name, level)
-    uvicorn.run(args.app, factory=True, host=args.host, port=args.port, log_config=None,
-                access_log=False, log_level=level, lifespan="on", timeout_graceful_shutdown=5)
+    uvicorn.run(
+        args.app,
+        factory=True,
+        host=args.host,
+        port=args.port,
+        log_config=None,
+        access_log=False,
+        log_level=level,
+        lifespan="on",
+        timeout_graceful_shutdown=5,
+    )
 
 
 if __name__ == "__main__":

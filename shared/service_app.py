@@ -29,14 +29,19 @@ ReadinessCheck = Callable[[FastAPI], Awaitable[CheckResult]]
 Lifespan = Callable[[FastAPI], AbstractAsyncContextManager[None]]
 
 
-async def run_check(name: str, check: Callable[[], Awaitable[object]],
-                    timeout_s: float = 2.0) -> CheckResult:
+async def run_check(
+    name: str, check: Callable[[], Awaitable[object]], timeout_s: float = 2.0
+) -> CheckResult:
     started = time.perf_counter()
     try:
         await asyncio.wait_for(check(), timeout_s)
     except Exception as exc:  # a failed dependency is a result, not an error
-        return CheckResult(name=name, ok=False, detail=f"{type(exc).__name__}: {exc}"[:300],
-                           latency_ms=(time.perf_counter() - started) * 1000)
+        return CheckResult(
+            name=name,
+            ok=False,
+            detail=f"{type(exc).__name__}: {exc}"[:300],
+            latency_ms=(time.perf_counter() - started) * 1000,
+        )
     return CheckResult(name=name, ok=True, latency_ms=(time.perf_counter() - started) * 1000)
 
 
@@ -47,18 +52,30 @@ def _health_router(name: str, checks: Sequence[ReadinessCheck]) -> APIRouter:
     async def healthz() -> Health:
         return Health(status="ok", service=name, version=shared.__version__)
 
-    @router.get("/readyz", response_model=Readiness, summary="Readiness of every dependency",
-                responses={503: {"model": Readiness, "description": "A dependency is down"}})
+    @router.get(
+        "/readyz",
+        response_model=Readiness,
+        summary="Readiness of every dependency",
+        responses={503: {"model": Readiness, "description": "A dependency is down"}},
+    )
     async def readyz(request: Request) -> JSONResponse:
         results = list(await asyncio.gather(*(check(request.app) for check in checks)))
         ready = all(r.ok for r in results)
         body = Readiness(status="ready" if ready else "not_ready", service=name, checks=results)
         return JSONResponse(body.model_dump(), status_code=200 if ready else 503)
 
-    @router.get("/metrics", summary="Prometheus metrics", response_class=JSONResponse,
-                responses={200: {"content": {"text/plain": {"schema": {"type": "string"}}},
-                                 "description": "Prometheus text exposition"}})
-    async def metrics(request: Request):  # type: ignore[no-untyped-def]
+    @router.get(
+        "/metrics",
+        summary="Prometheus metrics",
+        response_class=JSONResponse,
+        responses={
+            200: {
+                "content": {"text/plain": {"schema": {"type": "string"}}},
+                "description": "Prometheus text exposition",
+            }
+        },
+    )
+    async def metrics(request: Request):
         return request.app.state.metrics.exposition()
 
     return router
@@ -83,10 +100,16 @@ def create_service_app(
             async with lifespan(app):
                 yield
 
-    app = FastAPI(title=title, description=description, version=shared.__version__,
-                  lifespan=app_lifespan, generate_unique_id_function=operation_id,
-                  openapi_url="/openapi.json" if serve_openapi else None,
-                  docs_url="/docs" if serve_openapi else None, redoc_url=None)
+    app = FastAPI(
+        title=title,
+        description=description,
+        version=shared.__version__,
+        lifespan=app_lifespan,
+        generate_unique_id_function=operation_id,
+        openapi_url="/openapi.json" if serve_openapi else None,
+        docs_url="/docs" if serve_openapi else None,
+        redoc_url=None,
+    )
     app.state.settings = settings
     app.state.service_name = name
     app.state.metrics = ServiceMetrics(name)

@@ -9,7 +9,7 @@ import anyio
 from fastapi import FastAPI
 
 from services.llm.engine.runtime import LLMRuntime
-from services.llm.routers import completions, embeddings, models
+from services.llm.routers import chat, completions, embeddings, models
 from shared.models.common import CheckResult
 from shared.service_app import create_service_app
 from shared.settings.llm import LLMServerSettings
@@ -39,7 +39,7 @@ def create_app(settings: LLMServerSettings | None = None) -> FastAPI:
         "completions and embeddings over the embedded SmolLM2-135M-Instruct and "
         "all-MiniLM-L6-v2. Any OpenAI-compatible server can replace it (`LLM_BASE_URL`).",
         settings=settings or LLMServerSettings(),
-        routers=[models.router, completions.router, embeddings.router],
+        routers=[models.router, completions.router, chat.router, embeddings.router],
         lifespan=_load_models,
         readiness_checks=[_models_loaded],
     )

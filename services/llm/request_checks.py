@@ -10,18 +10,22 @@ from shared.settings.llm import LLMServerSettings
 
 def check_model(requested: str | None, served: str, field: str = "body.model") -> str:
     if requested and requested != served:
-        raise ProblemError.invalid_field(field, f"unknown model {requested!r}; served: {served}",
-                                         status=404)
+        raise ProblemError.invalid_field(
+            field, f"unknown model {requested!r}; served: {served}", status=404
+        )
     return served
 
 
-def check_sampling(params: SamplingParams, settings: LLMServerSettings, max_tokens: int,
-                   prompts: int = 1) -> None:
+def check_sampling(
+    params: SamplingParams, settings: LLMServerSettings, max_tokens: int, prompts: int = 1
+) -> None:
     if max_tokens > settings.max_tokens_cap:
         raise ProblemError.invalid_field(
-            "body.max_tokens", f"at most {settings.max_tokens_cap} on this server")
+            "body.max_tokens", f"at most {settings.max_tokens_cap} on this server"
+        )
     if params.n > settings.max_n:
         raise ProblemError.invalid_field("body.n", f"at most {settings.max_n} on this server")
     if params.n * prompts > settings.max_n * 4:
         raise ProblemError.invalid_field(
-            "body.prompt", f"prompts x n may be at most {settings.max_n * 4} on this server")
+            "body.prompt", f"prompts x n may be at most {settings.max_n * 4} on this server"
+        )

@@ -24,8 +24,14 @@ class ServiceError(Exception):
 
 
 class ServiceClient:
-    def __init__(self, base_url: str, *, api_key: str | None = None, timeout_s: float = 120.0,
-                 client: httpx.AsyncClient | None = None) -> None:
+    def __init__(
+        self,
+        base_url: str,
+        *,
+        api_key: str | None = None,
+        timeout_s: float = 120.0,
+        client: httpx.AsyncClient | None = None,
+    ) -> None:
         self.base_url = base_url.rstrip("/")
         self.api_key = api_key
         self._owned = client is None
@@ -40,10 +46,12 @@ class ServiceClient:
             headers[REQUEST_ID_HEADER] = request_id
         return headers
 
-    async def request(self, method: str, path: str, *, json: Any = None,
-                      params: dict[str, Any] | None = None) -> httpx.Response:
-        response = await self._client.request(method, f"{self.base_url}{path}", json=json,
-                                              params=params, headers=self._headers())
+    async def request(
+        self, method: str, path: str, *, json: Any = None, params: dict[str, Any] | None = None
+    ) -> httpx.Response:
+        response = await self._client.request(
+            method, f"{self.base_url}{path}", json=json, params=params, headers=self._headers()
+        )
         if response.status_code >= 400:
             problem = None
             if "json" in response.headers.get("content-type", ""):
@@ -54,8 +62,15 @@ class ServiceClient:
             raise ServiceError(response.status_code, problem, response.text)
         return response
 
-    async def call(self, method: str, path: str, model: type[ModelT], *,
-                   body: BaseModel | None = None, params: dict[str, Any] | None = None) -> ModelT:
+    async def call(
+        self,
+        method: str,
+        path: str,
+        model: type[ModelT],
+        *,
+        body: BaseModel | None = None,
+        params: dict[str, Any] | None = None,
+    ) -> ModelT:
         payload = body.model_dump(mode="json", exclude_none=True) if body is not None else None
         response = await self.request(method, path, json=payload, params=params)
         return model.model_validate(response.json())

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import os
 
+import httpx
+
 from shared.clients.base import ServiceClient
 from shared.models.llm import (
     ChatCompletionRequest,
@@ -24,10 +26,20 @@ def default_llm_base_url() -> str:
 
 
 class LLMClient(ServiceClient):
-    def __init__(self, base_url: str | None = None, **kwargs: object) -> None:
-        api_key = kwargs.pop("api_key", None) or os.environ.get("LLM_API_KEY")
-        super().__init__(base_url or default_llm_base_url(), api_key=api_key,  # type: ignore[arg-type]
-                         **kwargs)  # type: ignore[arg-type]
+    def __init__(
+        self,
+        base_url: str | None = None,
+        *,
+        api_key: str | None = None,
+        timeout_s: float = 120.0,
+        client: httpx.AsyncClient | None = None,
+    ) -> None:
+        super().__init__(
+            base_url or default_llm_base_url(),
+            api_key=api_key or os.environ.get("LLM_API_KEY"),
+            timeout_s=timeout_s,
+            client=client,
+        )
 
     async def models(self) -> ModelList:
         return await self.call("GET", "/models", ModelList)

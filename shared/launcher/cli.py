@@ -69,8 +69,11 @@ def cmd_run(run_dir: Path) -> int:
         print(exc, file=sys.stderr)
         return 1
     _write_state(run_dir, {"status": "ready", **platform.describe()})
-    print(f"platform ready: gateway at {platform.describe()['gateway_url']} "
-          f"(logs in {platform.logs}); Ctrl-C stops it", flush=True)
+    print(
+        f"platform ready: gateway at {platform.describe()['gateway_url']} "
+        f"(logs in {platform.logs}); Ctrl-C stops it",
+        flush=True,
+    )
     while not stop.wait(1.0):
         if failed := platform.failed():
             _write_state(run_dir, {"status": "degraded", "exited": failed, **platform.describe()})
@@ -87,10 +90,14 @@ def cmd_up(run_dir: Path) -> int:
     (run_dir / "logs").mkdir(parents=True, exist_ok=True)
     _write_state(run_dir, {"status": "starting"})
     with (run_dir / "logs" / "launcher.log").open("ab") as log:
-        child = subprocess.Popen([sys.executable, "-m", "shared.launcher", "run"],
-                                 stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                 start_new_session=True, env={**os.environ,
-                                                              "HRI_RUN_DIR": str(run_dir)})
+        child = subprocess.Popen(
+            [sys.executable, "-m", "shared.launcher", "run"],
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+            env={**os.environ, "HRI_RUN_DIR": str(run_dir)},
+        )
     print("starting the platform (the first start converts the LLM weights) ...", flush=True)
     try:
         while True:
@@ -99,8 +106,10 @@ def cmd_up(run_dir: Path) -> int:
                 print(f"platform up: gateway at {state['gateway_url']}, logs in {state['logs']}")
                 return 0
             if state.get("status") == "failed" or child.poll() is not None:
-                print(state.get("error", "launcher exited; see .run/logs/launcher.log"),
-                      file=sys.stderr)
+                print(
+                    state.get("error", "launcher exited; see .run/logs/launcher.log"),
+                    file=sys.stderr,
+                )
                 return 1
             time.sleep(0.3)
     except KeyboardInterrupt:
@@ -136,22 +145,28 @@ def cmd_status(run_dir: Path) -> int:
     print(f"status: {state.get('status')}  (supervisor pid {state.get('supervisor_pid')})")
     healthy = state.get("status") == "ready"
     env = state.get("env", {})
-    urls = {name.removeprefix("HRI_").removesuffix("_URL").lower(): url
-            for name, url in env.items() if name.startswith("HRI_") and name.endswith("_URL")}
+    urls = {
+        name.removeprefix("HRI_").removesuffix("_URL").lower(): url
+        for name, url in env.items()
+        if name.startswith("HRI_") and name.endswith("_URL")
+    }
     urls["gateway"] = state.get("gateway_url", "")
     for process in state.get("processes", []):
         alive = _pid_alive(process.get("pid"))
         health = "-"
         if process["name"] in urls:
             try:
-                code = httpx.get(f"{urls[process['name']]}/healthz", timeout=2,
-                                 trust_env=False).status_code
+                code = httpx.get(
+                    f"{urls[process['name']]}/healthz", timeout=2, trust_env=False
+                ).status_code
                 health = "healthy" if code == 200 else f"http {code}"
             except httpx.HTTPError as exc:
                 health = type(exc).__name__
         healthy &= alive and health in ("healthy", "-")
-        print(f"  {process['name']:<10} pid {process['pid']:<8} "
-              f"{'running' if alive else 'EXITED':<8} {health:<10} {process['log']}")
+        print(
+            f"  {process['name']:<10} pid {process['pid']:<8} "
+            f"{'running' if alive else 'EXITED':<8} {health:<10} {process['log']}"
+        )
     return 0 if healthy else 3
 
 
@@ -172,16 +187,22 @@ def cmd_demo(run_dir: Path) -> int:
         print("platform stopped cleanly")
 
 
-COMMANDS = {"run": cmd_run, "up": cmd_up, "down": cmd_down, "status": cmd_status,
-            "demo": cmd_demo}
+COMMANDS = {"run": cmd_run, "up": cmd_up, "down": cmd_down, "status": cmd_status, "demo": cmd_demo}
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m shared.launcher", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="python -m shared.launcher",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("command", choices=sorted(COMMANDS))
-    parser.add_argument("--run-dir", type=Path, default=None,
-                        help="state and logs folder (default .run/, or HRI_RUN_DIR)")
+    parser.add_argument(
+        "--run-dir",
+        type=Path,
+        default=None,
+        help="state and logs folder (default .run/, or HRI_RUN_DIR)",
+    )
     args = parser.parse_args(argv)
     configure_logging("launcher", os.environ.get("HRI_LOG_LEVEL", "warning"))
     return COMMANDS[args.command](args.run_dir or default_run_dir())

@@ -12,7 +12,12 @@ import numpy as np
 
 from shared.clients.base import ServiceError
 from shared.clients.llm import LLMClient
-from shared.models.llm import ChatCompletionRequest, ChatMessage, CompletionRequest, EmbeddingRequest
+from shared.models.llm import (
+    ChatCompletionRequest,
+    ChatMessage,
+    CompletionRequest,
+    EmbeddingRequest,
+)
 from shared.settings.gateway import DEV_API_KEY
 
 Step = Callable[[str, httpx.AsyncClient, LLMClient], Awaitable[None]]
@@ -34,20 +39,32 @@ async def step_auth(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> No
 async def step_sampling(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> None:
     prompt = "A robot in the kitchen is asked to"
     started = time.perf_counter()
-    result = await llm.complete(CompletionRequest(prompt=prompt, n=8, max_tokens=16,
-                                                  temperature=1.0, stop=["\n"]))
+    result = await llm.complete(
+        CompletionRequest(prompt=prompt, n=8, max_tokens=16, temperature=1.0, stop=["\n"])
+    )
     elapsed = time.perf_counter() - started
     texts = [c.text.strip() for c in result.choices]
-    print(f"  n=8 samples of {prompt!r} in {elapsed:.2f} s "
-          f"({len(set(texts))} distinct, one batched pass):")
+    print(
+        f"  n=8 samples of {prompt!r} in {elapsed:.2f} s "
+        f"({len(set(texts))} distinct, one batched pass):"
+    )
     for text in texts:
         print(f"    - {text}")
 
 
 async def step_chat(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> None:
-    reply = await llm.chat(ChatCompletionRequest(messages=[ChatMessage(
-        role="user", content="In one sentence: what should a robot do when a command is "
-        "ambiguous?")], max_tokens=40, temperature=0.0))
+    reply = await llm.chat(
+        ChatCompletionRequest(
+            messages=[
+                ChatMessage(
+                    role="user",
+                    content="In one sentence: what should a robot do when a command is ambiguous?",
+                )
+            ],
+            max_tokens=40,
+            temperature=0.0,
+        )
+    )
     print(f"  chat: {reply.choices[0].message.content.strip()}")
 
 
@@ -56,8 +73,10 @@ async def step_embeddings(gateway: str, http: httpx.AsyncClient, llm: LLMClient)
     result = await llm.embed(EmbeddingRequest(input=texts))
     vectors = np.array([d.embedding for d in result.data], dtype=np.float32)
     sims = vectors @ vectors.T
-    print(f"  cosine({texts[0]!r}, {texts[1]!r}) = {sims[0, 1]:.2f}; "
-          f"cosine({texts[0]!r}, {texts[2]!r}) = {sims[0, 2]:.2f}")
+    print(
+        f"  cosine({texts[0]!r}, {texts[1]!r}) = {sims[0, 1]:.2f}; "
+        f"cosine({texts[0]!r}, {texts[2]!r}) = {sims[0, 2]:.2f}"
+    )
 
 
 async def step_errors(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> None:

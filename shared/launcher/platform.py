@@ -37,17 +37,26 @@ class Platform:
         command = spec.command(self.host, port)
         command[0] = sys.executable  # the venv's interpreter, not whatever `python` is
         return ManagedProcess(
-            name=spec.name, command=command, log_path=self.logs / f"{spec.name}.log",
-            ready=http_ready(f"http://127.0.0.1:{port}/healthz"), env=dict(self.env),
-            startup_timeout_s=spec.startup_timeout_s)
+            name=spec.name,
+            command=command,
+            log_path=self.logs / f"{spec.name}.log",
+            ready=http_ready(f"http://127.0.0.1:{port}/healthz"),
+            env=dict(self.env),
+            startup_timeout_s=spec.startup_timeout_s,
+        )
 
     def _plan_ports(self) -> dict[str, int]:
         ports = {spec.name: spec.resolved_port() for spec in (GATEWAY, *SERVICES.values())}
-        busy = [f"{name}:{port}" for name, port in ports.items()
-                if not port_is_free(self.host, port)]
+        busy = [
+            f"{name}:{port}" for name, port in ports.items() if not port_is_free(self.host, port)
+        ]
         if busy:
-            raise StartFailed("platform", f"ports already in use ({', '.join(busy)}); is the "
-                              "platform already up? (`make status`, `make down`)", "")
+            raise StartFailed(
+                "platform",
+                f"ports already in use ({', '.join(busy)}); is the "
+                "platform already up? (`make status`, `make down`)",
+                "",
+            )
         return ports
 
     def start(self) -> None:
@@ -62,8 +71,10 @@ class Platform:
                 self.env["REDIS_URL"] = f"redis://127.0.0.1:{redis_port}/0"
             for spec in SERVICES.values():
                 self.env[spec.url_env] = f"http://127.0.0.1:{ports[spec.name]}"
-            self.env.setdefault("LLM_BASE_URL", os.environ.get(
-                "LLM_BASE_URL", f"http://127.0.0.1:{ports['llm']}/v1"))
+            self.env.setdefault(
+                "LLM_BASE_URL",
+                os.environ.get("LLM_BASE_URL", f"http://127.0.0.1:{ports['llm']}/v1"),
+            )
             self._launch([self._service_process(s, ports[s.name]) for s in SERVICES.values()])
             self._launch([self._service_process(GATEWAY, ports[GATEWAY.name])])
         except BaseException:
@@ -109,7 +120,8 @@ class Platform:
             "supervisor_pid": os.getpid(),
             "gateway_url": f"http://127.0.0.1:{gateway_port}",
             "logs": str(self.logs),
-            "processes": [{"name": p.name, "pid": p.pid, "log": str(p.log_path)}
-                          for p in self.processes],
+            "processes": [
+                {"name": p.name, "pid": p.pid, "log": str(p.log_path)} for p in self.processes
+            ],
             "env": {k: v for k, v in self.env.items() if k != "PYTHONPATH"},
         }

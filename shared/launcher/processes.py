@@ -17,8 +17,9 @@ import httpx
 
 class StartFailed(RuntimeError):
     def __init__(self, name: str, reason: str, log_tail: str) -> None:
-        super().__init__(f"{name} failed to start: {reason}\n--- last lines of its log ---\n"
-                         f"{log_tail}")
+        super().__init__(
+            f"{name} failed to start: {reason}\n--- last lines of its log ---\n{log_tail}"
+        )
         self.name = name
 
 
@@ -66,8 +67,13 @@ class ManagedProcess:
     def start(self) -> None:
         self.log_path.parent.mkdir(parents=True, exist_ok=True)
         log = self.log_path.open("ab")
-        self.popen = subprocess.Popen(self.command, stdout=log, stderr=subprocess.STDOUT,
-                                      stdin=subprocess.DEVNULL, env={**os.environ, **self.env})
+        self.popen = subprocess.Popen(
+            self.command,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            env={**os.environ, **self.env},
+        )
         log.close()
 
     def alive(self) -> bool:
@@ -82,8 +88,9 @@ class ManagedProcess:
             if self.ready is None or self.ready():
                 return
             time.sleep(0.2)
-        raise StartFailed(self.name, f"not healthy after {self.startup_timeout_s:.0f} s",
-                          tail(self.log_path))
+        raise StartFailed(
+            self.name, f"not healthy after {self.startup_timeout_s:.0f} s", tail(self.log_path)
+        )
 
     def stop(self, grace_s: float = 10.0) -> None:
         if not self.alive() or self.popen is None:

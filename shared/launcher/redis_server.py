@@ -22,14 +22,31 @@ def redis_server_binary() -> Path:
 def embedded_redis(port: int, run_dir: Path) -> ManagedProcess:
     data_dir = run_dir / "redis"
     data_dir.mkdir(parents=True, exist_ok=True)
-    command = [str(redis_server_binary()), "--bind", "127.0.0.1", "--port", str(port),
-               "--save", "", "--appendonly", "no", "--dir", str(data_dir),
-               "--protected-mode", "yes"]
-    return ManagedProcess(name="redis", command=command, log_path=run_dir / "logs" / "redis.log",
-                          ready=_redis_ready(port), startup_timeout_s=10.0)
+    command = [
+        str(redis_server_binary()),
+        "--bind",
+        "127.0.0.1",
+        "--port",
+        str(port),
+        "--save",
+        "",
+        "--appendonly",
+        "no",
+        "--dir",
+        str(data_dir),
+        "--protected-mode",
+        "yes",
+    ]
+    return ManagedProcess(
+        name="redis",
+        command=command,
+        log_path=run_dir / "logs" / "redis.log",
+        ready=_redis_ready(port),
+        startup_timeout_s=10.0,
+    )
 
 
-def _redis_ready(port: int):  # type: ignore[no-untyped-def]
+def _redis_ready(port: int):
     import redis
 
     def probe() -> bool:

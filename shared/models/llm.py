@@ -9,8 +9,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 Prompt = Annotated[str, Field(max_length=32_000)]
-StopList = Annotated[list[Annotated[str, Field(min_length=1, max_length=64)]],
-                     Field(max_length=4)]
+StopList = Annotated[list[Annotated[str, Field(min_length=1, max_length=64)]], Field(max_length=4)]
 
 
 class _Request(BaseModel):
@@ -20,19 +19,23 @@ class _Request(BaseModel):
 
 
 class SamplingParams(_Request):
-    model: str | None = Field(default=None, max_length=200,
-                              description="Model id; the served model when omitted.")
-    n: int = Field(default=1, ge=1, le=128,
-                   description="Samples per prompt, generated in one batched pass.")
-    temperature: float = Field(default=1.0, ge=0.0, le=2.0,
-                               description="0 is greedy decoding.")
+    model: str | None = Field(
+        default=None, max_length=200, description="Model id; the served model when omitted."
+    )
+    n: int = Field(
+        default=1, ge=1, le=128, description="Samples per prompt, generated in one batched pass."
+    )
+    temperature: float = Field(default=1.0, ge=0.0, le=2.0, description="0 is greedy decoding.")
     top_p: float = Field(default=1.0, gt=0.0, le=1.0, description="Nucleus sampling mass.")
-    max_tokens: int = Field(default=16, ge=1, le=8192,
-                            description="Tokens to generate at most (server cap applies).")
-    stop: str | StopList | None = Field(default=None,
-                                        description="Up to 4 strings that end a sample.")
-    seed: int | None = Field(default=None, ge=0, le=2**63 - 1,
-                             description="Makes sampling reproducible.")
+    max_tokens: int = Field(
+        default=16, ge=1, le=8192, description="Tokens to generate at most (server cap applies)."
+    )
+    stop: str | StopList | None = Field(
+        default=None, description="Up to 4 strings that end a sample."
+    )
+    seed: int | None = Field(
+        default=None, ge=0, le=2**63 - 1, description="Makes sampling reproducible."
+    )
 
     @field_validator("stop")
     @classmethod
@@ -49,10 +52,15 @@ class SamplingParams(_Request):
 
 class CompletionRequest(SamplingParams):
     prompt: Prompt | Annotated[list[Prompt], Field(min_length=1, max_length=64)] = Field(
-        description="One prompt or a list; each gets `n` samples.")
-    logprobs: int | None = Field(default=None, ge=0, le=5,
-                                 description="Return the sampled tokens' logprobs and this "
-                                 "many top alternatives per position.")
+        description="One prompt or a list; each gets `n` samples."
+    )
+    logprobs: int | None = Field(
+        default=None,
+        ge=0,
+        le=5,
+        description="Return the sampled tokens' logprobs and this "
+        "many top alternatives per position.",
+    )
     echo: Literal[False] = Field(default=False, description="Not supported; must be false.")
     stream: Literal[False] = Field(default=False, description="Not supported; must be false.")
 
@@ -64,7 +72,8 @@ class CompletionLogprobs(BaseModel):
     tokens: list[str] = Field(description="The generated tokens as text.")
     token_logprobs: list[float] = Field(description="Log probability of each generated token.")
     top_logprobs: list[dict[str, float]] | None = Field(
-        default=None, description="Most likely alternatives at each position.")
+        default=None, description="Most likely alternatives at each position."
+    )
     text_offset: list[int] = Field(description="Character offset of each token in `text`.")
 
 
@@ -90,7 +99,7 @@ class CompletionResponse(BaseModel):
     created: int = Field(description="Unix time.")
     model: str = Field(description="Model that answered.")
     choices: list[CompletionChoice] = Field(description="len(prompts) * n choices.")
-    usage: Usage
+    usage: Usage = Field(description="Token counts of the request.")
 
 
 class ChatMessage(BaseModel):
@@ -99,13 +108,16 @@ class ChatMessage(BaseModel):
 
 
 class ChatCompletionRequest(SamplingParams):
-    messages: list[ChatMessage] = Field(min_length=1, max_length=256,
-                                        description="The conversation so far.")
-    max_completion_tokens: int | None = Field(default=None, ge=1, le=8192,
-                                              description="Alias of max_tokens (newer API).")
+    messages: list[ChatMessage] = Field(
+        min_length=1, max_length=256, description="The conversation so far."
+    )
+    max_completion_tokens: int | None = Field(
+        default=None, ge=1, le=8192, description="Alias of max_tokens (newer API)."
+    )
     logprobs: bool = Field(default=False, description="Return logprobs of the sampled tokens.")
-    top_logprobs: int | None = Field(default=None, ge=0, le=5,
-                                     description="Alternatives per position (needs logprobs).")
+    top_logprobs: int | None = Field(
+        default=None, ge=0, le=5, description="Alternatives per position (needs logprobs)."
+    )
     stream: Literal[False] = Field(default=False, description="Not supported; must be false.")
 
 
@@ -115,8 +127,9 @@ class TopLogprob(BaseModel):
 
 
 class TokenLogprob(TopLogprob):
-    top_logprobs: list[TopLogprob] = Field(default_factory=list,
-                                           description="Most likely alternatives.")
+    top_logprobs: list[TopLogprob] = Field(
+        default_factory=list, description="Most likely alternatives."
+    )
 
 
 class ChoiceLogprobs(BaseModel):
@@ -136,16 +149,20 @@ class ChatCompletionResponse(BaseModel):
     created: int = Field(description="Unix time.")
     model: str = Field(description="Model that answered.")
     choices: list[ChatChoice] = Field(description="`n` choices.")
-    usage: Usage
+    usage: Usage = Field(description="Token counts of the request.")
 
 
 class EmbeddingRequest(_Request):
     model: str | None = Field(default=None, max_length=200, description="Embedding model id.")
-    input: Annotated[str, Field(max_length=8192)] | Annotated[
-        list[Annotated[str, Field(max_length=8192)]], Field(min_length=1, max_length=512)
-    ] = Field(description="Text or list of texts to embed.")
+    input: (
+        Annotated[str, Field(max_length=8192)]
+        | Annotated[
+            list[Annotated[str, Field(max_length=8192)]], Field(min_length=1, max_length=512)
+        ]
+    ) = Field(description="Text or list of texts to embed.")
     encoding_format: Literal["float", "base64"] = Field(
-        default="float", description="`base64` packs little-endian float32.")
+        default="float", description="`base64` packs little-endian float32."
+    )
 
     def texts(self) -> list[str]:
         return [self.input] if isinstance(self.input, str) else list(self.input)
@@ -161,7 +178,7 @@ class EmbeddingResponse(BaseModel):
     object: Literal["list"] = "list"
     data: list[Embedding] = Field(description="One embedding per input.")
     model: str = Field(description="Model that answered.")
-    usage: Usage
+    usage: Usage = Field(description="Token counts of the request.")
 
 
 class ModelCard(BaseModel):

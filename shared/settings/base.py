@@ -21,9 +21,11 @@ class ServiceSettings(BaseSettings):
     host: str = Field(default="127.0.0.1", description="Interface to listen on.")
     port: int = Field(default=8000, ge=1, le=65535, description="TCP port to listen on.")
     log_level: Literal["debug", "info", "warning", "error"] = Field(
-        default="info", validation_alias=AliasChoices("HRI_LOG_LEVEL"))
-    max_body_bytes: int = Field(default=8 * 1024 * 1024, ge=1024,
-                                description="Largest request body accepted (413 above).")
+        default="info", validation_alias=AliasChoices("HRI_LOG_LEVEL")
+    )
+    max_body_bytes: int = Field(
+        default=8 * 1024 * 1024, ge=1024, description="Largest request body accepted (413 above)."
+    )
     redis_url: RedisDsn = Field(
         default=RedisDsn(DEFAULT_REDIS_URL),
         validation_alias=AliasChoices("REDIS_URL"),

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import os
+from typing import Annotated
 
 from pydantic import AliasChoices, Field, field_validator, model_validator
-from pydantic_settings import SettingsConfigDict
+from pydantic_settings import NoDecode, SettingsConfigDict
 
 from shared.registry import GATEWAY, SERVICES
 from shared.settings.base import ServiceSettings
@@ -18,12 +19,14 @@ class GatewaySettings(ServiceSettings):
     model_config = SettingsConfigDict(env_prefix="HRI_GATEWAY_", extra="ignore")
 
     port: int = Field(default=GATEWAY.port, ge=1, le=65535)
-    api_keys: list[str] = Field(
+    api_keys: Annotated[list[str], NoDecode] = Field(
         default_factory=list,
         validation_alias=AliasChoices("HRI_API_KEYS"),
         description="Comma-separated keys accepted as `Authorization: Bearer <key>`.",
     )
-    rate_limit_per_s: float = Field(default=200.0, gt=0, description="Sustained requests/s per key.")
+    rate_limit_per_s: float = Field(
+        default=200.0, gt=0, description="Sustained requests/s per key."
+    )
     rate_limit_burst: int = Field(default=400, ge=1, description="Requests a key may send at once.")
     upstream_timeout_s: float = Field(default=120.0, gt=0, description="Read timeout (504 above).")
     connect_timeout_s: float = Field(default=1.0, gt=0, description="Connect timeout (503).")

@@ -21,8 +21,9 @@ from services.llm.engine.sampling import request_generator, sample_next
 
 class PromptTooLong(ValueError):
     def __init__(self, index: int, tokens: int, limit: int) -> None:
-        super().__init__(f"prompt {index} has {tokens} tokens; with max_tokens the limit is "
-                         f"{limit}")
+        super().__init__(
+            f"prompt {index} has {tokens} tokens; with max_tokens the limit is {limit}"
+        )
         self.index = index
 
 
@@ -59,8 +60,9 @@ class GenerationResult:
 
 
 class TextGenerator:
-    def __init__(self, model: Any, tokenizer: Any, *, max_batch_rows: int = 64,
-                 context_length: int = 8192) -> None:
+    def __init__(
+        self, model: Any, tokenizer: Any, *, max_batch_rows: int = 64, context_length: int = 8192
+    ) -> None:
         self.model = model.eval()
         self.tokenizer = tokenizer
         self.max_batch_rows = max_batch_rows
@@ -97,7 +99,7 @@ class TextGenerator:
         rng = request_generator(params.seed)
         with self._lock, torch.inference_mode():
             for start in range(0, len(slots), self.max_batch_rows):
-                self._decode_batch(encoded, slots[start:start + self.max_batch_rows], params, rng)
+                self._decode_batch(encoded, slots[start : start + self.max_batch_rows], params, rng)
         return GenerationResult(slots, prompt_tokens=sum(len(e) for e in encoded))
 
     def _prefill(self, encoded: list[list[int]], rows: list[Sample]) -> tuple[Any, ...]:
@@ -106,18 +108,28 @@ class TextGenerator:
         ids = torch.full((len(unique), width), self.pad_id, dtype=torch.long)
         mask = torch.zeros((len(unique), width), dtype=torch.long)
         for r, p in enumerate(unique):  # left padding keeps every row's last token aligned
-            ids[r, width - len(encoded[p]):] = torch.tensor(encoded[p])
-            mask[r, width - len(encoded[p]):] = 1
+            ids[r, width - len(encoded[p]) :] = torch.tensor(encoded[p])
+            mask[r, width - len(encoded[p]) :] = 1
         positions = (mask.cumsum(-1) - 1).clamp(min=0)
-        out = self.model(input_ids=ids, attention_mask=mask, position_ids=positions,
-                         use_cache=True, logits_to_keep=1)
+        out = self.model(
+            input_ids=ids,
+            attention_mask=mask,
+            position_ids=positions,
+            use_cache=True,
+            logits_to_keep=1,
+        )
         expand = torch.tensor([unique.index(s.prompt_index) for s in rows])
         cache = out.past_key_values
         cache.batch_select_indices(expand)
         return cache, out.logits[:, -1][expand], mask[expand], positions[:, -1][expand]
 
-    def _decode_batch(self, encoded: list[list[int]], rows: list[Sample],
-                      params: GenerationParams, rng: torch.Generator) -> None:
+    def _decode_batch(
+        self,
+        encoded: list[list[int]],
+        rows: list[Sample],
+        params: GenerationParams,
+        rng: torch.Generator,
+    ) -> None:
         cache, logits, mask, last_pos = self._prefill(encoded, rows)
         active = list(rows)
         longest_stop = max((len(s) for s in params.stop), default=0)
@@ -138,7 +150,8 @@ class TextGenerator:
                 if params.top_logprobs is not None:
                     sample.token_logprobs.append(chosen[r])
                     sample.top_logprobs.append(
-                        dict(zip(top[1][r], top[0][r], strict=True)) if top else {})
+                        dict(zip(top[1][r], top[0][r], strict=True)) if top else {}
+                    )
                 if params.stop and self._hit_stop(sample, params.stop, longest_stop):
                     sample.finish_reason = "stop"
                     continue
@@ -153,9 +166,13 @@ class TextGenerator:
                 active = [active[r] for r in keep]
             mask = torch.cat([mask, torch.ones((len(active), 1), dtype=mask.dtype)], dim=1)
             last_pos = last_pos + 1
-            out = self.model(input_ids=next_ids[:, None], attention_mask=mask,
-                             position_ids=last_pos[:, None], cache=cache,
-                             use_cache=True)
+            out = self.model(
+                input_ids=next_ids[:, None],
+                attention_mask=mask,
+                position_ids=last_pos[:, None],
+                cache=cache,
+                use_cache=True,
+            )
             logits = out.logits[:, -1]
         for sample in rows:
             if sample.text is None:
@@ -179,5 +196,4 @@ class TextGenerator:
 
 def chat_prompt(tokenizer: Any, messages: list[dict[str, str]]) -> str:
     """The model's own chat template, ending where the assistant's reply begins."""
-    return str(tokenizer.apply_chat_template(messages, tokenize=False,
-                                             add_generation_prompt=True))
+    return str(tokenizer.apply_chat_template(messages, tokenize=False, add_generation_prompt=True))

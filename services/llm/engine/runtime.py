@@ -46,9 +46,17 @@ class LLMRuntime:
         gguf = settings.gguf_path or packaged_gguf()
         checkpoint = cached_checkpoint(gguf, settings.cache_dir)
         generator = TextGenerator.from_checkpoint(
-            checkpoint, dtype=resolve_dtype(settings.dtype),
-            max_batch_rows=settings.max_batch_rows, context_length=settings.context_length)
+            checkpoint,
+            dtype=resolve_dtype(settings.dtype),
+            max_batch_rows=settings.max_batch_rows,
+            context_length=settings.context_length,
+        )
         embedder = TextEmbedder(packaged_embedding_model())
-        log.info("models loaded", extra={"seconds": round(time.perf_counter() - started, 2),
-                                         "dtype": str(generator.model.dtype)})
+        log.info(
+            "models loaded",
+            extra={
+                "seconds": round(time.perf_counter() - started, 2),
+                "dtype": str(generator.model.dtype),
+            },
+        )
         return cls(generator=generator, embedder=embedder, loaded_at=int(time.time()))

@@ -28,8 +28,9 @@ def _nucleus(probs_sorted: torch.Tensor, top_p: float) -> torch.Tensor:
     return probs_sorted.masked_fill(outside, 0.0)
 
 
-def sample_next(logprobs: torch.Tensor, temperature: float, top_p: float,
-                generator: torch.Generator) -> torch.Tensor:
+def sample_next(
+    logprobs: torch.Tensor, temperature: float, top_p: float, generator: torch.Generator
+) -> torch.Tensor:
     """Draw one token per row from `logprobs` (B, V), float32. Returns (B,) token ids."""
     if temperature == 0.0:
         return logprobs.argmax(dim=-1)

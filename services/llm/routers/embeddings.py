@@ -15,16 +15,24 @@ router = APIRouter(prefix="/v1", tags=["embeddings"])
 
 
 @router.post("/embeddings", response_model=EmbeddingResponse, summary="Embed texts")
-async def create(body: EmbeddingRequest, settings: SettingsDep,
-                 runtime: RuntimeDep) -> EmbeddingResponse:
+async def create(
+    body: EmbeddingRequest, settings: SettingsDep, runtime: RuntimeDep
+) -> EmbeddingResponse:
     model = check_model(body.model, settings.embedding_model_name)
     texts = body.texts()
     vectors = await anyio.to_thread.run_sync(runtime.embedder.embed, texts)
     tokens = runtime.embedder.count_tokens(texts)
     data = [
-        Embedding(index=i, embedding=(base64.b64encode(v.astype("<f4").tobytes()).decode()
-                                      if body.encoding_format == "base64" else v.tolist()))
+        Embedding(
+            index=i,
+            embedding=(
+                base64.b64encode(v.astype("<f4").tobytes()).decode()
+                if body.encoding_format == "base64"
+                else v.tolist()
+            ),
+        )
         for i, v in enumerate(vectors)
     ]
-    return EmbeddingResponse(data=data, model=model,
-                             usage=Usage(prompt_tokens=tokens, total_tokens=tokens))
+    return EmbeddingResponse(
+        data=data, model=model, usage=Usage(prompt_tokens=tokens, total_tokens=tokens)
+    )

@@ -10,9 +10,19 @@ router = APIRouter(prefix="/v1", tags=["models"])
 
 @router.get("/models", response_model=ModelList, summary="List served models")
 async def list_models(settings: SettingsDep, runtime: RuntimeDep) -> ModelList:
-    return ModelList(data=[
-        ModelCard(id=settings.model_name, created=runtime.loaded_at, owned_by="HuggingFaceTB",
-                  kind="completion"),
-        ModelCard(id=settings.embedding_model_name, created=runtime.loaded_at,
-                  owned_by="sentence-transformers", kind="embedding"),
-    ])
+    return ModelList(
+        data=[
+            ModelCard(
+                id=settings.model_name,
+                created=runtime.loaded_at,
+                owned_by="HuggingFaceTB",
+                kind="completion",
+            ),
+            ModelCard(
+                id=settings.embedding_model_name,
+                created=runtime.loaded_at,
+                owned_by="sentence-transformers",
+                kind="embedding",
+            ),
+        ]
+    )

@@ -1,0 +1,74 @@
+# Scale-out form of the platform: every service in its own container, Redis 7 with AOF.
+# The same commands, ports and settings as the launcher (`make up`); a test keeps the two
+# in agreement (tests/unit/test_compose.py). Start with `docker compose up --build`.
+x-service: &service
+  build: .
+  image: hri-platform:latest
+  restart: unless-stopped
+  environment: &service-env
+    REDIS_URL: redis://redis:6379/0
+    HRI_LOG_LEVEL: info
+    HRI_LLM_URL: http://llm:8101
+    LLM_BASE_URL: http://llm:8101/v1
+
+services:
+  redis:
+    image: redis:7
+    command: ["redis-server", "--appendonly", "yes", "--appendfsync", "everysec"]
+    volumes: ["redis-data:/data"]
+    healthcheck:
+      test: ["CMD", "redis-cli", "ping"]
+      interval: 5s
+      timeout: 3s
+      retries: 20
+
+  llm:
+    <<: *service
+    command: ["python", "-m", "shared.serve", "services.llm.app:create_app", "--name", "llm",
+              "--host", "0.0.0.0", "--port", "8101"]
+    expose: ["8101"]
+    environment:
+      <<: *service-env
+    healthcheck:
+      test: ["CMD", "python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8101/healthz')"]
+      interval: 5s
+      timeout: 3s
+      retries: 60
+      start_period: 30s
+    depends_on:
+      redis: {condition: service_healthy}
+
+  # To serve the LLM with vLLM instead, start with `--profile vllm` and point the platform
+  # at it: set LLM_BASE_URL=http://vllm:8000/v1 in x-service's environment. The embedded
+  # `llm` service can then be scaled to 0. No code changes: every service uses the
+  # OpenAI-compatible client.
+  # vllm:
+  #   profiles: ["vllm"]
+  #   image: vllm/vllm-openai:latest
+  #   command: ["--model", "HuggingFaceTB/SmolLM2-1.7B-Instruct", "--max-model-len", "8192"]
+  #   deploy:
+  #     resources:
+  #       reservations:
+  #         devices: [{driver: nvidia, count: 1, capabilities: [gpu]}]
+  #   expose: ["8000"]
+
+  gateway:
+    <<: *service
+    command: ["python", "-m", "shared.serve", "gateway.app:create_app", "--name", "gateway",
+              "--host", "0.0.0.0", "--port", "8000"]
+    ports: ["8000:8000"]
+    environment:
+      <<: *service-env
+      HRI_ENV: ${HRI_ENV:-development}
+      HRI_API_KEYS: ${HRI_API_KEYS:-}
+    healthcheck:
+      test: ["CMD", "python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8000/healthz')"]
+      interval: 5s
+      timeout: 3s
+      retries: 20
+    depends_on:
+      redis: {condition: service_healthy}
+      llm: {condition: service_healthy}
+
+volumes:
+  redis-data:

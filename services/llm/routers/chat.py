@@ -1,0 +1,38 @@
+"""`POST /v1/chat/completions`: the model's chat template, then batched sampling."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from services.llm.dependencies import RuntimeDep, SettingsDep
+from services.llm.engine.generator import GenerationParams, chat_prompt
+from services.llm.generation_call import generate
+from services.llm.openai_mapping import chat_response
+from services.llm.request_checks import check_model, check_sampling
+from shared.models.llm import ChatCompletionRequest, ChatCompletionResponse
+
+router = APIRouter(prefix="/v1", tags=["chat"])
+
+
+@router.post(
+    "/chat/completions", response_model=ChatCompletionResponse, summary="Reply to a conversation"
+)
+async def create(
+    body: ChatCompletionRequest, settings: SettingsDep, runtime: RuntimeDep
+) -> ChatCompletionResponse:
+    model = check_model(body.model, settings.model_name)
+    max_tokens = body.max_completion_tokens or body.max_tokens
+    check_sampling(body, settings, max_tokens)
+    prompt = chat_prompt(runtime.generator.tokenizer, [m.model_dump() for m in body.messages])
+    top = (body.top_logprobs or 0) if body.logprobs else None
+    params = GenerationParams(
+        n=body.n,
+        temperature=body.temperature,
+        top_p=body.top_p,
+        max_tokens=max_tokens,
+        stop=tuple(body.stop_list()),
+        top_logprobs=top,
+        seed=body.seed,
+    )
+    result = await generate(runtime, [prompt], params, "body.messages")
+    return chat_response(result, runtime.generator, model, with_logprobs=body.logprobs)

@@ -1,0 +1,1 @@
+"""The MuJoCo simulator service (issue #3): tasks, scenes, WebSocket action streams."""

@@ -1,0 +1,90 @@
+"""Fixtures that start real processes: the LLM server, an echo upstream and gateways in
+front of them, all against a real Redis (the system one, or HRI_TEST_REDIS_URL)."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from shared.launcher.processes import ManagedProcess
+from tests.support.processes import free_port, start_app, test_redis_url
+
+TEST_KEY = "test-key-0123456789"
+STRICT_KEY = "strict-key-0123456789"
+
+
+@pytest.fixture(scope="session")
+def log_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("logs")
+
+
+@pytest.fixture(scope="session")
+def redis_url() -> str:
+    return test_redis_url()
+
+
+@pytest.fixture(scope="session")
+def llm_url(log_dir: Path) -> Iterator[str]:
+    # Small caps keep contract tests quick on 2 cores; the model and code are the real ones.
+    process, url = start_app(
+        "llm",
+        "services.llm.app:create_app",
+        log_dir,
+        {"LLM_SERVER_MAX_TOKENS_CAP": "24", "LLM_SERVER_MAX_N": "16"},
+        timeout_s=300,
+    )
+    yield url
+    process.stop()
+
+
+@pytest.fixture(scope="session")
+def echo_url(log_dir: Path) -> Iterator[str]:
+    process, url = start_app("echo", "tests.support.echo_app:create_app", log_dir)
+    yield url
+    process.stop()
+
+
+def _gateway(
+    log_dir: Path,
+    name: str,
+    redis_url: str,
+    upstreams: dict[str, str],
+    keys: str = TEST_KEY,
+    **settings: str,
+) -> tuple[ManagedProcess, str]:
+    env = {
+        "REDIS_URL": redis_url,
+        "HRI_API_KEYS": keys,
+        "HRI_GATEWAY_UPSTREAMS": json.dumps(upstreams),
+        **{f"HRI_GATEWAY_{k.upper()}": v for k, v in settings.items()},
+    }
+    return start_app(name, "gateway.app:create_app", log_dir, env)
+
+
+@pytest.fixture(scope="session")
+def gateway_url(log_dir: Path, redis_url: str, llm_url: str, echo_url: str) -> Iterator[str]:
+    upstreams = {"llm": llm_url, "echo": echo_url, "dead": f"http://127.0.0.1:{free_port()}"}
+    process, url = _gateway(log_dir, "gateway", redis_url, upstreams)
+    yield url
+    process.stop()
+
+
+@pytest.fixture(scope="session")
+def strict_gateway_url(log_dir: Path, redis_url: str, echo_url: str) -> Iterator[str]:
+    """A gateway with tight limits: 2 requests/s (burst 3), 1 s upstream timeout, 64 KiB bodies."""
+    process, url = _gateway(
+        log_dir,
+        "gateway-strict",
+        redis_url,
+        {"echo": echo_url},
+        keys=STRICT_KEY,
+        rate_limit_per_s="2",
+        rate_limit_burst="3",
+        upstream_timeout_s="1",
+        max_body_bytes="65536",
+    )
+    yield url
+    process.stop()

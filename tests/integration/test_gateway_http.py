@@ -1,0 +1,112 @@
+"""The gateway as a real process in front of real upstream processes."""
+
+import time
+
+import httpx
+import pytest
+
+from tests.conftest import STRICT_KEY, TEST_KEY
+
+pytestmark = pytest.mark.integration
+AUTH = {"Authorization": f"Bearer {TEST_KEY}"}
+
+
+def test_health_readiness_metrics_and_docs_are_open(gateway_url: str) -> None:
+    assert httpx.get(f"{gateway_url}/healthz").json()["service"] == "gateway"
+    ready = httpx.get(f"{gateway_url}/readyz")
+    checks = {c["name"]: c["ok"] for c in ready.json()["checks"]}
+    assert checks == {
+        "redis": True,
+        "service:llm": True,
+        "service:echo": True,
+        "service:dead": False,
+    }
+    assert ready.status_code == 503  # a registered upstream is down
+    assert "gateway_upstream_requests_total" in httpx.get(f"{gateway_url}/metrics").text
+    assert httpx.get(f"{gateway_url}/docs").status_code == 200
+
+
+@pytest.mark.parametrize(
+    "headers",
+    [{}, {"Authorization": "Bearer wrong-key-123"}, {"Authorization": f"Basic {TEST_KEY}"}],
+)
+def test_requests_without_a_valid_key_get_401(gateway_url: str, headers: dict[str, str]) -> None:
+    response = httpx.get(f"{gateway_url}/v1/echo/echo/x", headers=headers)
+    assert response.status_code == 401
+    assert response.headers["content-type"] == "application/problem+json"
+    assert response.headers["www-authenticate"].startswith("Bearer")
+
+
+def test_request_is_forwarded_with_path_query_body_and_request_id(gateway_url: str) -> None:
+    response = httpx.post(
+        f"{gateway_url}/v1/echo/echo/a/b?x=1&y=%20z",
+        headers={**AUTH, "x-request-id": "trace-42", "x-custom": "yes"},
+        content=b"hello",
+    )
+    assert response.status_code == 200
+    echoed = response.json()
+    assert (echoed["method"], echoed["path"], echoed["query"]) == ("POST", "a/b", "x=1&y=%20z")
+    assert echoed["body"] == "hello"
+    assert echoed["headers"]["x-request-id"] == "trace-42"
+    assert echoed["headers"]["x-custom"] == "yes"
+    assert echoed["headers"]["x-forwarded-prefix"] == "/v1/echo"
+    assert "authorization" not in echoed["headers"]  # the API key never reaches a service
+    assert response.headers["x-request-id"] == "trace-42"
+
+
+def test_upstream_errors_pass_through_unchanged(gateway_url: str) -> None:
+    response = httpx.get(f"{gateway_url}/v1/echo/slow?seconds=-1", headers=AUTH)
+    assert response.status_code == 422
+    assert response.json()["errors"][0]["field"] == "query.seconds"
+    assert httpx.get(f"{gateway_url}/v1/echo/missing", headers=AUTH).status_code == 404
+
+
+def test_unknown_service_is_404_listing_the_known_ones(gateway_url: str) -> None:
+    response = httpx.get(f"{gateway_url}/v1/nosuch/x", headers=AUTH)
+    assert response.status_code == 404
+    assert "known services: dead, echo, llm" in response.json()["detail"]
+
+
+def test_dead_upstream_is_a_fast_503_with_retry_after(gateway_url: str) -> None:
+    started = time.perf_counter()
+    response = httpx.get(f"{gateway_url}/v1/dead/anything", headers=AUTH)
+    assert time.perf_counter() - started < 1.0
+    assert response.status_code == 503
+    assert response.headers["retry-after"].isdigit()
+    assert response.headers["content-type"] == "application/problem+json"
+
+
+def test_server_sent_events_stream_through(gateway_url: str) -> None:
+    with httpx.stream("GET", f"{gateway_url}/v1/echo/events?count=5", headers=AUTH) as response:
+        assert response.headers["content-type"].startswith("text/event-stream")
+        events = [line for line in response.iter_lines() if line.startswith("data:")]
+    assert events == [f"data: {i}" for i in range(5)]
+
+
+def test_slow_upstream_is_504(strict_gateway_url: str) -> None:
+    response = httpx.get(
+        f"{strict_gateway_url}/v1/echo/slow?seconds=3",
+        headers={"Authorization": f"Bearer {STRICT_KEY}"},
+        timeout=10,
+    )
+    assert response.status_code == 504
+    assert response.headers["retry-after"].isdigit()
+
+
+def test_oversized_body_is_413_before_forwarding(strict_gateway_url: str) -> None:
+    response = httpx.post(
+        f"{strict_gateway_url}/v1/echo/echo/x",
+        content=b"x" * 70_000,
+        headers={"Authorization": f"Bearer {STRICT_KEY}"},
+    )
+    assert response.status_code == 413
+
+
+def test_rate_limit_is_429_with_retry_after(strict_gateway_url: str) -> None:
+    time.sleep(2)  # let earlier tests' budget refill (2/s, burst 3)
+    headers = {"Authorization": f"Bearer {STRICT_KEY}"}
+    codes = [httpx.get(f"{strict_gateway_url}/v1/echo/echo/r", headers=headers) for _ in range(6)]
+    assert [r.status_code for r in codes[:3]] == [200, 200, 200]
+    limited = [r for r in codes if r.status_code == 429]
+    assert limited and limited[0].headers["retry-after"] == "1"
+    assert "rate limit" in limited[0].json()["detail"]

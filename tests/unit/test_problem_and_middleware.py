@@ -1,0 +1,112 @@
+"""The service template's error model and middleware, on a tiny inline app."""
+
+from fastapi import APIRouter, Query
+from fastapi.testclient import TestClient
+from pydantic import BaseModel, Field
+
+from shared.problem import ProblemError
+from shared.service_app import create_service_app
+from shared.settings.base import ServiceSettings
+
+
+class Item(BaseModel):
+    name: str = Field(min_length=1)
+    count: int = Field(ge=0)
+
+
+router = APIRouter(tags=["items"])
+
+
+@router.post("/items")
+async def create(item: Item, limit: int = Query(default=1, le=5)) -> Item:
+    if item.name == "forbidden":
+        raise ProblemError.invalid_field("body.name", "that name is reserved")
+    return item
+
+
+@router.get("/boom")
+async def boom() -> None:
+    raise RuntimeError("secret internals")
+
+
+def _client() -> TestClient:
+    app = create_service_app(
+        name="t",
+        title="t",
+        description="t",
+        settings=ServiceSettings(max_body_bytes=2048),
+        routers=[router],
+    )
+    return TestClient(app, raise_server_exceptions=False)
+
+
+def test_validation_error_names_every_field() -> None:
+    response = _client().post("/items?limit=9", json={"name": "", "count": -1})
+    assert response.status_code == 422
+    assert response.headers["content-type"] == "application/problem+json"
+    body = response.json()
+    assert {e["field"] for e in body["errors"]} == {"body.name", "body.count", "query.limit"}
+    assert body["status"] == 422 and body["instance"] == "/items"
+    assert body["request_id"] == response.headers["x-request-id"]
+
+
+def test_malformed_json_is_422_not_500() -> None:
+    response = _client().post(
+        "/items", content=b"{not json", headers={"content-type": "application/json"}
+    )
+    assert response.status_code == 422
+    assert response.json()["errors"][0]["field"].startswith("body")
+
+
+def test_domain_check_raises_problem_naming_field() -> None:
+    response = _client().post("/items", json={"name": "forbidden", "count": 1})
+    assert response.status_code == 422
+    assert response.json()["errors"] == [{"field": "body.name", "message": "that name is reserved"}]
+
+
+def test_unknown_route_and_method_are_problem_json() -> None:
+    client = _client()
+    assert client.get("/nowhere").json()["status"] == 404
+    response = client.get("/items")
+    assert response.status_code == 405
+    assert response.headers["content-type"] == "application/problem+json"
+
+
+def test_unexpected_error_hides_internals() -> None:
+    response = _client().get("/boom")
+    assert response.status_code == 500
+    assert "secret" not in response.text
+    assert response.json()["request_id"]
+
+
+def test_body_limit_by_declared_length_and_by_stream() -> None:
+    client = _client()
+    assert client.post("/items", content=b"x" * 4096).status_code == 413
+
+    def chunks():  # no Content-Length: the limit must hold while streaming
+        for _ in range(10):
+            yield b"x" * 512
+
+    response = client.post("/items", content=chunks())
+    assert response.status_code == 413
+    assert response.json()["detail"].startswith("request body exceeds")
+
+
+def test_request_id_is_kept_when_safe_and_replaced_when_not() -> None:
+    client = _client()
+    assert (
+        client.get("/healthz", headers={"x-request-id": "abc-123"}).headers["x-request-id"]
+        == "abc-123"
+    )
+    hostile = client.get("/healthz", headers={"x-request-id": "a b\x7f" + "z" * 300})
+    assert hostile.headers["x-request-id"] != "a b"
+    assert len(hostile.headers["x-request-id"]) == 32
+
+
+def test_health_readiness_and_metrics() -> None:
+    client = _client()
+    assert client.get("/healthz").json()["status"] == "ok"
+    assert client.get("/readyz").json() == {"status": "ready", "service": "t", "checks": []}
+    client.post("/items", json={"name": "a", "count": 1})
+    metrics = client.get("/metrics").text
+    assert 'http_requests_total{method="POST",route="/items",service="t",status="200"}' in metrics
