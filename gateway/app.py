@@ -42,15 +42,18 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
         connect=settings.connect_timeout_s,
         pool=settings.connect_timeout_s,
     )
+    transport = httpx.AsyncHTTPTransport(limits=limits, retries=0)
     client = httpx.AsyncClient(
-        limits=limits, timeout=timeout, follow_redirects=False, trust_env=False
+        transport=transport, timeout=timeout, follow_redirects=False, trust_env=False
     )
     store = RedisStore(str(settings.redis_url))
     metrics = app.state.metrics
     app.state.store = store
     app.state.client = client
     app.state.access = AccessControl(settings, store)
-    app.state.http_proxy = HttpProxy(client, settings.upstreams, metrics, settings.retry_after_s)
+    app.state.http_proxy = HttpProxy(
+        transport, timeout, settings.upstreams, metrics, settings.retry_after_s
+    )
     app.state.ws_proxy = WebSocketProxy(
         settings.upstreams,
         metrics,

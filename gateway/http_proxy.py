@@ -29,12 +29,16 @@ BUFFER_LIMIT = 1024 * 1024
 class HttpProxy:
     def __init__(
         self,
-        client: httpx.AsyncClient,
+        transport: httpx.AsyncBaseTransport,
+        timeout: httpx.Timeout,
         upstreams: dict[str, str],
         metrics: ServiceMetrics,
         retry_after_s: int,
     ) -> None:
-        self.client = client
+        # The transport, not an AsyncClient: the client's per-request machinery (auth flows,
+        # redirects, cookies, hooks) costs ~0.25 ms that a proxy does not need.
+        self.transport = transport
+        self.timeout_extension = timeout.as_dict()
         self.upstreams = upstreams
         self.retry_after = str(retry_after_s)
         self.requests = metrics.counter(
@@ -64,9 +68,14 @@ class HttpProxy:
         body = await request.body()
         started = time.perf_counter()
         try:
-            upstream = await self.client.send(
-                self.client.build_request(request.method, url, headers=headers, content=body),
-                stream=True,
+            upstream = await self.transport.handle_async_request(
+                httpx.Request(
+                    request.method,
+                    url,
+                    headers=headers,
+                    content=body,
+                    extensions={"timeout": self.timeout_extension},
+                )
             )
         except (httpx.ConnectError, httpx.ConnectTimeout, httpx.PoolTimeout) as exc:
             self.requests.labels(service, "503").inc()

@@ -7,6 +7,7 @@ the input it must fix; unexpected errors never leak a traceback, only the reques
 from __future__ import annotations
 
 import logging
+import re
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -94,18 +95,30 @@ def problem_response(
     )
 
 
+_TYPE_TAG = re.compile(r"[\[\-]|^(str|int|float|bool|list|dict)$")
+
+
 def field_path(loc: Sequence[Any]) -> str:
-    return ".".join(str(part) for part in loc)
+    """`body.prompt`, not `body.prompt.list[constrained-str]`: pydantic names the union
+    member it tried in the location; a client wants the field."""
+    return ".".join(str(p) for p in loc if not (isinstance(p, str) and _TYPE_TAG.search(p)))
 
 
 def validation_field_errors(errors: Sequence[Mapping[str, Any]]) -> list[FieldError]:
+    seen: set[tuple[str, str]] = set()
+    unique = []
+    for e in errors:
+        key = (field_path(e.get("loc", ())), str(e.get("msg", "")))
+        if key not in seen:
+            seen.add(key)
+            unique.append(e)
     return [
         FieldError(
             field=field_path(e.get("loc", ())),
             message=str(e.get("msg", "")),
             type=str(e.get("type", "")) or None,
         )
-        for e in errors
+        for e in unique
     ]
 
 

@@ -66,6 +66,10 @@ class Platform:
         try:
             if not os.environ.get("REDIS_URL"):
                 redis_port = int(os.environ.get("HRI_REDIS_PORT", "6390"))
+                if not port_is_free(self.host, redis_port):
+                    raise StartFailed(
+                        "redis", f"port {redis_port} in use; set HRI_REDIS_PORT or REDIS_URL", ""
+                    )
                 redis = embedded_redis(redis_port, self.run_dir)
                 self._launch([redis])
                 self.env["REDIS_URL"] = f"redis://127.0.0.1:{redis_port}/0"

@@ -41,3 +41,12 @@ def start_app(
 
 def test_redis_url() -> str:
     return os.environ.get("HRI_TEST_REDIS_URL", "redis://127.0.0.1:6379/15")
+
+
+def redis_answers(url: str) -> bool:
+    import redis
+
+    try:
+        return bool(redis.Redis.from_url(url, socket_timeout=0.5).ping())
+    except redis.RedisError:
+        return False

@@ -110,3 +110,10 @@ def test_health_readiness_and_metrics() -> None:
     client.post("/items", json={"name": "a", "count": 1})
     metrics = client.get("/metrics").text
     assert 'http_requests_total{method="POST",route="/items",service="t",status="200"}' in metrics
+
+
+def test_union_members_are_not_part_of_the_field_path() -> None:
+    from shared.problem import field_path
+
+    assert field_path(("body", "prompt", "list[constrained-str]", 3)) == "body.prompt.3"
+    assert field_path(("body", "stop", "str")) == "body.stop"

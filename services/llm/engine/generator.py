@@ -111,9 +111,10 @@ class TextGenerator:
             ids[r, width - len(encoded[p]) :] = torch.tensor(encoded[p])
             mask[r, width - len(encoded[p]) :] = 1
         positions = (mask.cumsum(-1) - 1).clamp(min=0)
+        padded = bool((mask == 0).any())
         out = self.model(
             input_ids=ids,
-            attention_mask=mask,
+            attention_mask=mask if padded else None,
             position_ids=positions,
             use_cache=True,
             logits_to_keep=1,
@@ -121,7 +122,9 @@ class TextGenerator:
         expand = torch.tensor([unique.index(s.prompt_index) for s in rows])
         cache = out.past_key_values
         cache.batch_select_indices(expand)
-        return cache, out.logits[:, -1][expand], mask[expand], positions[:, -1][expand]
+        # Without padding no mask is needed at all, and the causal fast path runs each step.
+        row_mask = mask[expand] if padded else None
+        return cache, out.logits[:, -1][expand], row_mask, positions[:, -1][expand]
 
     def _decode_batch(
         self,
@@ -162,9 +165,11 @@ class TextGenerator:
             if len(keep) < len(active):
                 index = torch.tensor(keep)
                 cache.batch_select_indices(index)
-                next_ids, mask, last_pos = next_ids[index], mask[index], last_pos[index]
+                next_ids, last_pos = next_ids[index], last_pos[index]
+                mask = mask[index] if mask is not None else None
                 active = [active[r] for r in keep]
-            mask = torch.cat([mask, torch.ones((len(active), 1), dtype=mask.dtype)], dim=1)
+            if mask is not None:
+                mask = torch.cat([mask, torch.ones((len(active), 1), dtype=mask.dtype)], dim=1)
             last_pos = last_pos + 1
             out = self.model(
                 input_ids=next_ids[:, None],

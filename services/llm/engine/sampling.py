@@ -4,16 +4,17 @@
 Sampling is by inverse CDF (one uniform number per row and a binary search) rather than
 `torch.multinomial` or Gumbel noise over the 49k-token vocabulary: drawing a random number
 per vocabulary entry costs ~11 ms per step for 10 rows on 2 cores, more than the model's
-own batched forward. The nucleus is looked for among the top 1024 tokens first and the
-full sort is done only when that prefix holds less than `top_p` of the mass, so the result
-is exact either way.
+own batched forward. The nucleus is looked for among the top 1024 tokens first, row by
+row, and a larger sort is done only for rows whose prefix holds less than `top_p` of the
+mass, so the result is exact either way.
 """
 
 from __future__ import annotations
 
 import torch
 
-NUCLEUS_CANDIDATES = 1024
+CANDIDATE_LADDER = (1024, 8192)
+NUCLEUS_CANDIDATES = CANDIDATE_LADDER[0]
 
 
 def _inverse_cdf(probs: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
@@ -28,6 +29,24 @@ def _nucleus(probs_sorted: torch.Tensor, top_p: float) -> torch.Tensor:
     return probs_sorted.masked_fill(outside, 0.0)
 
 
+def _nucleus_sample(probs: torch.Tensor, top_p: float, generator: torch.Generator) -> torch.Tensor:
+    """Per row, look for the nucleus among the top 1024 tokens, then 8192, then all: most
+    rows are done at the first, cheap step and only the rest pay for a larger sort."""
+    picked = torch.empty(probs.shape[0], dtype=torch.long)
+    pending = torch.arange(probs.shape[0])
+    vocab = probs.shape[-1]
+    for k in (*[c for c in CANDIDATE_LADDER if c < vocab], vocab):
+        top_probs, top_ids = probs[pending].topk(k, dim=-1)
+        done = top_probs.sum(dim=-1) >= top_p if k < vocab else torch.ones_like(pending).bool()
+        if bool(done.any()):
+            choice = _inverse_cdf(_nucleus(top_probs[done], top_p), generator)
+            picked[pending[done]] = top_ids[done].gather(1, choice[:, None]).squeeze(1)
+        pending = pending[~done]
+        if pending.numel() == 0:
+            break
+    return picked
+
+
 def sample_next(
     logprobs: torch.Tensor, temperature: float, top_p: float, generator: torch.Generator
 ) -> torch.Tensor:
@@ -37,14 +56,7 @@ def sample_next(
     probs = torch.softmax(logprobs / temperature, dim=-1)
     if top_p >= 1.0:
         return _inverse_cdf(probs, generator)
-    k = min(NUCLEUS_CANDIDATES, probs.shape[-1])
-    top_probs, top_ids = probs.topk(k, dim=-1)
-    if bool((top_probs.sum(dim=-1) >= top_p).all()):
-        picked = _inverse_cdf(_nucleus(top_probs, top_p), generator)
-        return top_ids.gather(1, picked[:, None]).squeeze(1)
-    sorted_probs, sorted_ids = probs.sort(dim=-1, descending=True)
-    picked = _inverse_cdf(_nucleus(sorted_probs, top_p), generator)
-    return sorted_ids.gather(1, picked[:, None]).squeeze(1)
+    return _nucleus_sample(probs, top_p, generator)
 
 
 def request_generator(seed: int | None) -> torch.Generator:

@@ -1,0 +1,53 @@
+# Two commands on a fresh machine: `make demo` and `make test`. Everything else is optional.
+SHELL := /bin/bash
+PY_BOOT ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: venv demo test lint typecheck openapi openapi-check up down status bench clean
+
+$(STAMP): requirements.txt requirements-nodeps.txt pyproject.toml
+	test -x $(PY) || $(PY_BOOT) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -r requirements.txt
+	$(PY) -m pip install --quiet --no-deps -r requirements-nodeps.txt
+	$(PY) -m pip install --quiet --no-deps -e .
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+demo: $(STAMP)
+	$(PY) -m shared.launcher demo
+
+up: $(STAMP)
+	$(PY) -m shared.launcher up
+
+down: $(STAMP)
+	$(PY) -m shared.launcher down
+
+status: $(STAMP)
+	$(PY) -m shared.launcher status
+
+openapi: $(STAMP)
+	$(PY) -m shared.openapi_export
+
+openapi-check: $(STAMP)
+	$(PY) -m shared.openapi_export --check
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+typecheck: $(STAMP)
+	$(VENV)/bin/mypy
+
+test: lint typecheck openapi-check
+	$(PY) -m pytest
+
+bench: $(STAMP)
+	$(PY) bench/gateway.py
+	$(PY) bench/llm.py
+
+clean:
+	rm -rf .run .pytest_cache .mypy_cache .ruff_cache

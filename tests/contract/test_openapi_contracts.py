@@ -1,0 +1,65 @@
+"""Schemathesis against each committed OpenAPI document, on the service running as a real
+process: every operation, generated valid and invalid inputs; no server errors, documented
+status codes and content types, responses matching their schemas."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import httpx
+import pytest
+
+from shared.openapi_export import OPENAPI_DIR
+from tests.conftest import TEST_KEY
+
+pytestmark = [pytest.mark.contract, pytest.mark.integration]
+CHECKS = (
+    "not_a_server_error,status_code_conformance,content_type_conformance,"
+    "response_schema_conformance"
+)
+
+
+def _schemathesis(document: Path, base_url: str, *headers: str, examples: int = 12) -> None:
+    command = [
+        sys.executable,
+        "-m",
+        "schemathesis.cli",
+        "run",
+        str(document),
+        "--url",
+        base_url,
+        "--checks",
+        CHECKS,
+        "--max-examples",
+        str(examples),
+        "--seed",
+        "7",
+        "--request-timeout",
+        "60",
+        "--no-color",
+        "--workers",
+        "1",
+        "--suppress-health-check",
+        "all",
+    ]
+    for header in headers:
+        command += ["--header", header]
+    result = subprocess.run(command, capture_output=True, text=True, timeout=900)
+    assert result.returncode == 0, result.stdout[-6000:] + result.stderr[-2000:]
+
+
+def test_llm_service_honours_its_document(llm_url: str) -> None:
+    _schemathesis(OPENAPI_DIR / "llm.json", llm_url)
+
+
+def test_gateway_honours_the_aggregated_document(contract_gateway_url: str) -> None:
+    _schemathesis(
+        OPENAPI_DIR / "gateway.json", contract_gateway_url, f"Authorization: Bearer {TEST_KEY}"
+    )
+
+
+def test_running_gateway_serves_the_committed_document(contract_gateway_url: str) -> None:
+    served = httpx.get(f"{contract_gateway_url}/openapi.json").json()
+    committed = json.loads((OPENAPI_DIR / "gateway.json").read_text())
+    assert served == committed

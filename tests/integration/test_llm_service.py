@@ -1,0 +1,122 @@
+"""The embedded LLM server as a real process with the real models, through the gateway."""
+
+import concurrent.futures
+
+import httpx
+import numpy as np
+import pytest
+
+from tests.conftest import TEST_KEY
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
+AUTH = {"Authorization": f"Bearer {TEST_KEY}"}
+
+
+def _complete(base: str, **body: object) -> httpx.Response:
+    return httpx.post(f"{base}/v1/llm/v1/completions", json=body, headers=AUTH, timeout=120)
+
+
+def test_n_samples_are_distinct_and_counted(gateway_url: str) -> None:
+    response = _complete(
+        gateway_url, prompt="The robot picked up the", n=8, max_tokens=12, temperature=1.0
+    )
+    assert response.status_code == 200
+    body = response.json()
+    texts = [c["text"] for c in body["choices"]]
+    assert [c["index"] for c in body["choices"]] == list(range(8))
+    assert len(set(texts)) == 8
+    assert body["usage"]["completion_tokens"] > 8
+    assert (
+        body["usage"]["total_tokens"]
+        == body["usage"]["prompt_tokens"] + body["usage"]["completion_tokens"]
+    )
+
+
+def test_prompt_list_times_n_indexes_like_openai(gateway_url: str) -> None:
+    body = _complete(gateway_url, prompt=["Red", "Blue"], n=2, max_tokens=3, seed=1).json()
+    assert [c["index"] for c in body["choices"]] == [0, 1, 2, 3]
+
+
+def test_greedy_batched_equals_greedy_alone(gateway_url: str) -> None:
+    # Shared prefill and left padding must not change what a prompt decodes to.
+    prompts = ["A cup is on the table and the robot", "Hello"]
+    together = _complete(gateway_url, prompt=prompts, max_tokens=8, temperature=0).json()
+    alone = [_complete(gateway_url, prompt=p, max_tokens=8, temperature=0).json() for p in prompts]
+    assert [c["text"] for c in together["choices"]] == [a["choices"][0]["text"] for a in alone]
+
+
+def test_concurrent_seeded_requests_are_not_mixed_up(gateway_url: str) -> None:
+    requests = [dict(prompt=f"Item {i}:", n=3, max_tokens=8, seed=100 + i) for i in range(4)]
+    sequential = [_complete(gateway_url, **r).json()["choices"] for r in requests]
+    with concurrent.futures.ThreadPoolExecutor(4) as pool:
+        parallel = list(pool.map(lambda r: _complete(gateway_url, **r).json()["choices"], requests))
+    assert [[c["text"] for c in s] for s in sequential] == [
+        [c["text"] for c in p] for p in parallel
+    ]
+
+
+def test_stop_strings_and_logprobs(gateway_url: str) -> None:
+    body = _complete(
+        gateway_url, prompt="1, 2, 3, 4,", max_tokens=20, temperature=0, stop=[", 7"], logprobs=2
+    ).json()
+    choice = body["choices"][0]
+    assert ", 7" not in choice["text"] and choice["finish_reason"] == "stop"
+    lp = choice["logprobs"]
+    assert "".join(lp["tokens"]) == choice["text"]
+    assert len(lp["token_logprobs"]) == len(lp["tokens"]) == len(lp["text_offset"])
+    assert all(v <= 0 for v in lp["token_logprobs"])
+    assert all(len(top) <= 2 for top in lp["top_logprobs"])
+
+
+def test_chat_and_embeddings(gateway_url: str) -> None:
+    chat = httpx.post(
+        f"{gateway_url}/v1/llm/v1/chat/completions",
+        headers=AUTH,
+        timeout=60,
+        json={
+            "messages": [{"role": "user", "content": "Say yes."}],
+            "max_tokens": 5,
+            "n": 2,
+            "logprobs": True,
+            "top_logprobs": 1,
+        },
+    ).json()
+    assert len(chat["choices"]) == 2
+    assert chat["choices"][0]["message"]["role"] == "assistant"
+    assert chat["choices"][0]["logprobs"]["content"]
+    emb = httpx.post(
+        f"{gateway_url}/v1/llm/v1/embeddings",
+        headers=AUTH,
+        json={"input": ["pick up the red block", "grab the red cube", "heat the soup"]},
+    ).json()
+    vectors = np.array([d["embedding"] for d in emb["data"]])
+    assert vectors.shape == (3, 384)
+    np.testing.assert_allclose(np.linalg.norm(vectors, axis=1), 1.0, atol=1e-4)
+    sims = vectors @ vectors.T
+    assert sims[0, 1] > sims[0, 2]
+
+
+@pytest.mark.parametrize(
+    ("body", "field"),
+    [
+        ({"prompt": "x", "n": 0}, "body.n"),
+        ({"prompt": "x", "max_tokens": 25}, "body.max_tokens"),  # over this server's cap (24)
+        ({"prompt": "x", "n": 17}, "body.n"),
+        ({"prompt": "x", "temperature": 3}, "body.temperature"),
+        ({"prompt": [], "n": 1}, "body.prompt"),
+        ({"prompt": "x", "stop": ["a", "b", "c", "d", "e"]}, "body.stop"),
+        ({"prompt": "x", "model": "gpt-9"}, "body.model"),
+        ({"n": 1}, "body.prompt"),
+    ],
+)
+def test_bad_input_names_the_field(gateway_url: str, body: dict[str, object], field: str) -> None:
+    response = _complete(gateway_url, **body)
+    assert response.status_code in (404, 422)
+    assert response.headers["content-type"] == "application/problem+json"
+    assert any(e["field"].startswith(field) for e in response.json()["errors"])
+
+
+def test_prompt_longer_than_the_context_is_422(gateway_url: str) -> None:
+    response = _complete(gateway_url, prompt="1 " * 16000, max_tokens=4)
+    assert response.status_code == 422
+    assert response.json()["errors"][0]["field"] == "body.prompt"
