@@ -87,7 +87,7 @@ def _unpack_hook(obj: dict[Any, Any]) -> Any:
 
 
 def packb(obj: Any) -> bytes:
-    return msgpack.packb(obj, default=_pack_default, use_bin_type=True)  # type: ignore[no-any-return]
+    return msgpack.packb(obj, default=_pack_default, use_bin_type=True)
 
 
 def unpackb(data: bytes, *, max_bytes: int = 256 * 1024 * 1024) -> Any:
