@@ -5,9 +5,11 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from sim.tasks.base import ManipulationTask, Outcome, State, TaskConfig
+from sim.tasks.plug_insertion.task import PlugInsertionTask
 from sim.tasks.tabletop.task import TabletopTask
 
 TASKS: dict[str, Callable[[], ManipulationTask]] = {
+    PlugInsertionTask.name: PlugInsertionTask,
     TabletopTask.name: TabletopTask,
 }
 _instances: dict[str, ManipulationTask] = {}
