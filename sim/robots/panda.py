@@ -82,6 +82,8 @@ def _gripper(assets: Path) -> mujoco.MjSpec:
         geom.contype, geom.conaffinity = 1, 1
     for body in gripper.bodies:
         body.gravcomp = 1.0
+    for site in gripper.sites:
+        site.rgba = [0, 0, 0, 0]  # visualisation aids of robosuite, not part of the robot
     return gripper
 
 

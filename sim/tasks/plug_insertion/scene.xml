@@ -32,7 +32,8 @@
       <geom name="table_leg" type="box" pos="0 0 -0.37" size="0.05 0.05 0.35" rgba="0.4 0.4 0.4 1"/>
     </body>
     <site name="robot_base" pos="0 0 0"/>
-    <camera name="scene" pos="1.3 0 0.7" xyaxes="0 1 0 -0.55 0 0.84" fovy="45"/>
+    <body name="workspace_centre" pos="0.55 0 0.02"/>
+    <camera name="scene" pos="1.1 -0.62 0.62" mode="targetbody" target="workspace_centre" fovy="42"/>
 
     <body name="charger_small" pos="0.45 -0.2 0.001">
       <freejoint/>

@@ -23,7 +23,8 @@
       <geom name="table_leg" type="box" pos="0 0 -0.37" size="0.05 0.05 0.35" rgba="0.4 0.4 0.4 1"/>
     </body>
     <site name="robot_base" pos="0 0 0"/>
-    <camera name="scene" pos="1.45 0 0.75" xyaxes="0 1 0 -0.5 0 0.87" fovy="50"/>
+    <body name="workspace_centre" pos="0.55 0 0.02"/>
+    <camera name="scene" pos="1.1 -0.62 0.62" mode="targetbody" target="workspace_centre" fovy="42"/>
 
     <body name="block_0" pos="0.5 -0.15 0.02"><freejoint/><geom class="block" name="block_0"/></body>
     <body name="block_1" pos="0.5 0 0.02"><freejoint/><geom class="block" name="block_1"/></body>

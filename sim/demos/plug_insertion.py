@@ -1,0 +1,44 @@
+"""Scripted demonstrations of plug insertion: one episode per insertion order (all
+permutations of the chargers, filled right to left), executed by the teleoperator; the
+physics decides success or failure."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from sim.demos.skills import lower_into, pick_up
+from sim.demos.teleop import OperatorStyle, Teleoperator, TickHook
+from sim.tasks.base import State, TaskConfig
+from sim.tasks.plug_insertion.sockets import FLOOR_Z
+from sim.tasks.plug_insertion.task import PlugInsertionTask, strip_block
+
+# Height above the charger's origin (prong foot) where the fingers close on its head.
+GRASP_HEIGHT = {"small": 0.04, "round": 0.04, "rectangular": 0.045}
+SETTLE_TICKS = 15
+
+
+def insertion_orders(config: TaskConfig) -> list[tuple[str, ...]]:
+    return list(itertools.permutations(config.params["chargers"]))
+
+
+def run_insertion(
+    task: PlugInsertionTask,
+    state: State,
+    order: tuple[str, ...],
+    rng: np.random.Generator,
+    style: OperatorStyle | None = None,
+    on_tick: TickHook | None = None,
+) -> Teleoperator:
+    op = Teleoperator(task, state, rng, style or OperatorStyle(), on_tick)
+    strip = strip_block(state.config)
+    for slot, charger in enumerate(order):
+        body = f"charger_{charger}"
+        if not (
+            pick_up(op, body, GRASP_HEIGHT[charger])
+            and lower_into(op, body, strip.socket_xy(slot), FLOOR_Z)
+        ):
+            return op
+    op.wait(SETTLE_TICKS)
+    return op

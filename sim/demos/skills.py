@@ -1,0 +1,43 @@
+"""Manipulation skills of the scripted teleoperator, shared by every task's scripts: each is
+one or two subgoal edges (grasp x / insert x in y / place x at y, App. B.0.2)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sim.demos.teleop import Teleoperator
+
+CARRY_Z = 0.2
+
+
+def pick_up(op: Teleoperator, body: str, grasp_height: float) -> bool:
+    """Open above the body, descend to `grasp_height` above its origin, close, lift."""
+    p = op.pose(body)
+    return (
+        op.grip(False, ticks=4)
+        and op.move([p[0], p[1], p[2] + grasp_height + 0.1], ticks=30)
+        and op.move([p[0], p[1], p[2] + grasp_height], ticks=20)
+        and op.grip(True)
+        and op.move([p[0], p[1], CARRY_Z], ticks=25)
+    )
+
+
+def lower_into(
+    op: Teleoperator, body: str, xy: np.ndarray, floor_z: float, clearance: float = 0.002
+) -> bool:
+    """Carry the held body over `xy`, lower its origin to `floor_z`, release, retreat.
+
+    The hold offset is measured after the grasp (an operator sees how the plug sits in the
+    fingers); the aim is noisy in xy like a human's.
+    """
+    offset = op.eef() - op.pose(body)
+    above = [xy[0] + offset[0], xy[1] + offset[1], floor_z + offset[2] + 0.1]
+    if not op.move(above, ticks=35, aim_noise=True):
+        return False
+    current = op.eef()
+    down = [current[0], current[1], floor_z + offset[2] + clearance]
+    return (
+        op.move(down, ticks=30)
+        and op.grip(False)
+        and op.move([current[0], current[1], CARRY_Z], ticks=20)
+    )
