@@ -69,6 +69,12 @@ SERVICES: dict[str, ServiceSpec] = {
             "OpenAI-compatible LLM and embeddings (SmolLM2-135M, all-MiniLM-L6-v2)",
             startup_timeout_s=240.0,
         ),
+        ServiceSpec(
+            "sim",
+            "sim.app:create_app",
+            8102,
+            "MuJoCo simulator: tasks, sessions, WebSocket action streams, renders",
+        ),
     )
 }
 

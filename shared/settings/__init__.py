@@ -8,5 +8,12 @@ the platform-wide connections keep their conventional unprefixed names (`REDIS_U
 from shared.settings.base import ServiceSettings
 from shared.settings.gateway import DEV_API_KEY, GatewaySettings
 from shared.settings.llm import LLMServerSettings
+from shared.settings.sim import SimSettings
 
-__all__ = ["DEV_API_KEY", "GatewaySettings", "LLMServerSettings", "ServiceSettings"]
+__all__ = [
+    "DEV_API_KEY",
+    "GatewaySettings",
+    "LLMServerSettings",
+    "ServiceSettings",
+    "SimSettings",
+]

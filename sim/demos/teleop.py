@@ -9,7 +9,7 @@ episode into subgoals (App. B.0.2).
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -71,7 +71,9 @@ class Teleoperator:
         if self.on_tick is not None:
             self.on_tick(before, action, self.state)
 
-    def move(self, position: np.ndarray, ticks: int = 30, aim_noise: bool = False) -> bool:
+    def move(
+        self, position: Sequence[float] | np.ndarray, ticks: int = 30, aim_noise: bool = False
+    ) -> bool:
         """Go to `position` (gripper unchanged); False once the episode has ended."""
         target = np.asarray(position, dtype=float).copy()
         if aim_noise and self.style.position_sigma:

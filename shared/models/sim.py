@@ -1,0 +1,168 @@
+"""The simulator's contract: tasks and configs, sessions, observations and the frames of
+the WebSocket action stream (docs/sim-stream-protocol.md). Stream frames travel as msgpack
+(arrays in the msgpack-numpy encoding) or as JSON text with arrays as nested lists; these
+models describe both."""
+
+from __future__ import annotations
+
+from datetime import datetime
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Status = Literal["running", "success", "failure"]
+Vector = list[float]
+
+
+class ConfigPublic(BaseModel):
+    name: str = Field(description="Config id, unique within its task.")
+    split: str = Field(description="`seen`, or the unseen split it belongs to.")
+    instruction: str = Field(description="The language instruction of this config.")
+
+
+class TaskPublic(BaseModel):
+    name: str = Field(description="Task id (registry name).")
+    description: str = Field(description="What the task is and how it ends.")
+    robot: str = Field(description="Robot model the task runs.")
+    action_dim: int = Field(description="Action size: arm joint targets, then the gripper.")
+    action_names: list[str] = Field(description="Name of each action component.")
+    control_hz: float = Field(description="Control ticks per second.")
+    max_ticks: int = Field(description="Ticks after which an episode fails by timeout.")
+    splits: list[str] = Field(description="Splits the configs fall into.")
+    configs: list[ConfigPublic] = Field(description="Every config of the task.")
+
+
+class TasksPublic(BaseModel):
+    data: list[TaskPublic] = Field(description="Registered tasks.")
+    count: int = Field(description="Number of tasks.")
+
+
+class SessionCreate(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    task: str = Field(min_length=1, max_length=64, description="Task name (see GET /tasks).")
+    config: str | None = Field(
+        default=None,
+        max_length=64,
+        description="Config name; the task's first seen config if omitted.",
+    )
+    seed: int = Field(default=0, ge=0, le=2**31 - 1, description="Seeds object placements.")
+    paced: bool = Field(
+        default=False, description="Real time (20 Hz wall clock) or as fast as physics runs."
+    )
+
+
+class SessionReset(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    seed: int | None = Field(
+        default=None, ge=0, le=2**31 - 1, description="New seed; the session's seed if omitted."
+    )
+    config: str | None = Field(
+        default=None,
+        max_length=64,
+        description="New config of the same task; unchanged if omitted.",
+    )
+
+
+class OutcomePublic(BaseModel):
+    status: Status = Field(description="`running` until the episode enters G or F.")
+    reason: str = Field(description="Why it ended (empty while running).")
+    tick: int = Field(description="Control tick of the outcome.")
+
+
+class ObjectPose(BaseModel):
+    position: Annotated[Vector, Field(min_length=3, max_length=3)] = Field(
+        description="World position (m)."
+    )
+    quaternion: Annotated[Vector, Field(min_length=4, max_length=4)] = Field(
+        description="World orientation (w, x, y, z)."
+    )
+
+
+class ObservationPublic(BaseModel):
+    tick: int = Field(description="Control ticks since reset.")
+    time_s: float = Field(description="Simulated time since reset (s).")
+    qpos: Vector = Field(description="Arm joint positions (rad).")
+    qvel: Vector = Field(description="Arm joint velocities (rad/s).")
+    gripper: float = Field(description="Last gripper command, 0 open to 1 closed.")
+    gripper_opening: float = Field(description="Measured finger gap (m).")
+    eef_pos: Vector = Field(description="End-effector position (m).")
+    objects: dict[str, ObjectPose] = Field(description="Pose of every task object by name.")
+    arm_target: Vector = Field(description="Joint targets being tracked (after limits).")
+    clamped: bool = Field(description="The last action was clamped to the joint limits.")
+    rate_limited: bool = Field(description="The last action exceeded a joint velocity limit.")
+    outcome: OutcomePublic = Field(description="Episode outcome so far.")
+
+
+class SessionPublic(BaseModel):
+    id: str = Field(description="Session id.")
+    task: str = Field(description="Task name.")
+    config: ConfigPublic = Field(description="The session's config.")
+    seed: int = Field(description="Seed of the current episode.")
+    paced: bool = Field(description="Real-time pacing of the action stream.")
+    tick: int = Field(description="Control ticks since reset.")
+    outcome: OutcomePublic = Field(description="Episode outcome so far.")
+    streaming: bool = Field(description="Whether a stream client is connected.")
+    created_at: datetime = Field(description="When the session was created (UTC).")
+    stream_path: str = Field(description="WebSocket path of the action stream.")
+
+
+class SessionsPublic(BaseModel):
+    data: list[SessionPublic] = Field(description="Sessions held by this simulator.")
+    count: int = Field(description="Number of sessions.")
+
+
+class StreamMetadata(BaseModel):
+    """First frame the server sends on every stream connection."""
+
+    type: Literal["metadata"] = "metadata"
+    protocol: str = Field(description="Protocol id and version, `hri-sim-stream/1`.")
+    session_id: str = Field(description="The session streamed.")
+    task: str = Field(description="Task name.")
+    config: str = Field(description="Config name.")
+    instruction: str = Field(description="Language instruction.")
+    action_dim: int = Field(description="D: size of one action.")
+    action_names: list[str] = Field(description="Name of each action component.")
+    action_low: Vector = Field(description="Lower limit of each component (clamped below).")
+    action_high: Vector = Field(description="Upper limit of each component (clamped above).")
+    velocity_limit: Vector = Field(description="Arm joint velocity limits (rad/s).")
+    control_hz: float = Field(description="Control rate: one action per tick.")
+    physics_timestep: float = Field(description="MuJoCo timestep (s).")
+    substeps: int = Field(description="Physics steps per control tick.")
+    max_chunk: int = Field(description="Most actions one frame may carry.")
+    watchdog_s: float = Field(description="Silence after which the arm is held in place.")
+    paced: bool = Field(description="Whether ticks run in real time.")
+    tick: int = Field(description="Current tick (a reconnect resumes here).")
+    last_seq: int = Field(description="Highest seq executed so far; -1 if none.")
+    observation_keys: list[str] = Field(description="Keys of `obs` in observation frames.")
+
+
+class StreamCommand(BaseModel):
+    """A client frame: one action or a chunk of actions, executed tick by tick."""
+
+    seq: int = Field(ge=0, description="Strictly increasing per session.")
+    action: Vector | None = Field(default=None, description="One action of D values.")
+    actions: list[Vector] | None = Field(default=None, description="H actions, H x D.")
+    render: Literal["scene", "wrist"] | None = Field(
+        default=None, description="Attach a JPEG frame from this camera to the reply."
+    )
+
+
+class StreamObservation(BaseModel):
+    """The server's reply to a command, after executing it."""
+
+    type: Literal["observation"] = "observation"
+    seq: int = Field(description="The command answered.")
+    executed: int = Field(description="Actions executed (fewer if the episode ended).")
+    obs: ObservationPublic = Field(description="State after the last executed action.")
+    image: bytes | None = Field(default=None, description="JPEG bytes, when requested.")
+    server_timing: dict[str, float] = Field(description="`step_ms`, `total_ms`.")
+
+
+class StreamHold(BaseModel):
+    """Sent when the watchdog holds the arm after the client went silent."""
+
+    type: Literal["hold"] = "hold"
+    reason: str = Field(description="Why the arm is held.")
+    tick: int = Field(description="Tick at which the hold started.")

@@ -1,0 +1,54 @@
+"""Records every executed tick of a session's episode: the action sent, the joint state,
+the gripper, every object's pose and the outcome. Downloaded as msgpack-numpy (arrays) or
+JSON; it is the raw material of a demonstration."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from sim.tasks.base import ManipulationTask, State
+
+
+class EpisodeRecorder:
+    def __init__(self, task: ManipulationTask, state: State) -> None:
+        self.task = task
+        self.objects = task.objects(state.config)
+        self.meta = {
+            "task": task.name,
+            "config": state.config.name,
+            "instruction": state.config.instruction,
+            "seed": state.seed,
+            "action_names": task.robot.action_names,
+            "objects": self.objects,
+        }
+        self.actions: list[np.ndarray] = []
+        self.qpos: list[np.ndarray] = []
+        self.gripper: list[float] = []
+        self.poses: list[np.ndarray] = []
+        self.status: list[str] = []
+
+    def record(self, action: np.ndarray, state: State) -> None:
+        obs = self.task.observe(state)
+        self.actions.append(np.asarray(action, dtype=np.float32))
+        self.qpos.append(obs["qpos"].astype(np.float32))
+        self.gripper.append(float(obs["gripper_opening"]))
+        self.poses.append(np.stack([obs["objects"][o] for o in self.objects]).astype(np.float32))
+        self.status.append(state.outcome.status)
+
+    def __len__(self) -> int:
+        return len(self.actions)
+
+    def export(self, final: State) -> dict[str, Any]:
+        n, dim, k = len(self), self.task.robot.action_dim, len(self.objects)
+        return {
+            **self.meta,
+            "ticks": n,
+            "outcome": {"status": final.outcome.status, "reason": final.outcome.reason},
+            "action": np.stack(self.actions) if n else np.zeros((0, dim), np.float32),
+            "qpos": np.stack(self.qpos) if n else np.zeros((0, dim - 1), np.float32),
+            "gripper_opening": np.asarray(self.gripper, dtype=np.float32),
+            "object_poses": np.stack(self.poses) if n else np.zeros((0, k, 7), np.float32),
+            "status": list(self.status),
+        }

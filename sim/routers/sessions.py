@@ -1,0 +1,130 @@
+"""Sessions: create, list, get, delete, reset, state, outcome, render, episode download."""
+
+from __future__ import annotations
+
+import json
+from typing import Annotated, Literal
+
+from fastapi import APIRouter, Query, Response
+
+from shared import msgpack_numpy
+from shared.models.sim import (
+    ConfigPublic,
+    ObservationPublic,
+    OutcomePublic,
+    SessionCreate,
+    SessionPublic,
+    SessionReset,
+    SessionsPublic,
+)
+from shared.problem import ProblemError
+from sim.dependencies import ManagerDep, RendererDep, SessionDep, SettingsDep
+from sim.observation import observation_public, outcome_public
+from sim.rendering import RenderingUnavailable, encode
+from sim.sessions import Session
+
+router = APIRouter(prefix="/sessions", tags=["sessions"])
+
+
+def session_public(session: Session) -> SessionPublic:
+    config = session.state.config
+    return SessionPublic(
+        id=session.id,
+        task=session.task.name,
+        config=ConfigPublic(name=config.name, split=config.split, instruction=config.instruction),
+        seed=session.state.seed,
+        paced=session.paced,
+        tick=session.state.tick,
+        outcome=outcome_public(session.state),
+        streaming=session.streaming,
+        created_at=session.created_at,
+        stream_path=f"/sessions/{session.id}/stream",
+    )
+
+
+@router.post("", response_model=SessionPublic, status_code=201, summary="Start a session")
+async def create(body: SessionCreate, manager: ManagerDep) -> SessionPublic:
+    return session_public(await manager.create(body))
+
+
+@router.get("", response_model=SessionsPublic, summary="Sessions held by this simulator")
+async def list_sessions(manager: ManagerDep) -> SessionsPublic:
+    data = [session_public(s) for s in manager.sessions.values()]
+    return SessionsPublic(data=data, count=len(data))
+
+
+@router.get("/{session_id}", response_model=SessionPublic, summary="One session")
+async def get(session: SessionDep) -> SessionPublic:
+    return session_public(session)
+
+
+@router.delete("/{session_id}", status_code=204, summary="End a session")
+async def delete(session: SessionDep, manager: ManagerDep) -> Response:
+    await manager.delete(session)
+    return Response(status_code=204)
+
+
+@router.post("/{session_id}/reset", response_model=SessionPublic, summary="New episode")
+async def reset(body: SessionReset, session: SessionDep, manager: ManagerDep) -> SessionPublic:
+    return session_public(await manager.reset(session, body))
+
+
+@router.get("/{session_id}/state", response_model=ObservationPublic, summary="Current state")
+async def state(session: SessionDep) -> ObservationPublic:
+    async with session.lock:
+        return observation_public(session.task, session.state)
+
+
+@router.get("/{session_id}/outcome", response_model=OutcomePublic, summary="Episode outcome")
+async def outcome(session: SessionDep) -> OutcomePublic:
+    return outcome_public(session.state)
+
+
+@router.get(
+    "/{session_id}/render",
+    summary="Render a camera image",
+    response_class=Response,
+    responses={200: {"content": {"image/png": {}, "image/jpeg": {}}, "description": "The image"}},
+)
+async def render(
+    session: SessionDep,
+    renderer: RendererDep,
+    settings: SettingsDep,
+    camera: Annotated[Literal["scene", "wrist"], Query(description="Which camera.")] = "scene",
+    width: Annotated[int, Query(ge=16, le=1280, description="Pixels.")] = 320,
+    height: Annotated[int, Query(ge=16, le=960, description="Pixels.")] = 240,
+    format: Annotated[Literal["png", "jpeg"], Query(description="Encoding.")] = "png",
+) -> Response:
+    if width * height > settings.max_render_pixels:
+        raise ProblemError.invalid_field(
+            "query.width", f"width x height may be at most {settings.max_render_pixels}"
+        )
+    try:
+        async with session.lock:
+            image = await renderer.rgb(session.state, camera, width, height)
+    except RenderingUnavailable as exc:
+        raise ProblemError(503, str(exc)) from None
+    return Response(encode(image, format), media_type=f"image/{format}")
+
+
+@router.get(
+    "/{session_id}/episode",
+    summary="Download the recorded episode",
+    response_class=Response,
+    responses={
+        200: {
+            "content": {"application/msgpack": {}, "application/json": {}},
+            "description": "Every executed tick",
+        }
+    },
+)
+async def episode(
+    session: SessionDep,
+    format: Annotated[Literal["msgpack", "json"], Query(description="Encoding.")] = "msgpack",
+) -> Response:
+    async with session.lock:
+        record = session.recorder.export(session.state)
+    if format == "msgpack":
+        return Response(msgpack_numpy.packb(record), media_type="application/msgpack")
+    jsonable = {k: v.tolist() if hasattr(v, "tolist") else v for k, v in record.items()}
+    return Response(json.dumps(jsonable), media_type="application/json")

@@ -1,0 +1,171 @@
+"""Simulator sessions: one episode of one task each, stepped in this process, checkpointed
+to Redis. Each session has its own MjData and lock, so sessions never touch each other;
+physics runs in worker threads so a long chunk in one session does not stall the others."""
+
+from __future__ import annotations
+
+import asyncio
+import re
+import time
+import uuid
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+
+import anyio
+import numpy as np
+
+from shared.models.sim import SessionCreate, SessionReset
+from shared.problem import ProblemError
+from sim.episode_recorder import EpisodeRecorder
+from sim.session_store import SessionStore, checkpoint, restore
+from sim.tasks import TASKS, load_task
+from sim.tasks.base import ManipulationTask, State, TaskConfig
+
+_SESSION_ID = re.compile(r"^[0-9a-f]{32}$")
+
+
+@dataclass
+class Session:
+    id: str
+    task: ManipulationTask
+    state: State
+    paced: bool
+    created_at: datetime
+    recorder: EpisodeRecorder
+    lock: asyncio.Lock = field(default_factory=asyncio.Lock)
+    last_seq: int = -1
+    stream_token: object | None = None  # the connection that currently streams
+    last_active: float = field(default_factory=time.monotonic)
+
+    @property
+    def streaming(self) -> bool:
+        return self.stream_token is not None
+
+    def touch(self) -> None:
+        self.last_active = time.monotonic()
+
+    def saved(self) -> dict[str, object]:
+        return checkpoint(
+            self.state,
+            {
+                "paced": self.paced,
+                "last_seq": self.last_seq,
+                "created_at": self.created_at.isoformat(),
+            },
+        )
+
+    def execute(self, actions: np.ndarray) -> int:
+        """Run actions tick by tick (validated by the caller); stops at the episode's end."""
+        executed = 0
+        for action in actions:
+            if self.state.outcome.done:
+                break
+            self.state = self.task.step(self.state, action)
+            self.recorder.record(action, self.state)
+            executed += 1
+        return executed
+
+    def hold(self) -> None:
+        self.state = self.task.hold(self.state)
+
+
+class SessionManager:
+    def __init__(self, store: SessionStore, max_sessions: int, idle_ttl_s: float) -> None:
+        self.store = store
+        self.max_sessions = max_sessions
+        self.idle_ttl_s = idle_ttl_s
+        self.sessions: dict[str, Session] = {}
+
+    @staticmethod
+    def _task(name: str) -> ManipulationTask:
+        if name not in TASKS:
+            raise ProblemError.invalid_field(
+                "body.task", f"unknown task {name!r}; known tasks: {', '.join(sorted(TASKS))}"
+            )
+        return load_task(name)
+
+    @staticmethod
+    def _config(task: ManipulationTask, name: str | None) -> TaskConfig:
+        if name is None:
+            return task.default_config()
+        if name not in task.configs():
+            raise ProblemError.invalid_field(
+                "body.config",
+                f"unknown config {name!r} for {task.name}; known: " + ", ".join(task.configs()),
+            )
+        return task.config(name)
+
+    async def create(self, request: SessionCreate) -> Session:
+        await self.expire_idle()
+        if len(self.sessions) >= self.max_sessions:
+            raise ProblemError(
+                429,
+                f"this simulator holds its maximum of {self.max_sessions} "
+                "sessions; delete one first",
+                headers={"Retry-After": "5"},
+            )
+        task = self._task(request.task)
+        config = self._config(task, request.config)
+        state = await anyio.to_thread.run_sync(task.reset, request.seed, config)
+        session = Session(
+            id=uuid.uuid4().hex,
+            task=task,
+            state=state,
+            paced=request.paced,
+            created_at=datetime.now(UTC),
+            recorder=EpisodeRecorder(task, state),
+        )
+        self.sessions[session.id] = session
+        await self.save(session)
+        return session
+
+    async def get(self, session_id: str) -> Session:
+        session = self.sessions.get(session_id)
+        if session is None and _SESSION_ID.match(session_id):
+            session = await self._rehydrate(session_id)
+        if session is None:
+            raise ProblemError(404, f"no simulator session {session_id!r}")
+        session.touch()
+        return session
+
+    async def _rehydrate(self, session_id: str) -> Session | None:
+        saved = await self.store.load(session_id)
+        if saved is None:
+            return None
+        state = await anyio.to_thread.run_sync(restore, saved)
+        task = load_task(state.task)
+        session = Session(
+            id=session_id,
+            task=task,
+            state=state,
+            paced=bool(saved["paced"]),
+            created_at=datetime.fromisoformat(str(saved["created_at"])),
+            recorder=EpisodeRecorder(task, state),
+            last_seq=int(saved["last_seq"]),
+        )
+        self.sessions[session_id] = session
+        return session
+
+    async def reset(self, session: Session, request: SessionReset) -> Session:
+        config = (
+            self._config(session.task, request.config) if request.config else session.state.config
+        )
+        seed = session.state.seed if request.seed is None else request.seed
+        async with session.lock:
+            session.state = await anyio.to_thread.run_sync(session.task.reset, seed, config)
+            session.recorder = EpisodeRecorder(session.task, session.state)
+        await self.save(session)
+        return session
+
+    async def delete(self, session: Session) -> None:
+        self.sessions.pop(session.id, None)
+        await self.store.delete(session.id)
+
+    async def save(self, session: Session) -> None:
+        await self.store.save(session.id, session.saved())
+
+    async def expire_idle(self) -> None:
+        now = time.monotonic()
+        for session in list(self.sessions.values()):
+            if not session.streaming and now - session.last_active > self.idle_ttl_s:
+                await self.delete(session)

@@ -1,0 +1,95 @@
+"""Decoding and checking of action-stream frames (docs/sim-stream-protocol.md).
+
+A frame that cannot be decoded or does not follow the protocol raises `FrameRejected`
+carrying the WebSocket close code and the reason; the stream closes that one socket with
+them and the session stays as it was.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from shared import msgpack_numpy
+from sim.physics.control import ActionError, ActionLimiter
+
+INVALID_PAYLOAD = 1007
+POLICY_VIOLATION = 1008
+TOO_BIG = 1009
+UNSUPPORTED = 1003
+
+
+class FrameRejected(Exception):
+    def __init__(self, code: int, reason: str) -> None:
+        super().__init__(reason)
+        self.code = code
+        self.reason = reason[:120]  # a close reason must fit in 123 bytes
+
+
+@dataclass(frozen=True)
+class Command:
+    seq: int
+    actions: np.ndarray  # (H, D), finite, right dimension
+    render: str | None
+    binary: bool  # answer in the same encoding
+
+
+def decode(message: Mapping[str, Any], max_bytes: int) -> tuple[Any, bool]:
+    raw = message.get("bytes")
+    if raw is not None:
+        try:
+            return msgpack_numpy.unpackb(raw, max_bytes=max_bytes), True
+        except msgpack_numpy.FrameError as exc:
+            raise FrameRejected(INVALID_PAYLOAD, f"bad msgpack frame: {exc}") from None
+    text = message.get("text")
+    if text is None:
+        raise FrameRejected(UNSUPPORTED, "empty frame")
+    if len(text) > max_bytes:
+        raise FrameRejected(TOO_BIG, f"frame exceeds {max_bytes} bytes")
+    try:
+        return json.loads(text), False
+    except ValueError as exc:
+        raise FrameRejected(INVALID_PAYLOAD, f"bad JSON frame: {exc}") from None
+
+
+def parse_command(
+    payload: Any, binary: bool, limiter: ActionLimiter, last_seq: int, max_chunk: int
+) -> Command:
+    if not isinstance(payload, dict):
+        raise FrameRejected(INVALID_PAYLOAD, "a frame must be a map with seq and action(s)")
+    seq = payload.get("seq")
+    if isinstance(seq, bool) or not isinstance(seq, int | np.integer):
+        raise FrameRejected(INVALID_PAYLOAD, "seq must be an integer")
+    if seq <= last_seq:
+        raise FrameRejected(POLICY_VIOLATION, f"seq must increase; last executed {last_seq}")
+    has_one, has_chunk = "action" in payload, "actions" in payload
+    if has_one == has_chunk:
+        raise FrameRejected(INVALID_PAYLOAD, "send exactly one of action or actions")
+    raw = payload["action"] if has_one else payload["actions"]
+    try:
+        actions = limiter.check_shape(np.asarray(raw, dtype=np.float64))
+    except (ActionError, ValueError, TypeError) as exc:
+        raise FrameRejected(INVALID_PAYLOAD, str(exc)) from None
+    if has_one and actions.shape[0] != 1:
+        raise FrameRejected(INVALID_PAYLOAD, "action must be one vector; use actions for chunks")
+    if actions.shape[0] > max_chunk:
+        raise FrameRejected(TOO_BIG, f"chunk of {actions.shape[0]} actions exceeds {max_chunk}")
+    render = payload.get("render")
+    if render not in (None, "scene", "wrist"):
+        raise FrameRejected(INVALID_PAYLOAD, "render must be scene, wrist or absent")
+    return Command(int(seq), actions, render, binary)
+
+
+def encode(frame: dict[str, Any], binary: bool) -> dict[str, Any]:
+    """An ASGI send message: msgpack bytes, or JSON text (bytes fields as base64)."""
+    if binary:
+        return {"type": "websocket.send", "bytes": msgpack_numpy.packb(frame)}
+    jsonable = {
+        k: base64.b64encode(v).decode() if isinstance(v, bytes) else v for k, v in frame.items()
+    }
+    return {"type": "websocket.send", "text": json.dumps(jsonable)}
