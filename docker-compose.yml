@@ -9,6 +9,7 @@ x-service: &service
     REDIS_URL: redis://redis:6379/0
     HRI_LOG_LEVEL: info
     HRI_LLM_URL: http://llm:8101
+    HRI_SIM_URL: http://sim:8102
     LLM_BASE_URL: http://llm:8101/v1
 
 services:
@@ -35,6 +36,22 @@ services:
       timeout: 3s
       retries: 60
       start_period: 30s
+    depends_on:
+      redis: {condition: service_healthy}
+
+  sim:
+    <<: *service
+    command: ["python", "-m", "shared.serve", "sim.app:create_app", "--name", "sim",
+              "--host", "0.0.0.0", "--port", "8102"]
+    expose: ["8102"]
+    environment:
+      <<: *service-env
+      MUJOCO_GL: egl
+    healthcheck:
+      test: ["CMD", "python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8102/healthz')"]
+      interval: 5s
+      timeout: 3s
+      retries: 20
     depends_on:
       redis: {condition: service_healthy}
 
@@ -69,6 +86,7 @@ services:
     depends_on:
       redis: {condition: service_healthy}
       llm: {condition: service_healthy}
+      sim: {condition: service_healthy}
 
 volumes:
   redis-data:

@@ -107,7 +107,7 @@ class WebSocketProxy:
                 content_type = upstream.headers.get("content-type", "application/json")
                 await websocket.send_denial_response(
                     Response(
-                        upstream.body or b"",
+                        bytes(upstream.body or b""),
                         status_code=upstream.status_code,
                         media_type=content_type,
                     )

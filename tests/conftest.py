@@ -53,6 +53,15 @@ def llm_url(log_dir: Path) -> Iterator[str]:
 
 
 @pytest.fixture(scope="session")
+def sim_url(log_dir: Path, redis_url: str) -> Iterator[str]:
+    process, url = start_app(
+        "sim", "sim.app:create_app", log_dir, {"REDIS_URL": redis_url, "SIM_WATCHDOG_S": "0.5"}
+    )
+    yield url
+    process.stop()
+
+
+@pytest.fixture(scope="session")
 def echo_url(log_dir: Path) -> Iterator[str]:
     process, url = start_app("echo", "tests.support.echo_app:create_app", log_dir)
     yield url
@@ -77,8 +86,15 @@ def _gateway(
 
 
 @pytest.fixture(scope="session")
-def gateway_url(log_dir: Path, redis_url: str, llm_url: str, echo_url: str) -> Iterator[str]:
-    upstreams = {"llm": llm_url, "echo": echo_url, "dead": f"http://127.0.0.1:{free_port()}"}
+def gateway_url(
+    log_dir: Path, redis_url: str, llm_url: str, sim_url: str, echo_url: str
+) -> Iterator[str]:
+    upstreams = {
+        "llm": llm_url,
+        "sim": sim_url,
+        "echo": echo_url,
+        "dead": f"http://127.0.0.1:{free_port()}",
+    }
     process, url = _gateway(log_dir, "gateway", redis_url, upstreams)
     yield url
     process.stop()
@@ -103,8 +119,12 @@ def strict_gateway_url(log_dir: Path, redis_url: str, echo_url: str) -> Iterator
 
 
 @pytest.fixture(scope="session")
-def contract_gateway_url(log_dir: Path, redis_url: str, llm_url: str) -> Iterator[str]:
+def contract_gateway_url(
+    log_dir: Path, redis_url: str, llm_url: str, sim_url: str
+) -> Iterator[str]:
     """A gateway in front of exactly the registered services, as the committed document says."""
-    process, url = _gateway(log_dir, "gateway-contract", redis_url, {"llm": llm_url})
+    process, url = _gateway(
+        log_dir, "gateway-contract", redis_url, {"llm": llm_url, "sim": sim_url}
+    )
     yield url
     process.stop()
