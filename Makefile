@@ -48,6 +48,7 @@ test: lint typecheck openapi-check
 bench: $(STAMP)
 	$(PY) bench/gateway.py
 	$(PY) bench/llm.py
+	$(PY) bench/sim.py
 
 clean:
 	rm -rf .run .pytest_cache .mypy_cache .ruff_cache

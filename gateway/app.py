@@ -112,7 +112,7 @@ async def _proxy_http(request: Request) -> Response:
     proxy: HttpProxy = app.state.http_proxy
     if service not in proxy.upstreams:
         return proxy.unknown_service(service, request.url.path)
-    return await proxy.forward(request, service, request.path_params.get("path", ""))
+    return await proxy.forward(request, service)
 
 
 async def _proxy_ws(websocket: WebSocket) -> None:
@@ -129,7 +129,7 @@ async def _proxy_ws(websocket: WebSocket) -> None:
         known = ", ".join(sorted(proxy.upstreams))
         await proxy.refuse(websocket, 404, f"unknown service {service!r}; known: {known}")
         return
-    await proxy.relay(websocket, service, websocket.path_params.get("path", ""))
+    await proxy.relay(websocket, service)
 
 
 def create_app(settings: GatewaySettings | None = None) -> FastAPI:

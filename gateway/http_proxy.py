@@ -18,6 +18,7 @@ from starlette.requests import Request
 from starlette.responses import Response, StreamingResponse
 
 from gateway.headers import downstream_response_headers, upstream_request_headers
+from gateway.upstream_path import BadTarget, upstream_path
 from shared.metrics import ServiceMetrics
 from shared.problem import problem_response
 from shared.request_context import current_request_id, new_request_id
@@ -56,9 +57,14 @@ class HttpProxy:
             404, f"unknown service {service!r}; known services: {known}", instance=path
         )
 
-    async def forward(self, request: Request, service: str, path: str) -> Response:
-        base = self.upstreams[service]
-        url = httpx.URL(f"{base}/{path}", query=request.url.query.encode("latin-1"))
+    async def forward(self, request: Request, service: str) -> Response:
+        try:
+            path = upstream_path(request.scope, service)
+            url = httpx.URL(
+                self.upstreams[service] + path, query=request.scope.get("query_string", b"")
+            )
+        except (BadTarget, httpx.InvalidURL) as exc:
+            return problem_response(400, f"bad request target: {exc}", instance=request.url.path)
         headers = upstream_request_headers(
             request.scope["headers"],
             current_request_id() or new_request_id(),

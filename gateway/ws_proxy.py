@@ -18,6 +18,7 @@ from websockets.asyncio.client import ClientConnection
 from websockets.exceptions import ConnectionClosed, InvalidStatus
 
 from gateway.headers import WS_HANDSHAKE, upstream_request_headers
+from gateway.upstream_path import BadTarget, upstream_path
 from shared.metrics import ServiceMetrics
 from shared.problem import problem_response
 from shared.request_context import current_request_id, new_request_id
@@ -71,14 +72,16 @@ class WebSocketProxy:
         await websocket.accept()
         await websocket.close(code=close_code, reason=detail[:120])
 
-    async def _connect(
-        self, websocket: WebSocket, service: str, path: str
-    ) -> ClientConnection | None:
+    async def _connect(self, websocket: WebSocket, service: str) -> ClientConnection | None:
         base = (
             self.upstreams[service].replace("http://", "ws://", 1).replace("https://", "wss://", 1)
         )
-        query = websocket.url.query
-        url = f"{base}/{path}" + (f"?{query}" if query else "")
+        query = websocket.scope.get("query_string", b"").decode("latin-1")
+        try:
+            url = base + upstream_path(websocket.scope, service) + (f"?{query}" if query else "")
+        except BadTarget as exc:
+            await self.refuse(websocket, 400, f"bad request target: {exc}")
+            return None
         headers = [
             (k.decode("latin-1"), v.decode("latin-1"))
             for k, v in upstream_request_headers(
@@ -127,8 +130,8 @@ class WebSocketProxy:
             )
         return None
 
-    async def relay(self, websocket: WebSocket, service: str, path: str) -> None:
-        upstream = await self._connect(websocket, service, path)
+    async def relay(self, websocket: WebSocket, service: str) -> None:
+        upstream = await self._connect(websocket, service)
         if upstream is None:
             return
         gauge = self.open_sockets.labels(service)

@@ -90,12 +90,48 @@ async def step_errors(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> 
     print(f"  aggregated OpenAPI: {operations} operations over {len(doc['paths'])} paths")
 
 
+async def step_sim(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> None:
+    # The scripted teleoperator plans the motions in-process; the session runs in the
+    # simulator service and is driven over the gateway's WebSocket stream.
+    from websockets.asyncio.client import connect
+
+    from shared import msgpack_numpy
+    from sim.demos.plug_insertion import scripted_actions
+
+    headers = {"Authorization": f"Bearer {DEV_API_KEY}"}
+    for order in (("small", "round", "rectangular"), ("rectangular", "small", "round")):
+        actions, _ = scripted_actions("strip3-flap-next-centre", 0, order)
+        session = (
+            await http.post(
+                f"{gateway}/v1/sim/sessions",
+                headers=headers,
+                json={"task": "plug_insertion", "config": "strip3-flap-next-centre", "seed": 0},
+            )
+        ).json()
+        url = gateway.replace("http", "ws") + f"/v1/sim/sessions/{session['id']}/stream"
+        started = time.perf_counter()
+        async with connect(url, additional_headers=headers, max_size=None) as ws:
+            await ws.recv()
+            for seq, chunk in enumerate(np.array_split(actions, len(actions) // 20)):
+                await ws.send(msgpack_numpy.packb({"seq": seq, "actions": chunk}))
+                frame = await ws.recv()
+                assert isinstance(frame, bytes)  # msgpack encoding answers in binary
+                reply = msgpack_numpy.unpackb(frame)
+        outcome = reply["obs"]["outcome"]
+        print(
+            f"  order {' -> '.join(order)}: {outcome['status']} ({outcome['reason']}) after "
+            f"{outcome['tick']} ticks, streamed in {time.perf_counter() - started:.1f} s"
+        )
+        await http.delete(f"{gateway}/v1/sim/sessions/{session['id']}", headers=headers)
+
+
 STEPS: list[tuple[str, Step]] = [
     ("gateway readiness", step_health),
     ("API keys", step_auth),
     ("LLM: batched sampling (CLARA's context sampling runs on this)", step_sampling),
     ("LLM: chat", step_chat),
     ("LLM: embeddings (CLARA's sigma is built on these)", step_embeddings),
+    ("simulator: plug insertion over the action stream (order matters)", step_sim),
     ("bad input and the API document", step_errors),
 ]
 

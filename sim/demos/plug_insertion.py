@@ -42,3 +42,27 @@ def run_insertion(
             return op
     op.wait(SETTLE_TICKS)
     return op
+
+
+def scripted_actions(
+    config_name: str, seed: int, order: tuple[str, ...], style: OperatorStyle | None = None
+) -> tuple[np.ndarray, State]:
+    """The actions a scripted operator sends for `order`, and the state it ended in."""
+    from sim.tasks import load_task
+
+    task = load_task(PlugInsertionTask.name)
+    assert isinstance(task, PlugInsertionTask)
+    actions: list[np.ndarray] = []
+
+    def keep(before: State, action: np.ndarray, after: State) -> None:
+        actions.append(action)
+
+    op = run_insertion(
+        task,
+        task.reset(seed, task.config(config_name)),
+        order,
+        np.random.default_rng(seed),
+        style,
+        on_tick=keep,
+    )
+    return np.stack(actions), op.state

@@ -111,3 +111,23 @@ def test_rate_limit_is_429_with_retry_after(strict_gateway_url: str) -> None:
     limited = [r for r in codes if r.status_code == 429]
     assert limited and limited[0].headers["retry-after"] == "1"
     assert "rate limit" in limited[0].json()["detail"]
+
+
+def test_percent_encoding_reaches_the_service_unchanged(gateway_url: str) -> None:
+    response = httpx.get(f"{gateway_url}/v1/echo/echo/a%2Fb%20c%C3%A9", headers=AUTH)
+    assert response.status_code == 200
+    assert response.json()["path"] == "a/b cé"
+
+
+def test_hostile_paths_are_400_not_500(gateway_url: str) -> None:
+    import socket
+
+    host, port = gateway_url.removeprefix("http://").split(":")
+    with socket.create_connection((host, int(port))) as raw:
+        raw.sendall(
+            b"GET /v1/echo/\xff\xfe HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer "
+            + TEST_KEY.encode()
+            + b"\r\nConnection: close\r\n\r\n"
+        )
+        status_line = raw.recv(200).split(b"\r\n")[0]
+    assert b" 400 " in status_line

@@ -12,8 +12,7 @@ from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import ClientConnection, connect
 
 from shared import msgpack_numpy
-from sim.demos.plug_insertion import run_insertion
-from sim.tasks import load_task
+from sim.demos.plug_insertion import scripted_actions
 from tests.conftest import TEST_KEY
 
 pytestmark = pytest.mark.integration
@@ -175,27 +174,18 @@ def test_unknown_session_stream_is_refused_with_404(gateway_url: str) -> None:
 
 def test_an_episode_replayed_over_the_stream_ends_as_in_process(gateway_url: str) -> None:
     """Real physics on both sides: the same seed and actions give the same outcome."""
-    task = load_task("plug_insertion")
-    state = task.reset(seed=2, config=task.config("strip2-left"))
-    actions: list[np.ndarray] = []
-    op = run_insertion(
-        task,
-        state,
-        ("small", "rectangular"),  # type: ignore[arg-type]
-        np.random.default_rng(0),
-        on_tick=lambda before, action, after: actions.append(action),
-    )
-    assert op.state.outcome.status == "success"
+    actions, final = scripted_actions("strip2-left", 2, ("small", "rectangular"))
+    assert final.outcome.status == "success"
     session = _session(gateway_url, config="strip2-left", seed=2)
     started = time.perf_counter()
     with _stream(gateway_url, session["id"]) as ws:
         ws.recv()
-        chunks = np.array_split(np.stack(actions), max(1, len(actions) // 20))
+        chunks = np.array_split(actions, max(1, len(actions) // 20))
         for seq, chunk in enumerate(chunks):
             ws.send(msgpack_numpy.packb({"seq": seq, "actions": chunk}))
             reply = msgpack_numpy.unpackb(ws.recv())
     assert reply["obs"]["outcome"]["status"] == "success", reply["obs"]["outcome"]
-    assert reply["obs"]["tick"] == op.state.tick
+    assert reply["obs"]["tick"] == final.tick
     assert time.perf_counter() - started < 30
 
 
