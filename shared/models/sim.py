@@ -166,3 +166,31 @@ class StreamHold(BaseModel):
     type: Literal["hold"] = "hold"
     reason: str = Field(description="Why the arm is held.")
     tick: int = Field(description="Tick at which the hold started.")
+
+
+class SceneNodePublic(BaseModel):
+    name: str = Field(description="Semantic name, e.g. `small charger`, `strip socket 0`.")
+    kind: Literal["gripper", "object", "fixture"] = Field(description="What the node is.")
+    center: list[int] = Field(description="Pixel (u, v) in the third-person image.")
+    box: list[int] | None = Field(default=None, description="x0, y0, x1, y1 of the visible pixels.")
+    visible: bool = Field(description="False when the object is fully occluded.")
+    state: str | None = Field(default=None, description="Gripper `open` or `closed`.")
+
+
+class SceneRelationPublic(BaseModel):
+    subject: str = Field(description="Node name.")
+    predicate: str = Field(description="on, inside, left_of, blocking, grasped.")
+    object: str = Field(description="Node name (or `table`).")
+
+
+class SceneGraphPublic(BaseModel):
+    camera: str = Field(description="Camera the graph is drawn in.")
+    width: int = Field(description="Image width (px).")
+    height: int = Field(description="Image height (px).")
+    box_source: Literal["segmentation", "projection"] = Field(
+        description="Boxes from the segmentation render or projected from the 3D state."
+    )
+    nodes: list[SceneNodePublic] = Field(description="Gripper, objects and fixtures.")
+    relations: list[SceneRelationPublic] = Field(description="Facts between nodes.")
+    text: str = Field(description="The stable text form a language model reads.")
+    tick: int = Field(description="Tick the graph describes.")

@@ -21,6 +21,7 @@ import numpy as np
 
 from sim.physics.control import PHYSICS_TIMESTEP, SUBSTEPS, ActionLimiter
 from sim.robots import RobotModel, load_robot
+from sim.scene_graph.graph import Entity, Relation
 
 Status = Literal["running", "success", "failure"]
 ROBOT_PREFIX = "robot/"
@@ -145,6 +146,14 @@ class ManipulationTask(ABC):
     @abstractmethod
     def objects(self, config: TaskConfig) -> list[str]:
         """Names of the bodies that are the task's objects (observed, in scene graphs)."""
+
+    @abstractmethod
+    def scene_entities(self, state: State) -> list[Entity]:
+        """What the scene graph names, with semantic names ("small charger")."""
+
+    @abstractmethod
+    def scene_relations(self, state: State) -> list[Relation]:
+        """Task relations between named entities (inside, on, blocking)."""
 
     # -- the interface -------------------------------------------------------------------
     def default_config(self) -> TaskConfig:

@@ -231,3 +231,15 @@ def test_sessions_survive_a_simulator_restart(log_dir, redis_url: str) -> None: 
     assert restored["tick"] == before["tick"] == 30
     np.testing.assert_allclose(restored["qpos"], before["qpos"], atol=1e-9)
     assert restored["gripper"] == 1.0
+
+
+def test_scene_graph_endpoint(gateway_url: str) -> None:
+    session = _session(gateway_url)
+    base = f"{gateway_url}/v1/sim/sessions/{session['id']}/scene-graph"
+    graph = httpx.get(base, headers=AUTH).json()
+    assert graph["box_source"] == "segmentation" and graph["tick"] == 0
+    names = {n["name"] for n in graph["nodes"]}
+    assert {"gripper", "small charger", "strip socket 0", "dock"} <= names
+    assert "small charger inside dock" in graph["text"]
+    projected = httpx.get(f"{base}?boxes=projection&width=160&height=120", headers=AUTH).json()
+    assert projected["box_source"] == "projection" and projected["width"] == 160

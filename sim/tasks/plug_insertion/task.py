@@ -20,9 +20,16 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from sim.scene_graph.graph import Entity, Relation
 from sim.tasks.base import ManipulationTask, Outcome, State, TaskConfig
 from sim.tasks.placement import set_free_body
-from sim.tasks.plug_insertion.sockets import SocketBlock, add_socket_block, in_socket
+from sim.tasks.plug_insertion.sockets import (
+    HOLE_HALF,
+    TOP_Z,
+    SocketBlock,
+    add_socket_block,
+    in_socket,
+)
 
 CHARGERS = ("small", "round", "rectangular")
 STRIP_SPACING = 0.065
@@ -215,3 +222,59 @@ class PlugInsertionTask(ManipulationTask):
             order = sorted(inserted, key=inserted.__getitem__)
             return Outcome("success", "all chargers inserted: " + ", ".join(order)), info
         return Outcome(), info
+
+    @staticmethod
+    def charger_name(config: TaskConfig, charger: str) -> str:
+        shape = config.params["shapes"].get(charger, charger)
+        return f"{shape} charger"
+
+    def scene_entities(self, state: State) -> list[Entity]:
+        config = state.config
+        strip = strip_block(config)
+        entities = [
+            Entity(self.charger_name(config, c), "object", body=f"charger_{c}")
+            for c in config.params["chargers"]
+        ]
+        entities += [
+            Entity(f"strip socket {i}", "fixture", point=(*strip.socket_xy(i), TOP_Z))
+            for i in range(strip.count)
+        ]
+        entities.append(Entity("dock", "fixture", point=(*dock_block(config).centre, TOP_Z)))
+        return entities
+
+    def scene_relations(self, state: State) -> list[Relation]:
+        m, d, config = state.model, state.data, state.config
+        strip, dock = strip_block(config), dock_block(config)
+        inserted = dict(state.info.get("inserted", {}))
+        relations = []
+        for charger in config.params["chargers"]:
+            name = self.charger_name(config, charger)
+            origin = d.xpos[m.body(f"charger_{charger}").id]
+            if charger in inserted:
+                relations.append(Relation(name, "inside", f"strip socket {inserted[charger]}"))
+            elif any(in_socket(origin, dock.socket_xy(i)) for i in range(dock.count)):
+                relations.append(Relation(name, "inside", "dock"))
+            elif origin[2] < 0.02:
+                relations.append(Relation(name, "on", "table"))
+        free = [i for i in range(strip.count) if i not in inserted.values()]
+        for charger in config.params["chargers"]:
+            for i in free:
+                if self._covers(state, charger, strip.socket_xy(i)):
+                    relations.append(
+                        Relation(
+                            self.charger_name(config, charger), "blocking", f"strip socket {i}"
+                        )
+                    )
+        return relations
+
+    @staticmethod
+    def _covers(state: State, charger: str, socket_xy: np.ndarray) -> bool:
+        """Some part of the charger hangs over the socket, low enough to stop a plug."""
+        m, d = state.model, state.data
+        for g in np.flatnonzero(m.geom_bodyid == m.body(f"charger_{charger}").id):
+            centre, half = d.geom_xpos[g], m.geom_size[g]
+            extent = np.abs(d.geom_xmat[g].reshape(3, 3)) @ half[:3]
+            over = np.all(np.abs(centre[:2] - socket_xy) < extent[:2] + HOLE_HALF)
+            if over and centre[2] > TOP_Z and centre[2] - extent[2] < TOP_Z + 0.08:
+                return True
+        return False

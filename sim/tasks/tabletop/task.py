@@ -15,6 +15,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from sim.scene_graph.graph import Entity, Relation
 from sim.tasks.base import ManipulationTask, Outcome, State, TaskConfig
 from sim.tasks.placement import scatter, set_free_body
 
@@ -134,3 +135,22 @@ class TabletopTask(ManipulationTask):
             if name.endswith("bowl") and body != target and self._in_bowl(state, block, body):
                 return Outcome("failure", f"block released in the {name}"), info
         return Outcome(), info
+
+    def scene_entities(self, state: State) -> list[Entity]:
+        return [
+            Entity(name, "object", body=body) for name, body in self.names(state.config).items()
+        ]
+
+    def scene_relations(self, state: State) -> list[Relation]:
+        names = self.names(state.config)
+        blocks = {n: b for n, b in names.items() if n.endswith("block")}
+        bowls = {n: b for n, b in names.items() if n.endswith("bowl")}
+        relations = []
+        for block_name, block in blocks.items():
+            bowl = next((n for n, b in bowls.items() if self._in_bowl(state, block, b)), None)
+            z = state.data.xpos[state.model.body(block).id][2]
+            if bowl:
+                relations.append(Relation(block_name, "inside", bowl))
+            elif z < 0.03:
+                relations.append(Relation(block_name, "on", "table"))
+        return relations
