@@ -11,7 +11,7 @@ from shared.models.common import CheckResult
 from shared.redis_store import RedisStore
 from shared.service_app import create_service_app, run_check
 from shared.settings.sim import SimSettings
-from sim.rendering import FrameRenderer
+from sim.rendering import process_renderer
 from sim.routers import sessions, stream, tasks
 from sim.session_store import SessionStore
 from sim.sessions import SessionManager
@@ -27,11 +27,10 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
         settings.max_sessions,
         settings.session_idle_ttl_s,
     )
-    app.state.renderer = FrameRenderer()
+    app.state.renderer = process_renderer()
     try:
         yield
     finally:
-        app.state.renderer.close()
         await store.close()
 
 

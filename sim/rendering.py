@@ -79,8 +79,26 @@ class FrameRenderer:
             self._executor, self._render, state, camera, width, height, True
         )
 
+    def _free(self) -> None:
+        for renderer in self._renderers.values():
+            renderer.close()
+        self._renderers.clear()
+
     def close(self) -> None:
-        self._executor.shutdown(wait=False)
+        """Free the GL contexts on the thread that owns them, then stop it."""
+        self._executor.submit(self._free).result()
+        self._executor.shutdown(wait=True)
+
+
+_process_renderer: FrameRenderer | None = None
+
+
+def process_renderer() -> FrameRenderer:
+    """The one renderer of this process: GL contexts are tied to its thread."""
+    global _process_renderer
+    if _process_renderer is None:
+        _process_renderer = FrameRenderer()
+    return _process_renderer
 
 
 def encode(image: np.ndarray, fmt: Literal["png", "jpeg"], quality: int = 85) -> bytes:

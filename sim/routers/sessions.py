@@ -12,6 +12,7 @@ from shared.models.sim import (
     ConfigPublic,
     ObservationPublic,
     OutcomePublic,
+    SceneGraphPublic,
     SessionCreate,
     SessionPublic,
     SessionReset,
@@ -21,6 +22,7 @@ from shared.problem import ProblemError
 from sim.dependencies import ManagerDep, RendererDep, SessionDep, SettingsDep
 from sim.observation import observation_public, outcome_public
 from sim.rendering import RenderingUnavailable, encode
+from sim.scene_graph import build_scene_graph
 from sim.sessions import Session
 
 router = APIRouter(prefix="/sessions", tags=["sessions"])
@@ -105,6 +107,37 @@ async def render(
     except RenderingUnavailable as exc:
         raise ProblemError(503, str(exc)) from None
     return Response(encode(image, format), media_type=f"image/{format}")
+
+
+@router.get(
+    "/{session_id}/scene-graph",
+    response_model=SceneGraphPublic,
+    summary="2D scene graph of the third-person image",
+)
+async def scene_graph(
+    session: SessionDep,
+    renderer: RendererDep,
+    width: Annotated[int, Query(ge=32, le=640, description="Image width (px).")] = 320,
+    height: Annotated[int, Query(ge=32, le=480, description="Image height (px).")] = 240,
+    boxes: Annotated[
+        Literal["segmentation", "projection"],
+        Query(description="Boxes from the segmentation render or the 3D state."),
+    ] = "segmentation",
+) -> SceneGraphPublic:
+    async with session.lock:
+        segmentation = None
+        if boxes == "segmentation":
+            try:
+                segmentation = await renderer.segmentation(session.state, "scene", width, height)
+            except RenderingUnavailable as exc:
+                raise ProblemError(503, f"{exc}; ask for boxes=projection") from None
+        graph = build_scene_graph(
+            session.task, session.state, width=width, height=height, segmentation=segmentation
+        )
+        tick = session.state.tick
+    return SceneGraphPublic.model_validate(
+        {**graph.to_json(), "text": graph.to_text(), "tick": tick}
+    )
 
 
 @router.get(

@@ -7,20 +7,17 @@ import numpy as np
 import pytest
 
 from sim.demos.plug_insertion import scripted_actions
-from sim.rendering import FrameRenderer, RenderingUnavailable
+from sim.rendering import RenderingUnavailable, process_renderer
 from sim.scene_graph import SceneGraph, build_scene_graph
 from sim.scene_graph.projection import project
 from sim.tasks import load_task
 
 
 def _segmentation(state):  # type: ignore[no-untyped-def]
-    renderer = FrameRenderer()
     try:
-        return asyncio.run(renderer.segmentation(state, "scene", 320, 240))
+        return asyncio.run(process_renderer().segmentation(state, "scene", 320, 240))
     except RenderingUnavailable as exc:
-        pytest.skip(f"no offscreen GL here: {exc}")
-    finally:
-        renderer.close()
+        pytest.fail(f"offscreen rendering must work on the platform's machines: {exc}")
 
 
 def test_projection_puts_the_workspace_inside_the_image() -> None:
