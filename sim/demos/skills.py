@@ -41,3 +41,28 @@ def lower_into(
         and op.grip(False)
         and op.move([current[0], current[1], CARRY_Z], ticks=20)
     )
+
+
+def place_at(op: Teleoperator, body: str, xy: np.ndarray, origin_z: float) -> bool:
+    """Carry the held body over `xy`, lower it until its origin is at `origin_z`, release."""
+    offset = op.eef() - op.pose(body)
+    above = [xy[0] + offset[0], xy[1] + offset[1], origin_z + offset[2] + 0.1]
+    if not op.move(above, ticks=35, aim_noise=True):
+        return False
+    here = op.eef()
+    return (
+        op.move([here[0], here[1], origin_z + offset[2] + 0.004], ticks=25)
+        and op.grip(False)
+        and op.move([here[0], here[1], CARRY_Z], ticks=20)
+    )
+
+
+def push(op: Teleoperator, start: np.ndarray, end: np.ndarray) -> bool:
+    """Closed gripper from `start` to `end` (both 3D), approached from above."""
+    return (
+        op.grip(True, ticks=6)
+        and op.move([start[0], start[1], CARRY_Z], ticks=25)
+        and op.move(start, ticks=20)
+        and op.move(end, ticks=35)
+        and op.move([end[0], end[1], CARRY_Z], ticks=20)
+    )

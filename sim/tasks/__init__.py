@@ -5,10 +5,12 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from sim.tasks.base import ManipulationTask, Outcome, State, TaskConfig
+from sim.tasks.drawer_packing.task import DrawerPackingTask
 from sim.tasks.plug_insertion.task import PlugInsertionTask
 from sim.tasks.tabletop.task import TabletopTask
 
 TASKS: dict[str, Callable[[], ManipulationTask]] = {
+    DrawerPackingTask.name: DrawerPackingTask,
     PlugInsertionTask.name: PlugInsertionTask,
     TabletopTask.name: TabletopTask,
 }
