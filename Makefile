@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test lint typecheck openapi openapi-check up down status bench clean
+.PHONY: venv demo test lint typecheck openapi openapi-check up down status bench data clean
 
 $(STAMP): requirements.txt requirements-nodeps.txt pyproject.toml
 	test -x $(PY) || $(PY_BOOT) -m venv $(VENV)
@@ -49,6 +49,11 @@ bench: $(STAMP)
 	$(PY) bench/gateway.py
 	$(PY) bench/llm.py
 	$(PY) bench/sim.py
+
+# Mixed-quality demonstrations for VINE (450 plug insertion, 240 drawer packing episodes),
+# resumable; written to .cache/datasets/ (HRI_DATA_DIR).
+data: $(STAMP)
+	$(PY) -m sim.demos.generate --task all
 
 clean:
 	rm -rf .run .pytest_cache .mypy_cache .ruff_cache

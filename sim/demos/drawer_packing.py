@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from sim.demos.skills import CARRY_Z, pick_up, place_at, push
-from sim.demos.teleop import OperatorStyle, Teleoperator, TickHook
+from sim.demos.teleop import KeyframeHook, OperatorStyle, Teleoperator, TickHook
 from sim.tasks.base import State
 from sim.tasks.drawer_packing.task import (
     DISTRACTORS,
@@ -27,8 +27,12 @@ def _clear_pick(op: Teleoperator, task: DrawerPackingTask) -> bool:
     # Beside the drawer, on the side away from where the target can stands.
     side = 1.0 if cy >= 0 else -1.0
     spot = np.array([0.45, cy + side * 0.19])
-    height = DISTRACTORS[op.state.config.params["distractor"]].height
-    return pick_up(op, "distractor", 0.0) and place_at(op, "distractor", spot, height / 2 + 0.002)
+    name = op.state.config.params["distractor"]
+    op.begin(f"pick({name})")
+    if not pick_up(op, "distractor", 0.0):
+        return False
+    op.begin(f"place({name}, table)")
+    return place_at(op, "distractor", spot, DISTRACTORS[name].height / 2 + 0.002)
 
 
 def _push_side(op: Teleoperator, task: DrawerPackingTask) -> float:
@@ -47,6 +51,7 @@ def _clear_push(op: Teleoperator, task: DrawerPackingTask) -> bool:
     wall = high[1] if side > 0 else low[1]
     start = np.array([d[0], d[1] - side * (half + 0.018), 0.065])
     end = np.array([d[0], wall - side * (2 * half + 0.016), 0.065])
+    op.begin(f"push({op.state.config.params['distractor']})")
     return push(op, start, end)
 
 
@@ -75,6 +80,7 @@ def _target_spot(op: Teleoperator, task: DrawerPackingTask, strategy: str) -> np
 def _close_drawer(op: Teleoperator, task: DrawerPackingTask) -> bool:
     cx, cy = op.state.config.params["cabinet_xy"]
     front = cx - 0.145 - task.drawer_opening(op.state) - 0.03
+    op.begin("close(drawer)")
     return push(
         op, np.array([front, cy, 0.065]), np.array([cx - 0.145 - 0.01, cy, 0.065])
     ) and op.move([0.4, cy, CARRY_Z], ticks=15)
@@ -87,21 +93,26 @@ def run_packing(
     rng: np.random.Generator,
     style: OperatorStyle | None = None,
     on_tick: TickHook | None = None,
+    on_keyframe: KeyframeHook | None = None,
 ) -> Teleoperator:
     if strategy not in STRATEGIES:
         raise ValueError(f"unknown strategy {strategy!r}; known: {', '.join(STRATEGIES)}")
     # Fingers across y: the hand then spans the drawer's width above its walls instead of
     # reaching over the drawer front, which it would push shut.
-    op = Teleoperator(task, state, rng, style or OperatorStyle(), on_tick, yaw=np.pi / 2)
+    op = Teleoperator(
+        task, state, rng, style or OperatorStyle(), on_tick, yaw=np.pi / 2, on_keyframe=on_keyframe
+    )
     clear = {"pick": _clear_pick, "push": _clear_push}.get(strategy)
     if clear is not None and not clear(op, task):
         return op
     target = TARGETS[state.config.params["target"]]
+    can = f"{state.config.params['target']} can"
     spot = _target_spot(op, task, strategy)
-    if not (
-        pick_up(op, "target", 0.0)
-        and place_at(op, "target", spot, DRAWER_FLOOR_Z + target.height / 2)
-    ):
+    op.begin(f"grasp({can})")
+    if not pick_up(op, "target", 0.0):
+        return op
+    op.begin(f"put({can}, drawer)")
+    if not place_at(op, "target", spot, DRAWER_FLOOR_Z + target.height / 2):
         return op
     if _close_drawer(op, task):
         op.wait(SETTLE_TICKS)

@@ -9,7 +9,7 @@ import itertools
 import numpy as np
 
 from sim.demos.skills import lower_into, pick_up
-from sim.demos.teleop import OperatorStyle, Teleoperator, TickHook
+from sim.demos.teleop import KeyframeHook, OperatorStyle, Teleoperator, TickHook
 from sim.tasks.base import State, TaskConfig
 from sim.tasks.plug_insertion.sockets import FLOOR_Z
 from sim.tasks.plug_insertion.task import PlugInsertionTask, strip_block
@@ -30,15 +30,18 @@ def run_insertion(
     rng: np.random.Generator,
     style: OperatorStyle | None = None,
     on_tick: TickHook | None = None,
+    on_keyframe: KeyframeHook | None = None,
 ) -> Teleoperator:
-    op = Teleoperator(task, state, rng, style or OperatorStyle(), on_tick)
+    op = Teleoperator(task, state, rng, style or OperatorStyle(), on_tick, on_keyframe=on_keyframe)
     strip = strip_block(state.config)
     for slot, charger in enumerate(order):
         body = f"charger_{charger}"
-        if not (
-            pick_up(op, body, GRASP_HEIGHT[charger])
-            and lower_into(op, body, strip.socket_xy(slot), FLOOR_Z)
-        ):
+        name = task.charger_name(state.config, charger)
+        op.begin(f"grasp({name})")
+        if not pick_up(op, body, GRASP_HEIGHT[charger]):
+            return op
+        op.begin(f"insert({name}, strip socket {slot})")
+        if not lower_into(op, body, strip.socket_xy(slot), FLOOR_Z):
             return op
     op.wait(SETTLE_TICKS)
     return op

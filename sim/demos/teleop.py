@@ -18,6 +18,7 @@ from sim.kinematics import ArmIK, down_orientation
 from sim.tasks.base import ManipulationTask, State
 
 TickHook = Callable[[State, np.ndarray, State], None]
+KeyframeHook = Callable[[State, str], None]
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,15 @@ class GripperEvent:
 
 
 @dataclass
+class Subgoal:
+    """One edge of the demonstration: `label` (e.g. `grasp(small charger)`) from `start` to
+    the next subgoal's start (ticks)."""
+
+    label: str
+    start: int
+
+
+@dataclass
 class Teleoperator:
     task: ManipulationTask
     state: State
@@ -48,6 +58,8 @@ class Teleoperator:
     on_tick: TickHook | None = None
     yaw: float = 0.0
     events: list[GripperEvent] = field(default_factory=list)
+    subgoals: list[Subgoal] = field(default_factory=list)
+    on_keyframe: KeyframeHook | None = None
 
     def __post_init__(self) -> None:
         self.ik = ArmIK(self.state.model, self.task.binding(self.state.model))
@@ -70,6 +82,12 @@ class Teleoperator:
         self.state = self.task.step(self.state, action)
         if self.on_tick is not None:
             self.on_tick(before, action, self.state)
+
+    def begin(self, label: str) -> None:
+        """Start a subgoal edge; its start state is a keyframe (a scene-graph node)."""
+        self.subgoals.append(Subgoal(label, self.state.tick))
+        if self.on_keyframe is not None:
+            self.on_keyframe(self.state, label)
 
     def move(
         self, position: Sequence[float] | np.ndarray, ticks: int = 30, aim_noise: bool = False

@@ -1,0 +1,112 @@
+"""Generate the mixed-quality demonstration datasets (App. B.0.2).
+
+    python -m sim.demos.generate --task plug_insertion [--episodes 450] [--workers 2]
+    python -m sim.demos.generate --task all
+
+Each episode is recorded to `<out>/<task>/episodes/<index>.msgpack` as it finishes, so an
+interrupted run resumes where it stopped. Then D_sys2 (`sys2.jsonl`), D_sys1 (a
+LeRobotDataset v3.0 under `lerobot/`) and the per-path report (`report.md`, `report.json`,
+`tree_*.png`) are written from all recorded episodes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures
+import multiprocessing
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from shared import msgpack_numpy
+from sim.demos.datasets import write_sys2
+from sim.demos.lerobot_format import export_lerobot
+from sim.demos.plans import DEFAULT_EPISODES, DemoPlan, plan_demos
+from sim.demos.report import write_report
+from sim.tasks import load_task
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_OUT = Path(os.environ.get("HRI_DATA_DIR", REPO_ROOT / ".cache" / "datasets"))
+
+
+def _record(plan: DemoPlan, boxes: str, staging: str) -> str:
+    from sim.demos.episode import record_episode
+
+    episode = record_episode(plan, boxes)
+    target = Path(staging) / f"{plan.index:05d}.msgpack"
+    partial = target.with_suffix(".partial")
+    partial.write_bytes(msgpack_numpy.packb(episode))
+    partial.replace(target)  # atomic: a killed run never leaves a half-written episode
+    return str(episode["outcome"]["status"])
+
+
+def load_episodes(staging: Path) -> list[dict[str, Any]]:
+    return [msgpack_numpy.unpackb(p.read_bytes()) for p in sorted(staging.glob("*.msgpack"))]
+
+
+def generate(
+    task: str, episodes: int, out: Path, workers: int, boxes: str, seed_base: int = 0
+) -> list[dict[str, Any]]:
+    root = out / task
+    staging = root / "episodes"
+    staging.mkdir(parents=True, exist_ok=True)
+    plans = plan_demos(task, episodes, seed_base)
+    todo = [p for p in plans if not (staging / f"{p.index:05d}.msgpack").exists()]
+    bar = tqdm(total=len(plans), initial=len(plans) - len(todo), desc=task, unit="episode")
+    if workers <= 1:
+        for plan in todo:
+            _record(plan, boxes, str(staging))
+            bar.update()
+    else:
+        context = multiprocessing.get_context("spawn")  # GL contexts do not survive fork
+        with concurrent.futures.ProcessPoolExecutor(workers, mp_context=context) as pool:
+            futures = [pool.submit(_record, p, boxes, str(staging)) for p in todo]
+            for future in concurrent.futures.as_completed(futures):
+                future.result()
+                bar.update()
+    bar.close()
+    recorded = [e for e in load_episodes(staging) if e["index"] < len(plans)]
+    write_sys2(root / "sys2.jsonl", recorded)
+    export_lerobot(root / "lerobot", recorded, load_task(task).robot.action_names)
+    write_report(root, recorded)
+    return recorded
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--task", required=True, choices=[*DEFAULT_EPISODES, "all"])
+    parser.add_argument(
+        "--episodes",
+        type=int,
+        default=None,
+        help="episodes per task (default: the seed's 450 / 240)",
+    )
+    parser.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument(
+        "--boxes",
+        choices=["segmentation", "projection"],
+        default="segmentation",
+        help="scene-graph boxes at keyframes",
+    )
+    args = parser.parse_args(argv)
+    tasks = list(DEFAULT_EPISODES) if args.task == "all" else [args.task]
+    for task in tasks:
+        episodes = generate(
+            task, args.episodes or DEFAULT_EPISODES[task], args.out, args.workers, args.boxes
+        )
+        successes = sum(e["outcome"]["status"] == "success" for e in episodes)
+        print(
+            f"{task}: {len(episodes)} episodes, {successes} successes -> "
+            f"{args.out / task} (report.md, sys2.jsonl, lerobot/)"
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

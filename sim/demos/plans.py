@@ -1,0 +1,61 @@
+"""What to demonstrate: every path (insertion order or strategy) on every seen config,
+balanced, each episode with its own seed and one of four operators of differing precision
+(App. B.0.2: four operators, all admissible orders and strategies covered)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from sim.demos.drawer_packing import STRATEGIES
+from sim.demos.plug_insertion import insertion_orders
+from sim.demos.teleop import OperatorStyle
+from sim.tasks import load_task
+from sim.tasks.base import TaskConfig
+
+# Aim error (m) of the four operators of each task: plug holes leave ~3 mm, drawers cm.
+OPERATOR_SIGMAS = {
+    "plug_insertion": (0.001, 0.002, 0.0028, 0.0035),
+    "drawer_packing": (0.003, 0.006, 0.009, 0.012),
+}
+DEFAULT_EPISODES = {"plug_insertion": 450, "drawer_packing": 240}
+TRAINING_SEED_BASE = 0  # evaluation episodes use seeds from EVALUATION_SEED_BASE up
+EVALUATION_SEED_BASE = 1_000_000
+
+
+@dataclass(frozen=True)
+class DemoPlan:
+    index: int
+    task: str
+    config: str
+    path: tuple[str, ...]  # insertion order, or (strategy,)
+    seed: int
+    operator: int
+
+    def style(self) -> OperatorStyle:
+        sigma = OPERATOR_SIGMAS[self.task][self.operator]
+        return OperatorStyle(position_sigma=sigma, speed_jitter=0.25, pause_probability=0.1)
+
+
+def _paths(task: str) -> Callable[[TaskConfig], list[tuple[str, ...]]]:
+    if task == "plug_insertion":
+        return insertion_orders
+    if task == "drawer_packing":
+        return lambda config: [(s,) for s in STRATEGIES]
+    raise KeyError(
+        f"no demonstration scripts for task {task!r}; known: plug_insertion, drawer_packing"
+    )
+
+
+def plan_demos(
+    task: str, episodes: int | None = None, seed_base: int = TRAINING_SEED_BASE, split: str = "seen"
+) -> list[DemoPlan]:
+    paths_of = _paths(task)
+    configs = [c for c in load_task(task).configs().values() if c.split == split]
+    cells = [(c.name, p) for c in configs for p in paths_of(c)]
+    total = episodes or DEFAULT_EPISODES[task]
+    plans = []
+    for i in range(total):
+        config, path = cells[i % len(cells)]  # round robin: every path gets its share
+        plans.append(DemoPlan(i, task, config, path, seed_base + i, operator=i % 4))
+    return plans

@@ -1,0 +1,79 @@
+"""The demonstration pipeline end to end on a few episodes: plans cover every path, episodes
+are segmented into subgoal edges with a scene graph at each keyframe, D_sys2 holds the first
+exit of each episode, and the LeRobotDataset v3.0 export reads back identically."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from sim.demos.datasets import read_sys2
+from sim.demos.generate import generate, load_episodes
+from sim.demos.lerobot_format import import_lerobot
+from sim.demos.plans import EVALUATION_SEED_BASE, plan_demos
+
+
+def test_plans_balance_every_path_of_every_seen_config() -> None:
+    plans = plan_demos("plug_insertion", 450)
+    cells = {(p.config, p.path) for p in plans}
+    assert len(cells) == 6 * 6 + 3 * 2  # six 3-socket configs x 6 orders, three 2-socket x 2
+    counts = [sum(1 for p in plans if (p.config, p.path) == c) for c in cells]
+    assert max(counts) - min(counts) <= 1
+    assert {p.operator for p in plans} == {0, 1, 2, 3}
+    assert max(p.seed for p in plans) < EVALUATION_SEED_BASE
+    drawer = plan_demos("drawer_packing", 240)
+    assert {p.path for p in drawer} == {("pick",), ("push",), ("leave",)}
+    assert len({p.config for p in drawer}) == 16
+
+
+@pytest.fixture(scope="module")
+def generated(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("demos")
+    generate("drawer_packing", 3, out, workers=1, boxes="projection")
+    return out / "drawer_packing"
+
+
+def test_episodes_are_segmented_with_a_graph_at_each_keyframe(generated: Path) -> None:
+    episodes = load_episodes(generated / "episodes")
+    assert [e["path"] for e in episodes] == [["pick"], ["push"], ["leave"]]
+    for e in episodes:
+        labels = [s["label"] for s in e["subgoals"]]
+        assert labels[-1] == "close(drawer)" or e["outcome"]["status"] == "failure"
+        assert len(e["keyframes"]) == len(e["subgoals"]) + 1
+        assert all(k["text"].startswith("gripper") for k in e["keyframes"])
+        assert e["action"].shape == (e["outcome"]["tick"], 8)
+        starts = [s["start"] for s in e["subgoals"]]
+        assert starts == sorted(starts)
+    assert [s["label"] for s in episodes[0]["subgoals"]][:2] == ["pick(box)", "place(box, table)"]
+
+
+def test_sys2_holds_transitions_and_first_exits(generated: Path) -> None:
+    rows = read_sys2(generated / "sys2.jsonl")
+    assert {r["episode"] for r in rows} == {0, 1, 2}
+    for episode in {r["episode"] for r in rows}:
+        steps = [r for r in rows if r["episode"] == episode]
+        assert [r["terminal"] for r in steps] == [False] * (len(steps) - 1) + [True]
+        assert steps[-1]["outcome"] in ("success", "failure")
+        assert all(r["outcome"] == "running" for r in steps[:-1])
+        assert steps[1]["history"] == [steps[0]["edge"]]
+
+
+def test_lerobot_export_round_trips(generated: Path) -> None:
+    root = generated / "lerobot"
+    info = json.loads((root / "meta" / "info.json").read_text())
+    assert info["codebase_version"] == "v3.0" and info["fps"] == 20
+    assert info["features"]["action"]["shape"] == [8]
+    assert pq.read_table(root / "meta" / "tasks.parquet").num_rows == 1
+    frames = pq.read_table(root / "data" / "chunk-000" / "file-000.parquet")
+    assert frames.num_rows == info["total_frames"]
+    assert set(frames.column_names) >= {"subgoal.index", "subgoal.done", "episode.success"}
+    original = load_episodes(generated / "episodes")
+    back = import_lerobot(root)
+    for a, b in zip(original, back, strict=True):
+        np.testing.assert_array_equal(a["action"], b["action"])
+        np.testing.assert_array_equal(a["qpos"], b["qpos"])
+        assert a["subgoals"] == b["subgoals"] and a["outcome"]["status"] == b["outcome"]["status"]
+    done = np.asarray(frames.column("subgoal.done").to_pylist())
+    assert done.sum() == sum(len(e["subgoals"]) for e in original)
