@@ -50,7 +50,7 @@ def render_demo(
     state = task.reset(seed, task.config(config))
     renderer = process_renderer()
     out.parent.mkdir(parents=True, exist_ok=True)
-    writer = cv2.VideoWriter(str(out), cv2.VideoWriter_fourcc(*"mp4v"), 20 / EVERY, (WIDTH, HEIGHT))
+    writer = cv2.VideoWriter(str(out), cv2.VideoWriter.fourcc(*"mp4v"), 20 / EVERY, (WIDTH, HEIGHT))
     current = {"label": ""}
 
     def frame(now: State, extra: str = "") -> None:
