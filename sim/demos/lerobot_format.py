@@ -93,12 +93,17 @@ def export_lerobot(
     }
     episode_rows = []
     cursor = 0
+    # Configs may hold fewer objects (a 2-socket strip has two chargers): object slots are
+    # padded with NaN to the largest count, and each episode row names its objects.
+    slots = max(len(e["objects"]) for e in episodes)
     for e in episodes:
         n = len(e["action"])
         state = np.concatenate([e["qpos"], e["gripper_opening"][:, None]], axis=1)
         sub_index, sub_done = _frame_subgoals(e, n)
         columns["observation.state"].append(state)
-        columns["observation.objects"].append(e["object_poses"].reshape(n, -1))
+        poses = np.full((n, slots, 7), np.nan, dtype=np.float32)
+        poses[:, : len(e["objects"])] = e["object_poses"]
+        columns["observation.objects"].append(poses.reshape(n, -1))
         columns["action"].append(e["action"])
         columns["timestamp"].append(np.arange(n, dtype=np.float32) / CONTROL_HZ)
         columns["frame_index"].append(np.arange(n))
@@ -150,10 +155,10 @@ def export_lerobot(
     for name in ("observation.state", "observation.objects", "action"):
         values = np.concatenate(columns[name]).astype(np.float64)
         stats[name] = {
-            "mean": values.mean(0).tolist(),
-            "std": values.std(0).tolist(),
-            "min": values.min(0).tolist(),
-            "max": values.max(0).tolist(),
+            "mean": np.nanmean(values, 0).tolist(),
+            "std": np.nanstd(values, 0).tolist(),
+            "min": np.nanmin(values, 0).tolist(),
+            "max": np.nanmax(values, 0).tolist(),
             "count": [len(values)],
         }
     (root / "meta" / "stats.json").write_text(json.dumps(stats))
@@ -174,7 +179,7 @@ def export_lerobot(
         "features": _features(
             first["action"].shape[1],
             first["qpos"].shape[1] + 1,
-            len(first["objects"]),
+            slots,
             action_names,
         ),
     }
@@ -213,7 +218,7 @@ def import_lerobot(root: Path) -> list[dict[str, Any]]:
                 "action": action[sl],
                 "qpos": state[sl, :-1],
                 "gripper_opening": state[sl, -1],
-                "object_poses": objects[sl].reshape(n, -1, 7),
+                "object_poses": objects[sl].reshape(n, -1, 7)[:, : len(row.get("objects") or [])],
                 "subgoals": json.loads(row["subgoals"]) if row.get("subgoals") else [],
                 "keyframes": json.loads(row["keyframes"]) if row.get("keyframes") else [],
             }

@@ -243,3 +243,33 @@ def test_scene_graph_endpoint(gateway_url: str) -> None:
     assert "small charger inside dock" in graph["text"]
     projected = httpx.get(f"{base}?boxes=projection&width=160&height=120", headers=AUTH).json()
     assert projected["box_source"] == "projection" and projected["width"] == 160
+
+
+def test_concurrent_sessions_are_isolated(gateway_url: str) -> None:
+    import concurrent.futures
+
+    def drive(seed: int) -> tuple[int, list[float]]:
+        session = _session(gateway_url, config="strip2-left", seed=seed)
+        q = np.array(
+            httpx.get(f"{gateway_url}/v1/sim/sessions/{session['id']}/state", headers=AUTH).json()[
+                "qpos"
+            ]
+        )
+        target = q + (0.05 if seed % 2 else -0.05)
+        with _stream(gateway_url, session["id"]) as ws:
+            ws.recv()
+            for seq in range(10):
+                ws.send(
+                    msgpack_numpy.packb(
+                        {"seq": seq, "actions": np.tile(np.append(target, 0.0), (5, 1))}
+                    )
+                )
+                reply = msgpack_numpy.unpackb(ws.recv())
+        return reply["obs"]["tick"], reply["obs"]["qpos"]
+
+    with concurrent.futures.ThreadPoolExecutor(4) as pool:
+        results = list(pool.map(drive, [1, 2, 3, 4]))
+    assert [tick for tick, _ in results] == [50, 50, 50, 50]
+    # Odd seeds moved up, even seeds down: no session saw another's commands.
+    first = [q[0] for _, q in results]
+    assert first[0] > first[1] and first[2] > first[3]

@@ -77,3 +77,23 @@ def test_lerobot_export_round_trips(generated: Path) -> None:
         assert a["subgoals"] == b["subgoals"] and a["outcome"]["status"] == b["outcome"]["status"]
     done = np.asarray(frames.column("subgoal.done").to_pylist())
     assert done.sum() == sum(len(e["subgoals"]) for e in original)
+
+
+def test_export_pads_configs_with_fewer_objects(tmp_path: Path) -> None:
+    from sim.demos.episode import record_episode
+    from sim.demos.lerobot_format import export_lerobot
+    from sim.demos.plans import DemoPlan
+    from sim.tasks import load_task
+
+    plans = [
+        DemoPlan(
+            0, "plug_insertion", "strip3-flap-away-left", ("small", "round", "rectangular"), 0, 0
+        ),
+        DemoPlan(1, "plug_insertion", "strip2-left", ("small", "rectangular"), 1, 1),
+    ]
+    episodes = [record_episode(p, boxes="projection") for p in plans]
+    info = export_lerobot(tmp_path, episodes, load_task("plug_insertion").robot.action_names)
+    assert info["features"]["observation.objects"]["shape"] == [21]
+    back = import_lerobot(tmp_path)
+    assert back[1]["object_poses"].shape[1:] == (2, 7)
+    np.testing.assert_array_equal(back[1]["object_poses"], episodes[1]["object_poses"])
