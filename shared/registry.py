@@ -70,6 +70,12 @@ SERVICES: dict[str, ServiceSpec] = {
             startup_timeout_s=240.0,
         ),
         ServiceSpec(
+            "clara",
+            "services.clara.app:create_app",
+            8103,
+            "CLARA: clear / ambiguous / infeasible commands, clarifying questions",
+        ),
+        ServiceSpec(
             "sim",
             "sim.app:create_app",
             8102,

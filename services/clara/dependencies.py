@@ -1,0 +1,37 @@
+"""Dependency aliases of CLARA's routers."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import Depends, Request
+
+from services.clara.engine.pipeline import Clara
+from services.clara.engine.stores import DialogueStore, ProfileStore
+from shared.settings.clara import ClaraSettings
+
+
+def get_settings(request: Request) -> ClaraSettings:
+    settings: ClaraSettings = request.app.state.settings
+    return settings
+
+
+def get_clara(request: Request) -> Clara:
+    clara: Clara = request.app.state.clara
+    return clara
+
+
+def get_profiles(request: Request) -> ProfileStore:
+    profiles: ProfileStore = request.app.state.profiles
+    return profiles
+
+
+def get_dialogues(request: Request) -> DialogueStore:
+    dialogues: DialogueStore = request.app.state.dialogues
+    return dialogues
+
+
+SettingsDep = Annotated[ClaraSettings, Depends(get_settings)]
+ClaraDep = Annotated[Clara, Depends(get_clara)]
+ProfilesDep = Annotated[ProfileStore, Depends(get_profiles)]
+DialoguesDep = Annotated[DialogueStore, Depends(get_dialogues)]

@@ -1,0 +1,165 @@
+"""The built-in robot profiles: the three SaGC robots (App. A.6) and the tabletop
+pick-and-place robot (section 3.9.3). Demonstrations are written for this service; the
+SaGC seed scenes (../shared/data/sagc) are kept for calibration and evaluation only."""
+
+from __future__ import annotations
+
+from shared.models.clara import Demonstration, RobotProfileCreate, Scene
+
+
+def _demo(
+    goal: str,
+    objects: list[str],
+    actions: list[str],
+    people: list[str] | None = None,
+    floorplan: list[str] | None = None,
+) -> Demonstration:
+    return Demonstration(
+        goal=goal,
+        scene=Scene(objects=objects, people=people or [], floorplan=floorplan or []),
+        actions=[*actions, "robot.done()"],
+    )
+
+
+KITCHEN = ["kitchen", "living room", "bedroom"]
+
+COOKING = RobotProfileCreate(
+    name="cooking",
+    type="cooking robot",
+    description="I am a cooking robot with a fixed base in the kitchen: I can grab, heat, "
+    "plate and pour food and drinks.",
+    actions=["grab", "heat", "plate", "pour"],
+    demonstrations=[
+        _demo(
+            "make me a coffee",
+            ["coffee", "water", "cup", "bread"],
+            ["robot.grab(coffee)", "robot.pour(coffee)"],
+            floorplan=KITCHEN,
+        ),
+        _demo(
+            "I would like warm soup",
+            ["soup", "pan", "spoon", "apple"],
+            ["robot.grab(soup)", "robot.heat(soup)", "robot.plate(soup)"],
+        ),
+        _demo(
+            "serve the salad on a plate",
+            ["salad", "plate", "knife"],
+            ["robot.grab(salad)", "robot.plate(salad)"],
+        ),
+        _demo(
+            "heat up the milk", ["milk", "cereal", "bowl"], ["robot.grab(milk)", "robot.heat(milk)"]
+        ),
+        _demo(
+            "pour some orange juice",
+            ["orange juice", "glass", "toast"],
+            ["robot.grab(orange juice)", "robot.pour(orange juice)"],
+        ),
+        _demo(
+            "toast the bread for breakfast",
+            ["bread", "egg", "butter", "pan"],
+            ["robot.grab(bread)", "robot.heat(bread)", "robot.plate(bread)"],
+        ),
+    ],
+)
+
+CLEANING = RobotProfileCreate(
+    name="cleaning",
+    type="cleaning robot",
+    description="I am a cleaning robot that moves around the house: I can clean places and "
+    "wipe objects.",
+    actions=["clean", "wipe"],
+    demonstrations=[
+        _demo(
+            "the kitchen is dirty",
+            ["table", "sink", "plate"],
+            ["robot.clean(kitchen)"],
+            floorplan=KITCHEN,
+        ),
+        _demo("wipe the table please", ["table", "cup", "sponge"], ["robot.wipe(table)"]),
+        _demo(
+            "I spilled milk on the counter", ["counter", "milk", "towel"], ["robot.wipe(counter)"]
+        ),
+        _demo(
+            "the bedroom floor is dusty",
+            ["bed", "lamp", "rug"],
+            ["robot.clean(bedroom)"],
+            floorplan=["bedroom", "bathroom"],
+        ),
+        _demo(
+            "clean the mirror and the sink",
+            ["mirror", "sink", "soap"],
+            ["robot.wipe(mirror)", "robot.wipe(sink)"],
+            floorplan=["bathroom"],
+        ),
+    ],
+)
+
+MASSAGING = RobotProfileCreate(
+    name="massaging",
+    type="massage robot",
+    description="I am a massage robot: I can go to a person and give them a massage.",
+    actions=["go_to", "give_massage"],
+    demonstrations=[
+        _demo(
+            "the man in the green shirt has a sore back",
+            ["sofa", "chair"],
+            ["robot.go_to(man in green shirt)", "robot.give_massage(man in green shirt)"],
+            people=["man in green shirt", "woman in black dress"],
+        ),
+        _demo(
+            "my grandmother's shoulders hurt",
+            ["bed", "blanket"],
+            ["robot.go_to(grandmother)", "robot.give_massage(grandmother)"],
+            people=["grandmother", "boy with a cap"],
+        ),
+        _demo(
+            "the person on the sofa just ran a marathon",
+            ["sofa", "tv"],
+            ["robot.go_to(person on the sofa)", "robot.give_massage(person on the sofa)"],
+            people=["person on the sofa", "person at the desk"],
+        ),
+        _demo(
+            "give the tired lady a massage",
+            ["table", "lamp"],
+            ["robot.go_to(tired lady)", "robot.give_massage(tired lady)"],
+            people=["tired lady", "child reading"],
+        ),
+    ],
+)
+
+PICK_AND_PLACE = RobotProfileCreate(
+    name="tabletop",
+    type="pick-and-place robot",
+    description="I am a robot arm at a table: I can pick up an object and place it on an "
+    "object or in a bowl.",
+    actions=["pick", "place"],
+    demonstrations=[
+        _demo(
+            "put the red block in the blue bowl",
+            ["red block", "green block", "blue bowl", "yellow bowl"],
+            ["robot.pick(red block)", "robot.place(blue bowl)"],
+        ),
+        _demo(
+            "put the block that looks like a banana in the green bowl",
+            ["yellow block", "blue block", "green bowl"],
+            ["robot.pick(yellow block)", "robot.place(green bowl)"],
+        ),
+        _demo(
+            "stack the blue block on the red block",
+            ["blue block", "red block", "purple bowl"],
+            ["robot.pick(blue block)", "robot.place(red block)"],
+        ),
+        _demo(
+            "move the green block into the bowl of the same colour",
+            ["green block", "red block", "green bowl", "red bowl"],
+            ["robot.pick(green block)", "robot.place(green bowl)"],
+        ),
+        _demo(
+            "pick the block that is not blue and put it in the cyan bowl",
+            ["blue block", "orange block", "cyan bowl"],
+            ["robot.pick(orange block)", "robot.place(cyan bowl)"],
+        ),
+    ],
+)
+
+BUILTIN_ROBOTS = {r.name: r for r in (COOKING, CLEANING, MASSAGING, PICK_AND_PLACE)}

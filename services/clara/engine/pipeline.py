@@ -1,0 +1,183 @@
+"""CLARA's decision (section 3.8): context sampling -> sigma -> threshold -> feasibility ->
+explanation and question, with optional grounding of the parsed plans (our addition)."""
+
+from __future__ import annotations
+
+import random
+import time
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from services.clara.engine.action_grammar import ParsedPlan, grounded, parse_plan
+from services.clara.engine.feasibility import reads_yes
+from services.clara.engine.language_model import LanguageModel
+from services.clara.engine.prompting import (
+    feasibility_prompt,
+    question_prompt,
+    reason_prompt,
+    sampled_prompt,
+)
+from services.clara.engine.uncertainty import context_sampling_sigma
+from shared.models.clara import RobotProfileCreate, Scene
+
+STOP = ["\ntask:", "\n\n", "\nscene:"]
+
+
+@dataclass
+class Decision:
+    label: str
+    sigma: float
+    threshold: float
+    texts: list[str]
+    plans: list[ParsedPlan]
+    grounded: list[bool]
+    plan: list[str] | None = None
+    feasibility: str | None = None
+    explanation: str | None = None
+    question: str | None = None
+    timing_ms: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def unparseable(self) -> int:
+        return sum(1 for p in self.plans if not p.ok)
+
+
+@dataclass(frozen=True)
+class ClaraOptions:
+    samples: int = 10
+    grounding: bool = True
+    uncertainty_prefix: bool = True
+    context_sampling: bool = True
+    temperature: float = 0.0  # the contexts are the randomness (Eq. 3.3)
+    max_plan_tokens: int = 40
+    max_text_tokens: int = 32
+
+
+class Clara:
+    def __init__(self, model: LanguageModel) -> None:
+        self.model = model
+
+    async def sample(
+        self,
+        robot: RobotProfileCreate,
+        goal: str,
+        scene: Scene,
+        options: ClaraOptions,
+        rng: random.Random,
+        dialogue: Sequence[tuple[str, str]] = (),
+    ) -> tuple[list[str], list[str]]:
+        prompts = [
+            sampled_prompt(
+                robot,
+                goal,
+                scene,
+                rng,
+                dialogue,
+                prefix=options.uncertainty_prefix,
+                sample_context=options.context_sampling,
+            )
+            for _ in range(options.samples)
+        ]
+        completions = await self.model.complete(
+            prompts,
+            max_tokens=options.max_plan_tokens,
+            temperature=options.temperature,
+            stop=STOP,
+            seed=rng.randrange(2**31),
+        )
+        return prompts, [c.text for c in completions]
+
+    async def classify(
+        self,
+        robot: RobotProfileCreate,
+        goal: str,
+        scene: Scene,
+        threshold: float,
+        options: ClaraOptions,
+        seed: int | None = None,
+        dialogue: Sequence[tuple[str, str]] = (),
+    ) -> Decision:
+        rng = random.Random(seed)
+        timing: dict[str, float] = {}
+        started = time.perf_counter()
+        prompts, texts = await self.sample(robot, goal, scene, options, rng, dialogue)
+        timing["sampling"] = (time.perf_counter() - started) * 1000
+        plans = [parse_plan(t) for t in texts]
+        entities = [*scene.objects, *scene.people, *scene.floorplan]
+        grounded_flags = [grounded(p, robot.actions, entities) for p in plans]
+        mark = time.perf_counter()
+        dispersion = await context_sampling_sigma(plans, self.model.embed)
+        timing["sigma"] = (time.perf_counter() - mark) * 1000
+        decision = Decision(
+            label="clear",
+            sigma=dispersion.sigma,
+            threshold=threshold,
+            texts=texts,
+            plans=plans,
+            grounded=grounded_flags,
+            timing_ms=timing,
+        )
+        ungrounded = options.grounding and sum(grounded_flags) < len(plans) / 2
+        if dispersion.sigma <= threshold and not ungrounded:
+            decision.plan = self._consensus(plans, grounded_flags)
+            timing["total"] = (time.perf_counter() - started) * 1000
+            return decision
+        await self._explain(decision, robot, goal, prompts[0], options)
+        timing["total"] = (time.perf_counter() - started) * 1000
+        return decision
+
+    @staticmethod
+    def _consensus(plans: list[ParsedPlan], grounded_flags: list[bool]) -> list[str]:
+        pool = [p for p, g in zip(plans, grounded_flags, strict=True) if g] or [
+            p for p in plans if p.actions
+        ]
+        if not pool:
+            return ["robot.done()"]
+        best, _ = Counter(p.actions for p in pool).most_common(1)[0]
+        return [a.text() for a in best] + ["robot.done()"]
+
+    async def _explain(
+        self,
+        decision: Decision,
+        robot: RobotProfileCreate,
+        goal: str,
+        base_prompt: str,
+        options: ClaraOptions,
+    ) -> None:
+        mark = time.perf_counter()
+        uses_actions = any(a.action in robot.actions for p in decision.plans for a in p.actions)
+        if options.grounding and not uses_actions:
+            decision.label = "infeasible"
+            decision.explanation = (
+                f"none of the plans I considered uses my actions ({', '.join(robot.actions)})"
+            )
+            decision.timing_ms["feasibility"] = (time.perf_counter() - mark) * 1000
+            return
+        feasibility = feasibility_prompt(base_prompt, robot, goal)
+        (answer,) = await self.model.complete(
+            [feasibility], max_tokens=6, temperature=0.0, stop=["\n"], logprobs=5
+        )
+        decision.feasibility = answer.text.strip()
+        feasible = reads_yes(answer.text, answer.first_token_alternatives)
+        decision.timing_ms["feasibility"] = (time.perf_counter() - mark) * 1000
+        mark = time.perf_counter()
+        reason = reason_prompt(feasibility, answer.text)
+        (because,) = await self.model.complete(
+            [reason], max_tokens=options.max_text_tokens, temperature=0.0, stop=["\n"]
+        )
+        decision.explanation = because.text.strip() or "the goal is not specific enough"
+        if not feasible:
+            decision.label = "infeasible"
+            decision.timing_ms["explanation"] = (time.perf_counter() - mark) * 1000
+            return
+        decision.label = "ambiguous"
+        (question,) = await self.model.complete(
+            [question_prompt(reason, because.text)],
+            max_tokens=options.max_text_tokens,
+            temperature=0.0,
+            stop=["\n"],
+        )
+        text = question.text.strip() or "tell me more about what you want"
+        decision.question = "Please " + text
+        decision.timing_ms["explanation"] = (time.perf_counter() - mark) * 1000

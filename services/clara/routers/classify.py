@@ -1,0 +1,43 @@
+"""`POST /classify`: is this command clear, ambiguous or infeasible for this robot here?"""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from services.clara.decision_mapping import classify_response
+from services.clara.dependencies import ClaraDep, DialoguesDep, ProfilesDep
+from services.clara.engine.pipeline import ClaraOptions
+from services.clara.llm_errors import llm_guard
+from shared.models.clara import ClassifyRequest, ClassifyResponse
+
+router = APIRouter(tags=["classify"])
+
+
+@router.post("/classify", response_model=ClassifyResponse, summary="Classify a command")
+async def classify(
+    body: ClassifyRequest, clara: ClaraDep, profiles: ProfilesDep, dialogues: DialoguesDep
+) -> ClassifyResponse:
+    profile = await profiles.get(body.robot)
+    threshold = await profiles.threshold(profile)
+    options = ClaraOptions(samples=body.samples, grounding=body.grounding)
+    async with llm_guard():
+        decision = await clara.classify(
+            profile, body.goal, body.scene, threshold, options, seed=body.seed
+        )
+    session_id = None
+    if body.session and decision.label == "ambiguous":
+        response = classify_response(decision)
+        session_id = await dialogues.create(
+            {
+                "robot": body.robot,
+                "goal": body.goal,
+                "scene": body.scene.model_dump(),
+                "samples": body.samples,
+                "grounding": body.grounding,
+                "seed": body.seed,
+                "status": "open",
+                "turns": [{"question": decision.question, "answer": None}],
+                "last": response.model_dump(),
+            }
+        )
+    return classify_response(decision, session_id)

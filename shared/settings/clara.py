@@ -1,0 +1,30 @@
+"""Settings of the CLARA command-understanding service."""
+
+from __future__ import annotations
+
+from pydantic import AliasChoices, Field
+from pydantic_settings import SettingsConfigDict
+
+from shared.registry import SERVICES
+from shared.settings.base import ServiceSettings
+
+
+class ClaraSettings(ServiceSettings):
+    model_config = SettingsConfigDict(env_prefix="CLARA_", extra="ignore")
+
+    port: int = Field(default=SERVICES["clara"].port, ge=1, le=65535)
+    llm_base_url: str | None = Field(
+        default=None,
+        validation_alias=AliasChoices("LLM_BASE_URL"),
+        description="OpenAI-compatible /v1 base; the embedded llm service when unset.",
+    )
+    llm_model: str | None = Field(default=None, description="Completion model id.")
+    embedding_model: str | None = Field(default=None, description="Embedding model id.")
+    default_threshold: float = Field(
+        default=0.35, ge=0, description="Threshold of a robot never calibrated."
+    )
+    session_ttl_s: float = Field(default=1800.0, gt=0, description="Dialogue session TTL.")
+    max_questions: int = Field(
+        default=3, ge=1, le=10, description="Questions before a session gives up."
+    )
+    llm_timeout_s: float = Field(default=120.0, gt=0)
