@@ -9,6 +9,7 @@ x-service: &service
     REDIS_URL: redis://redis:6379/0
     HRI_LOG_LEVEL: info
     HRI_LLM_URL: http://llm:8101
+    HRI_CLARA_URL: http://clara:8103
     HRI_SIM_URL: http://sim:8102
     LLM_BASE_URL: http://llm:8101/v1
 
@@ -38,6 +39,22 @@ services:
       start_period: 30s
     depends_on:
       redis: {condition: service_healthy}
+
+  clara:
+    <<: *service
+    command: ["python", "-m", "shared.serve", "services.clara.app:create_app", "--name", "clara",
+              "--host", "0.0.0.0", "--port", "8103"]
+    expose: ["8103"]
+    environment:
+      <<: *service-env
+    healthcheck:
+      test: ["CMD", "python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8103/healthz')"]
+      interval: 5s
+      timeout: 3s
+      retries: 20
+    depends_on:
+      redis: {condition: service_healthy}
+      llm: {condition: service_healthy}
 
   sim:
     <<: *service
@@ -86,6 +103,7 @@ services:
     depends_on:
       redis: {condition: service_healthy}
       llm: {condition: service_healthy}
+      clara: {condition: service_healthy}
       sim: {condition: service_healthy}
 
 volumes:

@@ -53,6 +53,23 @@ def llm_url(log_dir: Path) -> Iterator[str]:
 
 
 @pytest.fixture(scope="session")
+def clara_url(log_dir: Path, redis_url: str, llm_url: str) -> Iterator[str]:
+    process, url = start_app(
+        "clara",
+        "services.clara.app:create_app",
+        log_dir,
+        {
+            "REDIS_URL": redis_url,
+            "LLM_BASE_URL": f"{llm_url}/v1",
+            "CLARA_MAX_PLAN_TOKENS": "24",
+            "CLARA_MAX_TEXT_TOKENS": "16",
+        },
+    )
+    yield url
+    process.stop()
+
+
+@pytest.fixture(scope="session")
 def sim_url(log_dir: Path, redis_url: str) -> Iterator[str]:
     process, url = start_app(
         "sim", "sim.app:create_app", log_dir, {"REDIS_URL": redis_url, "SIM_WATCHDOG_S": "0.5"}
@@ -87,10 +104,11 @@ def _gateway(
 
 @pytest.fixture(scope="session")
 def gateway_url(
-    log_dir: Path, redis_url: str, llm_url: str, sim_url: str, echo_url: str
+    log_dir: Path, redis_url: str, llm_url: str, clara_url: str, sim_url: str, echo_url: str
 ) -> Iterator[str]:
     upstreams = {
         "llm": llm_url,
+        "clara": clara_url,
         "sim": sim_url,
         "echo": echo_url,
         "dead": f"http://127.0.0.1:{free_port()}",
@@ -120,11 +138,11 @@ def strict_gateway_url(log_dir: Path, redis_url: str, echo_url: str) -> Iterator
 
 @pytest.fixture(scope="session")
 def contract_gateway_url(
-    log_dir: Path, redis_url: str, llm_url: str, sim_url: str
+    log_dir: Path, redis_url: str, llm_url: str, clara_url: str, sim_url: str
 ) -> Iterator[str]:
     """A gateway in front of exactly the registered services, as the committed document says."""
     process, url = _gateway(
-        log_dir, "gateway-contract", redis_url, {"llm": llm_url, "sim": sim_url}
+        log_dir, "gateway-contract", redis_url, {"llm": llm_url, "clara": clara_url, "sim": sim_url}
     )
     yield url
     process.stop()

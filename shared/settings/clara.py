@@ -28,3 +28,7 @@ class ClaraSettings(ServiceSettings):
         default=3, ge=1, le=10, description="Questions before a session gives up."
     )
     llm_timeout_s: float = Field(default=120.0, gt=0)
+    max_plan_tokens: int = Field(default=40, ge=8, le=512, description="Tokens per sampled plan.")
+    max_text_tokens: int = Field(
+        default=32, ge=8, le=512, description="Tokens of the explanation and the question."
+    )

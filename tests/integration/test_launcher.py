@@ -28,6 +28,7 @@ def _env(run_dir: Path, **extra: str) -> dict[str, str]:
             "HRI_GATEWAY_PORT": str(free_port()),
             "HRI_LLM_PORT": str(free_port()),
             "HRI_SIM_PORT": str(free_port()),
+            "HRI_CLARA_PORT": str(free_port()),
             "HRI_REDIS_PORT": str(free_port()),
             "PYTHONPATH": str(REPO_ROOT),
             **extra,
@@ -63,7 +64,13 @@ def test_up_status_down(tmp_path: Path) -> None:
         state = json.loads((tmp_path / "platform.json").read_text())
         assert state["status"] == "ready"
         assert state["env"]["REDIS_URL"] == f"redis://127.0.0.1:{env['HRI_REDIS_PORT']}/0"
-        assert [p["name"] for p in state["processes"]] == ["redis", "llm", "sim", "gateway"]
+        assert [p["name"] for p in state["processes"]] == [
+            "redis",
+            "llm",
+            "clara",
+            "sim",
+            "gateway",
+        ]
         gateway = f"http://127.0.0.1:{env['HRI_GATEWAY_PORT']}"
         assert httpx.get(f"{gateway}/readyz").json()["status"] == "ready"
         models = httpx.get(
@@ -72,7 +79,7 @@ def test_up_status_down(tmp_path: Path) -> None:
         assert models.status_code == 200
         status = _launcher("status", env)
         assert status.returncode == 0, status.stdout
-        assert status.stdout.count("healthy") == 3
+        assert status.stdout.count("healthy") == 4
         assert _launcher("up", env).stdout.startswith("already running")
     finally:
         down = _launcher("down", env)

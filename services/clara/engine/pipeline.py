@@ -10,7 +10,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from services.clara.engine.action_grammar import ParsedPlan, grounded, parse_plan
-from services.clara.engine.feasibility import reads_yes
+from services.clara.engine.feasibility import (
+    INFEASIBLE_ANCHOR,
+    boundary,
+    reads_yes,
+    yes_no_log_odds,
+)
 from services.clara.engine.language_model import LanguageModel
 from services.clara.engine.prompting import (
     feasibility_prompt,
@@ -155,11 +160,21 @@ class Clara:
             decision.timing_ms["feasibility"] = (time.perf_counter() - mark) * 1000
             return
         feasibility = feasibility_prompt(base_prompt, robot, goal)
-        (answer,) = await self.model.complete(
-            [feasibility], max_tokens=6, temperature=0.0, stop=["\n"], logprobs=5
+        anchors = [
+            feasibility_prompt(base_prompt, robot, robot.demonstrations[0].goal),
+            feasibility_prompt(base_prompt, robot, INFEASIBLE_ANCHOR),
+        ]
+        answer, can, cannot = await self.model.complete(
+            [feasibility, *anchors], max_tokens=6, temperature=0.0, stop=["\n"], logprobs=5
         )
-        decision.feasibility = answer.text.strip()
-        feasible = reads_yes(answer.text, answer.first_token_alternatives)
+        line = boundary(can.first_token_alternatives, cannot.first_token_alternatives)
+        feasible = reads_yes(answer.text, answer.first_token_alternatives, line)
+        odds = yes_no_log_odds(answer.first_token_alternatives)
+        decision.feasibility = answer.text.strip() + (
+            f" (yes:no log-odds {odds:+.2f}, boundary {line:+.2f})"
+            if odds is not None and line is not None
+            else ""
+        )
         decision.timing_ms["feasibility"] = (time.perf_counter() - mark) * 1000
         mark = time.perf_counter()
         reason = reason_prompt(feasibility, answer.text)

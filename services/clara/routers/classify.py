@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from services.clara.decision_mapping import classify_response
-from services.clara.dependencies import ClaraDep, DialoguesDep, ProfilesDep
+from services.clara.dependencies import ClaraDep, DialoguesDep, ProfilesDep, SettingsDep
 from services.clara.engine.pipeline import ClaraOptions
 from services.clara.llm_errors import llm_guard
 from shared.models.clara import ClassifyRequest, ClassifyResponse
@@ -15,11 +15,20 @@ router = APIRouter(tags=["classify"])
 
 @router.post("/classify", response_model=ClassifyResponse, summary="Classify a command")
 async def classify(
-    body: ClassifyRequest, clara: ClaraDep, profiles: ProfilesDep, dialogues: DialoguesDep
+    body: ClassifyRequest,
+    clara: ClaraDep,
+    profiles: ProfilesDep,
+    dialogues: DialoguesDep,
+    settings: SettingsDep,
 ) -> ClassifyResponse:
     profile = await profiles.get(body.robot)
     threshold = await profiles.threshold(profile)
-    options = ClaraOptions(samples=body.samples, grounding=body.grounding)
+    options = ClaraOptions(
+        samples=body.samples,
+        grounding=body.grounding,
+        max_plan_tokens=settings.max_plan_tokens,
+        max_text_tokens=settings.max_text_tokens,
+    )
     async with llm_guard():
         decision = await clara.classify(
             profile, body.goal, body.scene, threshold, options, seed=body.seed

@@ -8,7 +8,7 @@ from typing import Annotated
 import numpy as np
 from fastapi import APIRouter, Path, Response
 
-from services.clara.dependencies import ClaraDep, ProfilesDep
+from services.clara.dependencies import ClaraDep, ProfilesDep, SettingsDep
 from services.clara.engine.action_grammar import parse_plan
 from services.clara.engine.pipeline import ClaraOptions
 from services.clara.engine.uncertainty import context_sampling_sigma
@@ -55,10 +55,14 @@ async def delete(name: RobotName, profiles: ProfilesDep) -> Response:
     summary="Set the threshold from clear commands (section 3.8.1)",
 )
 async def calibrate(
-    name: RobotName, body: CalibrateRequest, clara: ClaraDep, profiles: ProfilesDep
+    name: RobotName,
+    body: CalibrateRequest,
+    clara: ClaraDep,
+    profiles: ProfilesDep,
+    settings: SettingsDep,
 ) -> CalibrateResponse:
     profile = await profiles.get(name)
-    options = ClaraOptions(samples=body.samples)
+    options = ClaraOptions(samples=body.samples, max_plan_tokens=settings.max_plan_tokens)
     sigmas = []
     async with llm_guard():
         for i, example in enumerate(body.examples):

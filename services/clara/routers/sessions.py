@@ -46,7 +46,12 @@ async def answer(
     profile = await profiles.get(record["robot"])
     threshold = await profiles.threshold(profile)
     dialogue = [(t["question"], t["answer"]) for t in record["turns"]]
-    options = ClaraOptions(samples=record["samples"], grounding=record["grounding"])
+    options = ClaraOptions(
+        samples=record["samples"],
+        grounding=record["grounding"],
+        max_plan_tokens=settings.max_plan_tokens,
+        max_text_tokens=settings.max_text_tokens,
+    )
     async with llm_guard():
         decision = await clara.classify(
             profile,
