@@ -7,6 +7,7 @@ from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
 
+from services.clara.calibration import CalibrationJobs
 from services.clara.engine.language_model import OpenAICompatibleModel
 from services.clara.engine.pipeline import Clara
 from services.clara.engine.stores import DialogueStore, ProfileStore
@@ -30,9 +31,13 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     )
     app.state.profiles = ProfileStore(store, settings.default_threshold)
     app.state.dialogues = DialogueStore(store, settings.session_ttl_s)
+    app.state.calibration_jobs = CalibrationJobs(
+        store, app.state.clara, app.state.profiles, settings.max_plan_tokens
+    )
     try:
         yield
     finally:
+        await app.state.calibration_jobs.close()
         await client.aclose()
         await store.close()
 

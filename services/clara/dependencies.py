@@ -6,6 +6,7 @@ from typing import Annotated
 
 from fastapi import Depends, Request
 
+from services.clara.calibration import CalibrationJobs
 from services.clara.engine.pipeline import Clara
 from services.clara.engine.stores import DialogueStore, ProfileStore
 from shared.settings.clara import ClaraSettings
@@ -31,7 +32,13 @@ def get_dialogues(request: Request) -> DialogueStore:
     return dialogues
 
 
+def get_jobs(request: Request) -> CalibrationJobs:
+    jobs: CalibrationJobs = request.app.state.calibration_jobs
+    return jobs
+
+
 SettingsDep = Annotated[ClaraSettings, Depends(get_settings)]
 ClaraDep = Annotated[Clara, Depends(get_clara)]
 ProfilesDep = Annotated[ProfileStore, Depends(get_profiles)]
 DialoguesDep = Annotated[DialogueStore, Depends(get_dialogues)]
+CalibrationJobsDep = Annotated[CalibrationJobs, Depends(get_jobs)]

@@ -189,3 +189,13 @@ class CalibrateResponse(BaseModel):
     threshold: float = Field(description="New threshold.")
     percentile: float = Field(description="Percentile used.")
     sigmas: list[float] = Field(description="Sigma of every example.")
+
+
+class CalibrationJob(BaseModel):
+    id: str = Field(description="Job id.")
+    robot: str = Field(description="Robot profile being calibrated.")
+    status: Literal["running", "done", "failed"] = Field(description="Job state.")
+    done: int = Field(description="Examples processed.")
+    total: int = Field(description="Examples to process.")
+    result: CalibrateResponse | None = Field(default=None, description="When done.")
+    error: str | None = Field(default=None, description="Why it failed.")

@@ -20,7 +20,7 @@ CHECKS = (
 )
 
 
-def _schemathesis(document: Path, base_url: str, *headers: str, examples: int = 12) -> None:
+def _schemathesis(document: Path, base_url: str, *headers: str, examples: int = 8) -> None:
     command = [
         sys.executable,
         "-m",

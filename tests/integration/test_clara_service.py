@@ -1,6 +1,7 @@
 """CLARA as a real process on the real embedded LLM, through the gateway: decisions, the
 clarifying dialogue, robot profiles and calibration in Redis, bad input, a dead LLM."""
 
+import time
 from pathlib import Path
 
 import httpx
@@ -74,19 +75,26 @@ def test_calibration_sets_the_percentile_threshold(gateway_url: str) -> None:
             "put the yellow block in the green bowl",
         )
     ]
+    base = f"{gateway_url}/v1/clara/robots/arm-calibrate/calibrate"
     response = httpx.post(
-        f"{gateway_url}/v1/clara/robots/arm-calibrate/calibrate",
-        headers=AUTH,
-        timeout=300,
-        json={"examples": examples, "percentile": 50, "samples": 4},
+        base, headers=AUTH, json={"examples": examples, "percentile": 50, "samples": 4}
     )
-    assert response.status_code == 200, response.text
-    body = response.json()
+    assert response.status_code == 202, response.text
+    job = response.json()
+    assert (job["status"], job["total"]) == ("running", 3)
+    deadline = time.monotonic() + 180
+    while job["status"] == "running" and time.monotonic() < deadline:
+        time.sleep(0.5)
+        job = httpx.get(f"{base}/{job['id']}", headers=AUTH).json()
+    assert job["status"] == "done", job
+    body = job["result"]
     assert len(body["sigmas"]) == 3
     assert body["threshold"] == pytest.approx(sorted(body["sigmas"])[1])
     robot = httpx.get(f"{gateway_url}/v1/clara/robots/arm-calibrate", headers=AUTH).json()
     assert robot["threshold"] == pytest.approx(body["threshold"])
     assert robot["calibration"]["percentile"] == 50
+    assert httpx.get(f"{base}/{'0' * 32}", headers=AUTH).status_code == 404
+    assert httpx.get(f"{base}/{'0' * 32}", headers=AUTH).status_code == 404
     httpx.delete(f"{gateway_url}/v1/clara/robots/arm-calibrate", headers=AUTH)
 
 

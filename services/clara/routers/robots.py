@@ -2,24 +2,19 @@
 
 from __future__ import annotations
 
-import random
 from typing import Annotated
 
-import numpy as np
 from fastapi import APIRouter, Path, Response
 
-from services.clara.dependencies import ClaraDep, ProfilesDep, SettingsDep
-from services.clara.engine.action_grammar import parse_plan
-from services.clara.engine.pipeline import ClaraOptions
-from services.clara.engine.uncertainty import context_sampling_sigma
-from services.clara.llm_errors import llm_guard
+from services.clara.dependencies import CalibrationJobsDep, ProfilesDep
 from shared.models.clara import (
     CalibrateRequest,
-    CalibrateResponse,
+    CalibrationJob,
     RobotProfileCreate,
     RobotProfilePublic,
     RobotProfilesPublic,
 )
+from shared.problem import ProblemError
 
 router = APIRouter(prefix="/robots", tags=["robots"])
 RobotName = Annotated[str, Path(min_length=1, max_length=40, description="Robot name.")]
@@ -51,28 +46,25 @@ async def delete(name: RobotName, profiles: ProfilesDep) -> Response:
 
 @router.post(
     "/{name}/calibrate",
-    response_model=CalibrateResponse,
-    summary="Set the threshold from clear commands (section 3.8.1)",
+    response_model=CalibrationJob,
+    status_code=202,
+    summary="Start calibrating the threshold from clear commands (section 3.8.1)",
 )
 async def calibrate(
-    name: RobotName,
-    body: CalibrateRequest,
-    clara: ClaraDep,
-    profiles: ProfilesDep,
-    settings: SettingsDep,
-) -> CalibrateResponse:
-    profile = await profiles.get(name)
-    options = ClaraOptions(samples=body.samples, max_plan_tokens=settings.max_plan_tokens)
-    sigmas = []
-    async with llm_guard():
-        for i, example in enumerate(body.examples):
-            _, texts = await clara.sample(
-                profile, example.goal, example.scene, options, random.Random(i)
-            )
-            plans = [parse_plan(t) for t in texts]
-            sigmas.append((await context_sampling_sigma(plans, clara.model.embed)).sigma)
-    threshold = float(np.percentile(sigmas, body.percentile))
-    await profiles.calibrate(name, threshold, body.percentile, len(sigmas))
-    return CalibrateResponse(
-        robot=name, threshold=threshold, percentile=body.percentile, sigmas=sigmas
-    )
+    name: RobotName, body: CalibrateRequest, jobs: CalibrationJobsDep
+) -> CalibrationJob:
+    return await jobs.start(name, body)
+
+
+@router.get(
+    "/{name}/calibrate/{job_id}",
+    response_model=CalibrationJob,
+    summary="Progress and result of a calibration job",
+)
+async def calibration_job(
+    name: RobotName, job_id: Annotated[str, Path(max_length=64)], jobs: CalibrationJobsDep
+) -> CalibrationJob:
+    job = await jobs.get(job_id)
+    if job is None or job["robot"] != name:
+        raise ProblemError(404, f"no calibration job {job_id!r} for robot {name!r}")
+    return CalibrationJob.model_validate(job)
