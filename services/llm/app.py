@@ -32,7 +32,7 @@ async def _models_loaded(app: FastAPI) -> CheckResult:
 
 
 def create_app(settings: LLMServerSettings | None = None) -> FastAPI:
-    return create_service_app(
+    app = create_service_app(
         name="llm",
         title="HRI LLM server",
         description="OpenAI-compatible completions (with logprobs and batched `n`), chat "
@@ -43,3 +43,7 @@ def create_app(settings: LLMServerSettings | None = None) -> FastAPI:
         lifespan=_load_models,
         readiness_checks=[_models_loaded],
     )
+    app.state.cancelled = app.state.metrics.counter(
+        "llm_generations_cancelled_total", "Generations stopped because the client left", []
+    )
+    return app

@@ -1,19 +1,56 @@
-"""Run a generation off the event loop and turn a too-long prompt into a 422 naming it."""
+"""Run a generation off the event loop, stop it when the caller disconnects, and turn a
+too-long prompt into a 422 naming it.
+
+A client that gives up (a timeout, a closed connection) must not keep the model busy: with
+one generation at a time, abandoned requests would otherwise queue up in front of live
+ones. A watcher polls the connection and sets the generation's cancel flag, which the decode
+loop checks at every token and before taking the model lock's turn.
+"""
 
 from __future__ import annotations
 
-import anyio
+import asyncio
+import contextlib
+import threading
 
-from services.llm.engine.generator import GenerationParams, GenerationResult, PromptTooLong
+import anyio
+from starlette.requests import Request
+
+from services.llm.engine.generator import (
+    GenerationCancelled,
+    GenerationParams,
+    GenerationResult,
+    PromptTooLong,
+)
 from services.llm.engine.runtime import LLMRuntime
 from shared.problem import ProblemError
 
+POLL_S = 0.25
+
+
+async def _watch(request: Request, cancel: threading.Event) -> None:
+    while not cancel.is_set():
+        if await request.is_disconnected():
+            cancel.set()
+            return
+        await asyncio.sleep(POLL_S)
+
 
 async def generate(
-    runtime: LLMRuntime, prompts: list[str], params: GenerationParams, field: str
+    runtime: LLMRuntime, prompts: list[str], params: GenerationParams, field: str, request: Request
 ) -> GenerationResult:
+    cancel = threading.Event()
+    watcher = asyncio.create_task(_watch(request, cancel))
     try:
-        return await anyio.to_thread.run_sync(runtime.generator.generate, prompts, params)
+        return await anyio.to_thread.run_sync(runtime.generator.generate, prompts, params, cancel)
     except PromptTooLong as exc:
         where = f"{field}.{exc.index}" if len(prompts) > 1 else field
         raise ProblemError.invalid_field(where, str(exc)) from None
+    except GenerationCancelled:
+        request.app.state.cancelled.inc()
+        raise ProblemError(499, "the client closed the request; generation stopped") from None
+    finally:
+        cancel.set()  # also stops the watcher
+        watcher.cancel()
+        with contextlib.suppress(asyncio.CancelledError):
+            await watcher

@@ -90,6 +90,39 @@ async def step_errors(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> 
     print(f"  aggregated OpenAPI: {operations} operations over {len(doc['paths'])} paths")
 
 
+async def step_clara(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> None:
+    headers = {"Authorization": f"Bearer {DEV_API_KEY}"}
+    scene = {"objects": ["red block", "blue block", "yellow block", "green bowl", "blue bowl"]}
+    for robot, goal, answer in (
+        ("tabletop", "put the red block in the green bowl", None),
+        ("tabletop", "put the block in the bowl", "the yellow block, in the blue bowl"),
+        ("tabletop", "clean the kitchen", None),
+    ):
+        body = (
+            await http.post(
+                f"{gateway}/v1/clara/classify",
+                headers=headers,
+                json={"goal": goal, "scene": scene, "robot": robot, "seed": 0},
+            )
+        ).json()
+        detail = body.get("plan") or body.get("question") or body.get("explanation")
+        print(
+            f"  [{robot}] {goal!r}: {body['label']} (sigma {body['sigma']:.2f}, threshold "
+            f"{body['threshold']:.2f}, {body['timing_ms']['total'] / 1000:.1f} s) -> {detail}"
+        )
+        if body.get("session_id") and answer:
+            after = (
+                await http.post(
+                    f"{gateway}/v1/clara/sessions/{body['session_id']}/answer",
+                    headers=headers,
+                    json={"answer": answer},
+                )
+            ).json()
+            last = after["last"]
+            detail = last.get("plan") or last.get("question") or last.get("explanation")
+            print(f"      user: {answer!r} -> {after['status']}: {detail}")
+
+
 async def step_sim(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> None:
     # The scripted teleoperator plans the motions in-process; the session runs in the
     # simulator service and is driven over the gateway's WebSocket stream.
@@ -131,6 +164,7 @@ STEPS: list[tuple[str, Step]] = [
     ("LLM: batched sampling (CLARA's context sampling runs on this)", step_sampling),
     ("LLM: chat", step_chat),
     ("LLM: embeddings (CLARA's sigma is built on these)", step_embeddings),
+    ("CLARA: clear, ambiguous (with an answer) and infeasible commands", step_clara),
     ("simulator: plug insertion over the action stream (order matters)", step_sim),
     ("bad input and the API document", step_errors),
 ]

@@ -120,3 +120,29 @@ def test_prompt_longer_than_the_context_is_422(gateway_url: str) -> None:
     response = _complete(gateway_url, prompt="1 " * 16000, max_tokens=4)
     assert response.status_code == 422
     assert response.json()["errors"][0]["field"] == "body.prompt"
+
+
+def _cancelled(llm_url: str) -> float:
+    for line in httpx.get(f"{llm_url}/metrics").text.splitlines():
+        if line.startswith("llm_generations_cancelled_total "):
+            return float(line.split()[1])
+    return 0.0
+
+
+def test_an_abandoned_request_stops_generating(llm_url: str) -> None:
+    # With one generation at a time, a request whose client gave up must not keep the model
+    # busy in front of live requests: it is stopped, and counted.
+    before = _cancelled(llm_url)
+    try:
+        httpx.post(
+            f"{llm_url}/v1/completions",
+            timeout=0.3,
+            json={"prompt": ["word " * 300] * 4, "n": 16, "max_tokens": 24, "temperature": 1.0},
+        )
+    except httpx.TimeoutException:
+        pass
+    response = httpx.post(
+        f"{llm_url}/v1/completions", timeout=60, json={"prompt": "Hi", "max_tokens": 2}
+    )
+    assert response.status_code == 200
+    assert _cancelled(llm_url) == before + 1

@@ -19,6 +19,10 @@ import torch
 from services.llm.engine.sampling import request_generator, sample_next
 
 
+class GenerationCancelled(RuntimeError):
+    """The caller went away; the batch stopped so queued requests are not kept waiting."""
+
+
 class PromptTooLong(ValueError):
     def __init__(self, index: int, tokens: int, limit: int) -> None:
         super().__init__(
@@ -89,7 +93,9 @@ class TextGenerator:
     def decode(self, ids: list[int]) -> str:
         return str(self.tokenizer.decode(ids, skip_special_tokens=False))
 
-    def generate(self, prompts: list[str], params: GenerationParams) -> GenerationResult:
+    def generate(
+        self, prompts: list[str], params: GenerationParams, cancel: threading.Event | None = None
+    ) -> GenerationResult:
         encoded = [self.encode(p) for p in prompts]
         limit = self.context_length - params.max_tokens
         for i, ids in enumerate(encoded):
@@ -97,9 +103,12 @@ class TextGenerator:
                 raise PromptTooLong(i, len(ids), limit)
         slots = [Sample(p, j) for p in range(len(prompts)) for j in range(params.n)]
         rng = request_generator(params.seed)
+        cancel = cancel or threading.Event()
         with self._lock, torch.inference_mode():
             for start in range(0, len(slots), self.max_batch_rows):
-                self._decode_batch(encoded, slots[start : start + self.max_batch_rows], params, rng)
+                self._decode_batch(
+                    encoded, slots[start : start + self.max_batch_rows], params, rng, cancel
+                )
         return GenerationResult(slots, prompt_tokens=sum(len(e) for e in encoded))
 
     def _prefill(self, encoded: list[list[int]], rows: list[Sample]) -> tuple[Any, ...]:
@@ -132,11 +141,16 @@ class TextGenerator:
         rows: list[Sample],
         params: GenerationParams,
         rng: torch.Generator,
+        cancel: threading.Event,
     ) -> None:
+        if cancel.is_set():
+            raise GenerationCancelled
         cache, logits, mask, last_pos = self._prefill(encoded, rows)
         active = list(rows)
         longest_stop = max((len(s) for s in params.stop), default=0)
         for step in range(params.max_tokens):
+            if cancel.is_set():
+                raise GenerationCancelled
             logprobs = torch.log_softmax(logits.float(), dim=-1)
             next_ids = sample_next(logprobs, params.temperature, params.top_p, rng)
             chosen = logprobs.gather(1, next_ids[:, None]).squeeze(1).tolist()

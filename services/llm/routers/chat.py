@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 
 from services.llm.dependencies import RuntimeDep, SettingsDep
 from services.llm.engine.generator import GenerationParams, chat_prompt
@@ -18,7 +18,7 @@ router = APIRouter(prefix="/v1", tags=["chat"])
     "/chat/completions", response_model=ChatCompletionResponse, summary="Reply to a conversation"
 )
 async def create(
-    body: ChatCompletionRequest, settings: SettingsDep, runtime: RuntimeDep
+    body: ChatCompletionRequest, settings: SettingsDep, runtime: RuntimeDep, request: Request
 ) -> ChatCompletionResponse:
     model = check_model(body.model, settings.model_name)
     max_tokens = body.max_completion_tokens or body.max_tokens
@@ -34,5 +34,5 @@ async def create(
         top_logprobs=top,
         seed=body.seed,
     )
-    result = await generate(runtime, [prompt], params, "body.messages")
+    result = await generate(runtime, [prompt], params, "body.messages", request)
     return chat_response(result, runtime.generator, model, with_logprobs=body.logprobs)

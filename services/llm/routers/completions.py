@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 
 from services.llm.dependencies import RuntimeDep, SettingsDep
 from services.llm.engine.generator import GenerationParams
@@ -16,7 +16,7 @@ router = APIRouter(prefix="/v1", tags=["completions"])
 
 @router.post("/completions", response_model=CompletionResponse, summary="Complete prompts")
 async def create(
-    body: CompletionRequest, settings: SettingsDep, runtime: RuntimeDep
+    body: CompletionRequest, settings: SettingsDep, runtime: RuntimeDep, request: Request
 ) -> CompletionResponse:
     model = check_model(body.model, settings.model_name)
     prompts = body.prompts()
@@ -30,7 +30,7 @@ async def create(
         top_logprobs=body.logprobs,
         seed=body.seed,
     )
-    result = await generate(runtime, prompts, params, "body.prompt")
+    result = await generate(runtime, prompts, params, "body.prompt", request)
     return completion_response(
         result, runtime.generator, model, body.n, with_logprobs=body.logprobs is not None
     )
