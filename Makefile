@@ -49,6 +49,7 @@ bench: $(STAMP)
 	$(PY) bench/gateway.py
 	$(PY) bench/llm.py
 	$(PY) bench/sim.py
+	$(PY) bench/clara.py
 
 # Mixed-quality demonstrations for VINE (450 plug insertion, 240 drawer packing episodes),
 # resumable; written to .cache/datasets/ (HRI_DATA_DIR).

@@ -3,7 +3,7 @@ too-long prompt into a 422 naming it.
 
 A client that gives up (a timeout, a closed connection) must not keep the model busy: with
 one generation at a time, abandoned requests would otherwise queue up in front of live
-ones. A watcher polls the connection and sets the generation's cancel flag, which the decode
+ones. A watcher waits for the disconnect and sets the generation's cancel flag, which the decode
 loop checks at every token and before taking the model lock's turn.
 """
 
@@ -25,15 +25,12 @@ from services.llm.engine.generator import (
 from services.llm.engine.runtime import LLMRuntime
 from shared.problem import ProblemError
 
-POLL_S = 0.25
-
 
 async def _watch(request: Request, cancel: threading.Event) -> None:
-    while not cancel.is_set():
-        if await request.is_disconnected():
-            cancel.set()
-            return
-        await asyncio.sleep(POLL_S)
+    # The body has been read: the next ASGI message can only be the disconnect.
+    while (await request.receive())["type"] != "http.disconnect":
+        pass
+    cancel.set()
 
 
 async def generate(

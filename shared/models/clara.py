@@ -103,7 +103,7 @@ class ClassifyRequest(BaseModel):
     robot: Annotated[str, Field(min_length=1, max_length=40)] = Field(
         description="Robot profile name."
     )
-    samples: int = Field(default=10, ge=2, le=32, description="H: context samples.")
+    samples: int = Field(default=10, ge=1, le=32, description="H: context samples (1: none).")
     grounding: bool = Field(
         default=True,
         description="Check parsed actions and objects "

@@ -142,7 +142,7 @@ def test_an_ambiguous_command_opens_a_dialogue_that_the_answer_moves_on(gateway_
         ({"goal": "x" * 501}, "body.goal"),
         ({"goal": "pick", "scene": {"objects": []}}, "body.scene.objects"),
         ({"goal": "pick", "scene": {"objects": ["cup", "cup"]}}, "body.scene.objects"),
-        ({"goal": "pick", "samples": 1}, "body.samples"),
+        ({"goal": "pick", "samples": 0}, "body.samples"),
     ],
 )
 def test_bad_input_names_the_field(gateway_url: str, body: dict, field: str) -> None:
