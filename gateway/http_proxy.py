@@ -9,8 +9,6 @@ the rest), an upstream too slow 504.
 
 from __future__ import annotations
 
-import asyncio
-import contextlib
 import logging
 import time
 
@@ -21,23 +19,13 @@ from starlette.responses import Response, StreamingResponse
 
 from gateway.headers import downstream_response_headers, upstream_request_headers
 from gateway.upstream_path import BadTarget, upstream_path
+from shared.disconnect import ClientGone, unless_disconnected
 from shared.metrics import ServiceMetrics
 from shared.problem import problem_response
 from shared.request_context import current_request_id, new_request_id
 
 log = logging.getLogger(__name__)
 BUFFER_LIMIT = 1024 * 1024
-
-
-class ClientGone(Exception):
-    pass
-
-
-async def _disconnected(request: Request) -> None:
-    """Returns when the client hangs up. The body has been read, so the next ASGI message
-    can only be the disconnect."""
-    while (await request.receive())["type"] != "http.disconnect":
-        pass
 
 
 class HttpProxy:
@@ -64,25 +52,6 @@ class HttpProxy:
             "gateway_upstream_duration_seconds", "Upstream time to response headers", ["service"]
         )
 
-    async def _send_unless_abandoned(
-        self, request: Request, upstream_request: httpx.Request
-    ) -> httpx.Response:
-        """Forward, but give up (closing the upstream connection) as soon as the client
-        disconnects: a service must not keep working, and queueing others behind the work,
-        for a caller that has gone (an LLM generation stops when its connection closes)."""
-        send = asyncio.create_task(self.transport.handle_async_request(upstream_request))
-        gone = asyncio.create_task(_disconnected(request))
-        try:
-            done, _ = await asyncio.wait({send, gone}, return_when=asyncio.FIRST_COMPLETED)
-        finally:
-            gone.cancel()
-        if send not in done:
-            send.cancel()
-            with contextlib.suppress(asyncio.CancelledError, httpx.HTTPError):
-                await send
-            raise ClientGone
-        return send.result()
-
     def unknown_service(self, service: str, path: str) -> Response:
         known = ", ".join(sorted(self.upstreams))
         return problem_response(
@@ -106,15 +75,17 @@ class HttpProxy:
         body = await request.body()
         started = time.perf_counter()
         try:
-            upstream = await self._send_unless_abandoned(
-                request,
-                httpx.Request(
-                    request.method,
-                    url,
-                    headers=headers,
-                    content=body,
-                    extensions={"timeout": self.timeout_extension},
-                ),
+            # A caller that hangs up abandons the upstream request too (its connection is
+            # closed, so e.g. an LLM generation stops instead of delaying others).
+            upstream_request = httpx.Request(
+                request.method,
+                url,
+                headers=headers,
+                content=body,
+                extensions={"timeout": self.timeout_extension},
+            )
+            upstream = await unless_disconnected(
+                request, self.transport.handle_async_request(upstream_request)
             )
         except ClientGone:
             self.requests.labels(service, "499").inc()

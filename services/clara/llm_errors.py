@@ -8,6 +8,7 @@ from contextlib import asynccontextmanager
 import httpx
 
 from shared.clients.base import ServiceError
+from shared.disconnect import ClientGone
 from shared.problem import ProblemError
 
 
@@ -15,6 +16,8 @@ from shared.problem import ProblemError
 async def llm_guard() -> AsyncIterator[None]:
     try:
         yield
+    except ClientGone:
+        raise ProblemError(499, "the client closed the request; work stopped") from None
     except httpx.HTTPError as exc:
         raise ProblemError(
             503,

@@ -23,13 +23,12 @@ from services.llm.engine.generator import (
     PromptTooLong,
 )
 from services.llm.engine.runtime import LLMRuntime
+from shared.disconnect import wait_for_disconnect
 from shared.problem import ProblemError
 
 
 async def _watch(request: Request, cancel: threading.Event) -> None:
-    # The body has been read: the next ASGI message can only be the disconnect.
-    while (await request.receive())["type"] != "http.disconnect":
-        pass
+    await wait_for_disconnect(request)
     cancel.set()
 
 

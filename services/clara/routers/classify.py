@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 
 from services.clara.decision_mapping import classify_response
 from services.clara.dependencies import ClaraDep, DialoguesDep, ProfilesDep, SettingsDep
 from services.clara.engine.pipeline import ClaraOptions
 from services.clara.llm_errors import llm_guard
+from shared.disconnect import unless_disconnected
 from shared.models.clara import ClassifyRequest, ClassifyResponse
 
 router = APIRouter(tags=["classify"])
@@ -20,6 +21,7 @@ async def classify(
     profiles: ProfilesDep,
     dialogues: DialoguesDep,
     settings: SettingsDep,
+    request: Request,
 ) -> ClassifyResponse:
     profile = await profiles.get(body.robot)
     threshold = await profiles.threshold(profile)
@@ -30,8 +32,9 @@ async def classify(
         max_text_tokens=settings.max_text_tokens,
     )
     async with llm_guard():
-        decision = await clara.classify(
-            profile, body.goal, body.scene, threshold, options, seed=body.seed
+        decision = await unless_disconnected(
+            request,
+            clara.classify(profile, body.goal, body.scene, threshold, options, seed=body.seed),
         )
     session_id = None
     if body.session and decision.label == "ambiguous":

@@ -6,12 +6,13 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Path
+from fastapi import APIRouter, Path, Request
 
 from services.clara.decision_mapping import classify_response
 from services.clara.dependencies import ClaraDep, DialoguesDep, ProfilesDep, SettingsDep
 from services.clara.engine.pipeline import ClaraOptions
 from services.clara.llm_errors import llm_guard
+from shared.disconnect import unless_disconnected
 from shared.models.clara import AnswerRequest, DialoguePublic, Scene
 from shared.problem import ProblemError
 
@@ -38,6 +39,7 @@ async def answer(
     profiles: ProfilesDep,
     dialogues: DialoguesDep,
     settings: SettingsDep,
+    request: Request,
 ) -> DialoguePublic:
     record = await dialogues.get(session_id)
     if record["status"] != "open":
@@ -53,14 +55,17 @@ async def answer(
         max_text_tokens=settings.max_text_tokens,
     )
     async with llm_guard():
-        decision = await clara.classify(
-            profile,
-            record["goal"],
-            Scene(**record["scene"]),
-            threshold,
-            options,
-            seed=record["seed"],
-            dialogue=dialogue,
+        decision = await unless_disconnected(
+            request,
+            clara.classify(
+                profile,
+                record["goal"],
+                Scene(**record["scene"]),
+                threshold,
+                options,
+                seed=record["seed"],
+                dialogue=dialogue,
+            ),
         )
     record["last"] = classify_response(decision, session_id).model_dump()
     if decision.label == "ambiguous":
