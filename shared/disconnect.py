@@ -25,8 +25,14 @@ async def wait_for_disconnect(request: Request) -> None:
         pass
 
 
+GRACE_S = 0.05  # work that finishes this fast is never watched: the watch costs ~0.4 ms
+
+
 async def unless_disconnected(request: Request, work: Awaitable[T]) -> T:
     task = asyncio.ensure_future(work)
+    done, _ = await asyncio.wait({task}, timeout=GRACE_S)
+    if done:
+        return task.result()
     gone = asyncio.create_task(wait_for_disconnect(request))
     try:
         done, _ = await asyncio.wait({task, gone}, return_when=asyncio.FIRST_COMPLETED)
