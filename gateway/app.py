@@ -25,7 +25,7 @@ from gateway.ws_proxy import WebSocketProxy
 from shared.models.common import CheckResult
 from shared.problem import problem_response
 from shared.redis_store import RedisStore
-from shared.service_app import create_service_app, run_check
+from shared.service_app import create_service_app, redis_ready, run_check
 from shared.settings.gateway import GatewaySettings
 
 PROXY_METHODS = ["GET", "POST", "PUT", "PATCH", "DELETE", "HEAD", "OPTIONS"]
@@ -68,10 +68,6 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     finally:
         await client.aclose()
         await store.close()
-
-
-async def _redis_ready(app: FastAPI) -> CheckResult:
-    return await run_check("redis", app.state.store.ping)
 
 
 def _upstream_check(name: str):
@@ -143,7 +139,7 @@ def create_app(settings: GatewaySettings | None = None) -> FastAPI:
         settings=settings,
         routers=[_meta_router()],
         lifespan=_lifespan,
-        readiness_checks=[_redis_ready, *(_upstream_check(n) for n in sorted(settings.upstreams))],
+        readiness_checks=[redis_ready, *(_upstream_check(n) for n in sorted(settings.upstreams))],
         serve_openapi=False,
     )
     for path in ("/v1/{service}/{path:path}", "/v1/{service}"):

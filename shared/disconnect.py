@@ -34,11 +34,12 @@ async def unless_disconnected(request: Request, work: Awaitable[T]) -> T:
     if done:
         return task.result()
     gone = asyncio.create_task(wait_for_disconnect(request))
+    watched: set[asyncio.Future[object]] = {task, gone}  # type: ignore[arg-type]
     try:
-        done, _ = await asyncio.wait({task, gone}, return_when=asyncio.FIRST_COMPLETED)
+        await asyncio.wait(watched, return_when=asyncio.FIRST_COMPLETED)
     finally:
         gone.cancel()
-    if task not in done:
+    if not task.done():
         task.cancel()
         with contextlib.suppress(asyncio.CancelledError, Exception):
             await task

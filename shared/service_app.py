@@ -45,6 +45,11 @@ async def run_check(
     return CheckResult(name=name, ok=True, latency_ms=(time.perf_counter() - started) * 1000)
 
 
+async def redis_ready(app: FastAPI) -> CheckResult:
+    """Readiness check for services that keep a RedisStore on `app.state.store`."""
+    return await run_check("redis", app.state.store.ping)
+
+
 def _health_router(name: str, checks: Sequence[ReadinessCheck]) -> APIRouter:
     router = APIRouter(tags=["health"])
 

@@ -7,9 +7,8 @@ from contextlib import asynccontextmanager
 
 from fastapi import FastAPI
 
-from shared.models.common import CheckResult
 from shared.redis_store import RedisStore
-from shared.service_app import create_service_app, run_check
+from shared.service_app import create_service_app, redis_ready
 from shared.settings.sim import SimSettings
 from sim.rendering import process_renderer
 from sim.routers import sessions, stream, tasks
@@ -34,10 +33,6 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
         await store.close()
 
 
-async def _redis_ready(app: FastAPI) -> CheckResult:
-    return await run_check("redis", app.state.store.ping)
-
-
 def create_app(settings: SimSettings | None = None) -> FastAPI:
     return create_service_app(
         name="sim",
@@ -48,5 +43,5 @@ def create_app(settings: SimSettings | None = None) -> FastAPI:
         settings=settings or SimSettings(),
         routers=[tasks.router, sessions.router, stream.router],
         lifespan=_lifespan,
-        readiness_checks=[_redis_ready],
+        readiness_checks=[redis_ready],
     )

@@ -15,7 +15,7 @@ from services.clara.routers import classify, robots, sessions
 from shared.clients.llm import LLMClient
 from shared.models.common import CheckResult
 from shared.redis_store import RedisStore
-from shared.service_app import create_service_app, run_check
+from shared.service_app import create_service_app, redis_ready, run_check
 from shared.settings.clara import ClaraSettings
 
 
@@ -42,10 +42,6 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
         await store.close()
 
 
-async def _redis_ready(app: FastAPI) -> CheckResult:
-    return await run_check("redis", app.state.store.ping)
-
-
 async def _llm_ready(app: FastAPI) -> CheckResult:
     return await run_check("llm", app.state.llm.models)
 
@@ -60,5 +56,5 @@ def create_app(settings: ClaraSettings | None = None) -> FastAPI:
         settings=settings or ClaraSettings(),
         routers=[classify.router, sessions.router, robots.router],
         lifespan=_lifespan,
-        readiness_checks=[_redis_ready, _llm_ready],
+        readiness_checks=[redis_ready, _llm_ready],
     )
