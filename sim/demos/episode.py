@@ -9,15 +9,12 @@ from typing import Any
 
 import numpy as np
 
-from sim.demos.drawer_packing import run_packing
 from sim.demos.plans import DemoPlan
-from sim.demos.plug_insertion import run_insertion
+from sim.demos.scripts import run_script
 from sim.rendering import RenderingUnavailable, process_renderer
 from sim.scene_graph import build_scene_graph
 from sim.tasks import load_task
 from sim.tasks.base import ManipulationTask, State
-from sim.tasks.drawer_packing.task import DrawerPackingTask
-from sim.tasks.plug_insertion.task import PlugInsertionTask
 
 
 def keyframe(task: ManipulationTask, state: State, edge: str | None, boxes: str) -> dict[str, Any]:
@@ -53,12 +50,7 @@ def record_episode(plan: DemoPlan, boxes: str = "segmentation") -> dict[str, Any
         keyframes.append(keyframe(task, now, label, boxes))
 
     rng = np.random.default_rng(plan.seed + 7919)
-    if isinstance(task, PlugInsertionTask):
-        op = run_insertion(task, state, plan.path, rng, plan.style(), on_tick, on_keyframe)
-    elif isinstance(task, DrawerPackingTask):
-        op = run_packing(task, state, plan.path[0], rng, plan.style(), on_tick, on_keyframe)
-    else:
-        raise KeyError(f"no demonstration scripts for task {plan.task!r}")
+    op = run_script(task, state, plan.path, rng, plan.style(), on_tick, on_keyframe)
     final = op.state
     keyframes.append(keyframe(task, final, None, boxes))
     ends = [s.start for s in op.subgoals[1:]] + [final.tick]

@@ -15,14 +15,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from sim.demos.drawer_packing import run_packing
-from sim.demos.plug_insertion import run_insertion
+from sim.demos.scripts import run_script
 from sim.demos.teleop import OperatorStyle
 from sim.rendering import process_renderer
 from sim.tasks import load_task
 from sim.tasks.base import State
-from sim.tasks.drawer_packing.task import DrawerPackingTask
-from sim.tasks.plug_insertion.task import PlugInsertionTask
 
 WIDTH, HEIGHT, EVERY = 480, 360, 2
 
@@ -66,12 +63,7 @@ def render_demo(
 
     rng = np.random.default_rng(seed)
     style = OperatorStyle(position_sigma=sigma)
-    if isinstance(task, PlugInsertionTask):
-        op = run_insertion(task, state, path, rng, style, on_tick, on_keyframe)
-    elif isinstance(task, DrawerPackingTask):
-        op = run_packing(task, state, path[0], rng, style, on_tick, on_keyframe)
-    else:
-        raise KeyError(f"no demonstration scripts for task {task_name!r}")
+    op = run_script(task, state, path, rng, style, on_tick, on_keyframe)
     outcome = op.state.outcome
     for _ in range(20):  # hold the last frame for two seconds with the outcome
         frame(op.state, f"{outcome.status.upper()}: {outcome.reason}")
