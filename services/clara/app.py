@@ -32,7 +32,11 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     app.state.profiles = ProfileStore(store, settings.default_threshold)
     app.state.dialogues = DialogueStore(store, settings.session_ttl_s)
     app.state.calibration_jobs = CalibrationJobs(
-        store, app.state.clara, app.state.profiles, settings.max_plan_tokens
+        store,
+        app.state.clara,
+        app.state.profiles,
+        settings.max_plan_tokens,
+        max_pending=settings.max_calibration_jobs,
     )
     try:
         yield

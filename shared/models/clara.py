@@ -5,10 +5,13 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 Label = Literal["clear", "ambiguous", "infeasible"]
 Name = Annotated[str, Field(min_length=1, max_length=80)]
+# Every sampled prompt repeats the scene, H times per decision: the budget bounds the work
+# one request can put on the language model (SaGC's scenes are 150-300 characters).
+SCENE_MAX_CHARS = 1500
 
 
 def _unique(values: list[str], what: str) -> list[str]:
@@ -22,6 +25,9 @@ def _unique(values: list[str], what: str) -> list[str]:
 
 
 class Scene(BaseModel):
+    """What the robot perceives: names of objects, people and places, each list free of
+    duplicates, all names together at most 1500 characters."""
+
     model_config = ConfigDict(extra="forbid")
 
     objects: list[Name] = Field(min_length=1, max_length=64, description="Objects present.")
@@ -46,6 +52,15 @@ class Scene(BaseModel):
     @classmethod
     def _floorplan(cls, v: list[str]) -> list[str]:
         return _unique(v, "floorplan")
+
+    @model_validator(mode="after")
+    def _budget(self) -> Scene:
+        size = sum(len(v) for v in (*self.objects, *self.people, *self.floorplan))
+        if size > SCENE_MAX_CHARS:
+            raise ValueError(
+                f"the scene's names total {size} characters; at most {SCENE_MAX_CHARS}"
+            )
+        return self
 
 
 class Demonstration(BaseModel):
@@ -194,7 +209,9 @@ class CalibrateResponse(BaseModel):
 class CalibrationJob(BaseModel):
     id: str = Field(description="Job id.")
     robot: str = Field(description="Robot profile being calibrated.")
-    status: Literal["running", "done", "failed"] = Field(description="Job state.")
+    status: Literal["queued", "running", "done", "failed"] = Field(
+        description="Job state: jobs run one at a time, the others wait queued."
+    )
     done: int = Field(description="Examples processed.")
     total: int = Field(description="Examples to process.")
     result: CalibrateResponse | None = Field(default=None, description="When done.")

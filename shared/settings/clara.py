@@ -27,6 +27,9 @@ class ClaraSettings(ServiceSettings):
     max_questions: int = Field(
         default=3, ge=1, le=10, description="Questions before a session gives up."
     )
+    max_calibration_jobs: int = Field(
+        default=4, ge=1, le=64, description="Calibration jobs running or queued (429 above)."
+    )
     llm_timeout_s: float = Field(default=120.0, gt=0)
     max_plan_tokens: int = Field(default=40, ge=8, le=512, description="Tokens per sampled plan.")
     max_text_tokens: int = Field(

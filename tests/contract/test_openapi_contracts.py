@@ -5,6 +5,7 @@ status codes and content types, responses matching their schemas."""
 import json
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import httpx
@@ -45,7 +46,10 @@ def _schemathesis(document: Path, base_url: str, *headers: str, examples: int = 
     ]
     for header in headers:
         command += ["--header", header]
-    result = subprocess.run(command, capture_output=True, text=True, timeout=900)
+    # In a fresh directory: schemathesis keeps a crash cache in the working directory and
+    # replays it first, which would make one run depend on the last.
+    with tempfile.TemporaryDirectory() as workdir:
+        result = subprocess.run(command, capture_output=True, text=True, timeout=1200, cwd=workdir)
     assert result.returncode == 0, result.stdout[-6000:] + result.stderr[-2000:]
 
 

@@ -81,9 +81,9 @@ def test_calibration_sets_the_percentile_threshold(gateway_url: str) -> None:
     )
     assert response.status_code == 202, response.text
     job = response.json()
-    assert (job["status"], job["total"]) == ("running", 3)
+    assert job["status"] in ("queued", "running") and job["total"] == 3
     deadline = time.monotonic() + 180
-    while job["status"] == "running" and time.monotonic() < deadline:
+    while job["status"] in ("queued", "running") and time.monotonic() < deadline:
         time.sleep(0.5)
         job = httpx.get(f"{base}/{job['id']}", headers=AUTH).json()
     assert job["status"] == "done", job
@@ -143,6 +143,10 @@ def test_an_ambiguous_command_opens_a_dialogue_that_the_answer_moves_on(gateway_
         ({"goal": "pick", "scene": {"objects": []}}, "body.scene.objects"),
         ({"goal": "pick", "scene": {"objects": ["cup", "cup"]}}, "body.scene.objects"),
         ({"goal": "pick", "samples": 0}, "body.samples"),
+        (
+            {"goal": "pick", "scene": {"objects": [f"{i:02d}" + "x" * 70 for i in range(30)]}},
+            "body.scene",
+        ),
     ],
 )
 def test_bad_input_names_the_field(gateway_url: str, body: dict, field: str) -> None:

@@ -4,7 +4,14 @@ SaGC seed scenes (../shared/data/sagc) are kept for calibration and evaluation o
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 from shared.models.clara import Demonstration, RobotProfileCreate, Scene
+
+# Written by `python -m services.clara.evaluation --write-thresholds`: the 80th percentile
+# of sigma over the calibration file's clear commands, per robot, on the embedded model.
+CALIBRATION_FILE = Path(__file__).with_name("calibrated_thresholds.json")
 
 
 def _demo(
@@ -162,4 +169,16 @@ PICK_AND_PLACE = RobotProfileCreate(
     ],
 )
 
-BUILTIN_ROBOTS = {r.name: r for r in (COOKING, CLEANING, MASSAGING, PICK_AND_PLACE)}
+
+def _shipped_calibration() -> dict[str, dict[str, float]]:
+    if not CALIBRATION_FILE.exists():
+        return {}
+    robots: dict[str, dict[str, float]] = json.loads(CALIBRATION_FILE.read_text())["robots"]
+    return robots
+
+
+SHIPPED_CALIBRATION = _shipped_calibration()
+BUILTIN_ROBOTS = {
+    r.name: r.model_copy(update={"threshold": SHIPPED_CALIBRATION.get(r.name, {}).get("threshold")})
+    for r in (COOKING, CLEANING, MASSAGING, PICK_AND_PLACE)
+}

@@ -17,6 +17,7 @@ from shared.models.llm import CompletionLogprobs, CompletionRequest, EmbeddingRe
 class Completion:
     text: str
     first_token_alternatives: dict[str, float] | None = None  # token -> logprob
+    token_logprobs: tuple[float, ...] = ()  # of the sampled tokens, when logprobs were asked
 
 
 class LanguageModel(Protocol):
@@ -73,7 +74,14 @@ class OpenAICompatibleModel:
             )
         )
         ordered = sorted(response.choices, key=lambda c: c.index)
-        return [Completion(c.text, _first_alternatives(c.logprobs)) for c in ordered]
+        return [
+            Completion(
+                c.text,
+                _first_alternatives(c.logprobs),
+                tuple(c.logprobs.token_logprobs) if c.logprobs else (),
+            )
+            for c in ordered
+        ]
 
     async def embed(self, texts: list[str]) -> np.ndarray:
         response = await self.client.embed(

@@ -23,7 +23,7 @@ from services.clara.engine.prompting import (
     reason_prompt,
     sampled_prompt,
 )
-from services.clara.engine.uncertainty import context_sampling_sigma
+from services.clara.engine.uncertainty import Dispersion, context_sampling_sigma
 from shared.models.clara import RobotProfileCreate, Scene
 
 STOP = ["\ntask:", "\n\n", "\nscene:"]
@@ -92,6 +92,19 @@ class Clara:
             seed=rng.randrange(2**31),
         )
         return prompts, [c.text for c in completions]
+
+    async def uncertainty(
+        self,
+        robot: RobotProfileCreate,
+        goal: str,
+        scene: Scene,
+        options: ClaraOptions,
+        seed: int | None = None,
+    ) -> tuple[Dispersion, list[ParsedPlan]]:
+        """Sigma alone (Eq. 3.5), without a decision: calibration and evaluation."""
+        _, texts = await self.sample(robot, goal, scene, options, random.Random(seed))
+        plans = [parse_plan(t) for t in texts]
+        return await context_sampling_sigma(plans, self.model.embed), plans
 
     async def classify(
         self,

@@ -6,7 +6,7 @@ from __future__ import annotations
 import uuid
 from typing import Any
 
-from services.clara.engine.builtin_robots import BUILTIN_ROBOTS
+from services.clara.engine.builtin_robots import BUILTIN_ROBOTS, SHIPPED_CALIBRATION
 from shared.models.clara import RobotProfileCreate, RobotProfilePublic
 from shared.problem import ProblemError
 from shared.redis_store import RedisStore
@@ -25,6 +25,7 @@ class ProfileStore:
         if name in BUILTIN_ROBOTS:
             base = BUILTIN_ROBOTS[name].model_dump()
             builtin = True
+            calibration = calibration or SHIPPED_CALIBRATION.get(name)
         else:
             saved = await self.store.get_json(self._key("robot", name))
             if saved is None:

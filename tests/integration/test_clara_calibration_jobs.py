@@ -1,0 +1,57 @@
+"""Calibration jobs on a real Redis: one runs at a time, the others wait queued, and a
+burst beyond the limit is refused with 429 instead of queueing minutes of LLM work."""
+
+import asyncio
+import uuid
+
+import numpy as np
+import pytest
+
+from services.clara.calibration import CalibrationJobs
+from services.clara.engine.language_model import Completion
+from services.clara.engine.pipeline import Clara
+from services.clara.engine.stores import ProfileStore
+from shared.models.clara import CalibrateRequest
+from shared.problem import ProblemError
+from shared.redis_store import RedisStore
+
+pytestmark = pytest.mark.integration
+
+
+class GatedModel:
+    """Answers only once the gate opens, so jobs stay pending while the test looks."""
+
+    def __init__(self) -> None:
+        self.gate = asyncio.Event()
+
+    async def complete(self, prompts, **_: object) -> list[Completion]:  # type: ignore[no-untyped-def]
+        await self.gate.wait()
+        return [Completion("pick(red block)\nrobot.done()") for _ in prompts]
+
+    async def embed(self, texts: list[str]) -> np.ndarray:
+        return np.ones((len(texts), 4), np.float32) / 2
+
+
+def test_jobs_queue_one_at_a_time_and_a_burst_is_refused(redis_url: str) -> None:
+    async def scenario() -> None:
+        store = RedisStore(redis_url, namespace=f"test-{uuid.uuid4().hex[:8]}")
+        model = GatedModel()
+        jobs = CalibrationJobs(store, Clara(model), ProfileStore(store, 0.3), 24, max_pending=2)
+        example = {"goal": "put the red block in the bowl", "scene": {"objects": ["red block"]}}
+        request = CalibrateRequest.model_validate({"examples": [example] * 3, "samples": 2})
+        first = await jobs.start("tabletop", request)
+        second = await jobs.start("tabletop", request)
+        await asyncio.sleep(0.05)
+        assert first.status == "running" and second.status == "queued"
+        with pytest.raises(ProblemError) as refused:
+            await jobs.start("tabletop", request)
+        assert refused.value.status == 429 and refused.value.headers["Retry-After"] == "30"
+        model.gate.set()
+        await asyncio.gather(*jobs.tasks)
+        for job in (first, second):
+            saved = await jobs.get(job.id)
+            assert saved is not None and saved["status"] == "done"
+        await jobs.close()
+        await store.close()
+
+    asyncio.run(scenario())
