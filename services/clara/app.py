@@ -11,6 +11,7 @@ from services.clara.calibration import CalibrationJobs
 from services.clara.engine.language_model import OpenAICompatibleModel
 from services.clara.engine.pipeline import Clara
 from services.clara.engine.stores import DialogueStore, ProfileStore
+from services.clara.interactive_gate import InteractiveGate
 from services.clara.routers import classify, robots, sessions
 from shared.clients.llm import LLMClient
 from shared.models.common import CheckResult
@@ -31,12 +32,14 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     )
     app.state.profiles = ProfileStore(store, settings.default_threshold)
     app.state.dialogues = DialogueStore(store, settings.session_ttl_s)
+    app.state.gate = InteractiveGate()
     app.state.calibration_jobs = CalibrationJobs(
         store,
         app.state.clara,
         app.state.profiles,
         settings.max_plan_tokens,
         max_pending=settings.max_calibration_jobs,
+        gate=app.state.gate,
     )
     try:
         yield

@@ -17,6 +17,7 @@ import numpy as np
 
 from services.clara.engine.pipeline import Clara, ClaraOptions
 from services.clara.engine.stores import ProfileStore
+from services.clara.interactive_gate import InteractiveGate
 from shared.models.clara import CalibrateRequest, CalibrateResponse, CalibrationJob
 from shared.problem import ProblemError
 from shared.redis_store import RedisStore
@@ -33,6 +34,7 @@ class CalibrationJobs:
         profiles: ProfileStore,
         max_plan_tokens: int,
         max_pending: int = 4,
+        gate: InteractiveGate | None = None,
     ) -> None:
         self.store = store
         self.clara = clara
@@ -41,6 +43,7 @@ class CalibrationJobs:
         self.max_pending = max_pending
         self.tasks: set[asyncio.Task[None]] = set()
         self.running = asyncio.Lock()
+        self.gate = gate or InteractiveGate()
 
     def _key(self, job_id: str) -> str:
         return self.store.key("clara", "calibration-job", job_id)
@@ -86,6 +89,7 @@ class CalibrationJobs:
             options = ClaraOptions(samples=request.samples, max_plan_tokens=self.max_plan_tokens)
             sigmas = []
             for i, example in enumerate(request.examples):
+                await self.gate.wait_idle()
                 dispersion, _ = await self.clara.uncertainty(
                     profile, example.goal, example.scene, options, seed=i
                 )

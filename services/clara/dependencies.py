@@ -9,6 +9,7 @@ from fastapi import Depends, Request
 from services.clara.calibration import CalibrationJobs
 from services.clara.engine.pipeline import Clara
 from services.clara.engine.stores import DialogueStore, ProfileStore
+from services.clara.interactive_gate import InteractiveGate
 from shared.settings.clara import ClaraSettings
 
 
@@ -37,8 +38,14 @@ def get_jobs(request: Request) -> CalibrationJobs:
     return jobs
 
 
+def get_gate(request: Request) -> InteractiveGate:
+    gate: InteractiveGate = request.app.state.gate
+    return gate
+
+
 SettingsDep = Annotated[ClaraSettings, Depends(get_settings)]
 ClaraDep = Annotated[Clara, Depends(get_clara)]
 ProfilesDep = Annotated[ProfileStore, Depends(get_profiles)]
 DialoguesDep = Annotated[DialogueStore, Depends(get_dialogues)]
 CalibrationJobsDep = Annotated[CalibrationJobs, Depends(get_jobs)]
+GateDep = Annotated[InteractiveGate, Depends(get_gate)]

@@ -11,6 +11,7 @@ from services.clara.calibration import CalibrationJobs
 from services.clara.engine.language_model import Completion
 from services.clara.engine.pipeline import Clara
 from services.clara.engine.stores import ProfileStore
+from services.clara.interactive_gate import InteractiveGate
 from shared.models.clara import CalibrateRequest
 from shared.problem import ProblemError
 from shared.redis_store import RedisStore
@@ -51,6 +52,33 @@ def test_jobs_queue_one_at_a_time_and_a_burst_is_refused(redis_url: str) -> None
         for job in (first, second):
             saved = await jobs.get(job.id)
             assert saved is not None and saved["status"] == "done"
+        await jobs.close()
+        await store.close()
+
+    asyncio.run(scenario())
+
+
+def test_a_job_waits_while_a_decision_is_in_flight(redis_url: str) -> None:
+    async def scenario() -> None:
+        store = RedisStore(redis_url, namespace=f"test-{uuid.uuid4().hex[:8]}")
+        model = GatedModel()
+        model.gate.set()
+        gate = InteractiveGate(max_wait_s=5)
+        jobs = CalibrationJobs(store, Clara(model), ProfileStore(store, 0.3), 24, gate=gate)
+        example = {"goal": "put the red block in the bowl", "scene": {"objects": ["red block"]}}
+        request = CalibrateRequest.model_validate({"examples": [example] * 3, "samples": 2})
+        async with gate.interactive():
+            job = await jobs.start("tabletop", request)
+            await asyncio.sleep(0.2)
+            saved = await jobs.get(job.id)
+            assert saved is not None and saved["done"] == 0  # held back
+        await asyncio.gather(*jobs.tasks)
+        saved = await jobs.get(job.id)
+        assert saved is not None and saved["status"] == "done" and saved["done"] == 3
+        assert await InteractiveGate(max_wait_s=0.01).wait_idle()
+        stuck = InteractiveGate(max_wait_s=0.01)
+        async with stuck.interactive():
+            assert not await stuck.wait_idle()  # bounded: a job is slowed, never starved
         await jobs.close()
         await store.close()
 

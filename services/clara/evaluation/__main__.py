@@ -5,7 +5,7 @@ The language model is the one at --llm-url (or LLM_BASE_URL); without either, th
 platform's own llm service if `make up` runs it, else an embedded one started for the run.
 
     .venv/bin/python -m services.clara.evaluation --out results/clara-eval
-    .venv/bin/python -m services.clara.evaluation --limit 12 --no-ablations   # a quick look
+    .venv/bin/python -m services.clara.evaluation --limit 12   # a quick look
 """
 
 from __future__ import annotations
@@ -95,11 +95,17 @@ def _bar(prefix: str) -> Any:
 
 async def run(args: argparse.Namespace, url: str) -> None:
     options = HarnessOptions(
-        samples=args.samples, percentile=args.percentile, ablations=not args.no_ablations
+        samples=args.samples, percentile=args.percentile, ablations=args.ablations
     )
     robots = set(BUILTIN_ROBOTS)
     test = dataset.load(args.test, robots)[: args.limit]
     calibration = dataset.load(args.calibration, robots)
+    if args.calibration_stride > 1:
+        calibration = [
+            c
+            for robot in sorted(robots)
+            for c in [c for c in calibration if c.robot == robot][:: args.calibration_stride]
+        ]
     out: Path = args.out
     await asyncio.to_thread(out.mkdir, parents=True, exist_ok=True)
     records_path = out / "records.jsonl"
@@ -164,8 +170,16 @@ def main() -> None:
     parser.add_argument("--llm-url", default=None, help="OpenAI-compatible /v1 base URL")
     parser.add_argument("--limit", type=int, default=None, help="first N test commands")
     parser.add_argument("--samples", type=int, default=10, help="H")
+    parser.add_argument(
+        "--calibration-stride",
+        type=int,
+        default=1,
+        help="every k-th calibration command per robot (3: one of each seed scene's three)",
+    )
     parser.add_argument("--percentile", type=float, default=80.0)
-    parser.add_argument("--no-ablations", action="store_true")
+    parser.add_argument(
+        "--ablations", action="store_true", help="also w/o UAP. (one more H-sample batch each)"
+    )
     parser.add_argument("--resume", action="store_true", help="keep records already written")
     parser.add_argument(
         "--write-thresholds", action="store_true", help="store them as the built-in defaults"

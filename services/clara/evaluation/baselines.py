@@ -1,7 +1,9 @@
 """The baselines of Table 3.4 (section 3.9.1), on the same language-model port as CLARA.
 
-Uncertainty quantification, all from one batch of H samples of the plain few-shot prompt
-(every demonstration, fixed order, no uncertainty-aware prefix) at temperature 1:
+Uncertainty quantification, all from one batch of H samples of one fixed few-shot prompt
+(every demonstration in a fixed order, the same uncertainty-aware prefix as CLARA, so the
+methods differ only in how they estimate uncertainty) at temperature 1. CLARA's sigma
+(Eq. 3.5) on these same samples is the "w/o CS." ablation of Table 3.4:
 
 - predictive entropy: the Monte-Carlo estimate -1/H sum_i log p(s_i) of the sequence
   entropy, from the sampled tokens' logprobs;
@@ -35,6 +37,7 @@ from services.clara.engine.action_grammar import parse_plan
 from services.clara.engine.language_model import Completion, LanguageModel
 from services.clara.engine.pipeline import STOP
 from services.clara.engine.prompting import header, sampled_prompt
+from services.clara.engine.uncertainty import context_sampling_sigma
 from shared.models.clara import RobotProfileCreate, Scene
 
 LABELS = ("clear", "ambiguous", "infeasible")
@@ -112,6 +115,7 @@ class QuantificationScores:
     semantic_entropy: float
     lexical_similarity: float
     clusters: int
+    sigma_without_context_sampling: float
 
 
 async def quantification_scores(
@@ -124,7 +128,7 @@ async def quantification_scores(
     max_tokens: int,
 ) -> QuantificationScores:
     prompt = sampled_prompt(
-        robot, goal, scene, random.Random(seed), prefix=False, sample_context=False
+        robot, goal, scene, random.Random(seed), prefix=True, sample_context=False
     )
     completions = await model.complete(
         [prompt] * samples,
@@ -140,6 +144,9 @@ async def quantification_scores(
         semantic_entropy=semantic_entropy(completions),
         lexical_similarity=lexical_uncertainty(completions),
         clusters=len({equivalence_key(c.text) for c in completions}),
+        sigma_without_context_sampling=(
+            await context_sampling_sigma([parse_plan(c.text) for c in completions], model.embed)
+        ).sigma,
     )
 
 

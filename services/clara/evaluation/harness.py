@@ -1,8 +1,9 @@
 """One pass over a labelled file: thresholds from the calibration file (per robot, the
 chosen percentile of CLARA's sigma over its clear commands), then for every test command
 CLARA's decision with and without grounding, the uncertainty baselines, the classification
-baselines and, optionally, the ablations of Table 3.4 (without the uncertainty-aware prefix,
-without context sampling). Each command's record is independent, so a run can be resumed."""
+baselines and the ablations of Table 3.4: without context sampling (sigma on the baselines'
+samples of one fixed prompt) and, optionally, without the uncertainty-aware prefix. Each
+command's record is independent, so a run can be resumed."""
 
 from __future__ import annotations
 
@@ -28,10 +29,8 @@ class HarnessOptions:
     percentile: float = 80.0
     max_plan_tokens: int = 40
     max_text_tokens: int = 32
-    ablations: bool = True
+    ablations: bool = False  # w/o UAP: one more batch of H samples per command
     seed: int = 0
-    # Without context sampling every prompt is the same, so the samples need temperature.
-    no_context_temperature: float = 0.7
 
     def clara(self, **changes: Any) -> ClaraOptions:
         base = {
@@ -126,6 +125,7 @@ async def evaluate_command(
             "normalised_entropy": quantification.normalised_entropy,
             "semantic_entropy": quantification.semantic_entropy,
             "lexical_similarity": quantification.lexical_similarity,
+            "clara_sigma_no_context_sampling": quantification.sigma_without_context_sampling,
         },
         "semantic_clusters": quantification.clusters,
         "inner_monologue": {
@@ -142,14 +142,6 @@ async def evaluate_command(
             options.clara(uncertainty_prefix=False),
             seed,
         )
-        no_context, _ = await clara.uncertainty(
-            robot,
-            command.goal,
-            command.scene,
-            options.clara(context_sampling=False, temperature=options.no_context_temperature),
-            seed,
-        )
         record["scores"]["clara_sigma_no_prefix"] = no_prefix.sigma
-        record["scores"]["clara_sigma_no_context_sampling"] = no_context.sigma
     record["seconds"] = time.perf_counter() - started
     return record

@@ -71,9 +71,9 @@ def tables(records: Sequence[dict[str, Any]], thresholds: dict[str, Any]) -> str
     for key, name in SCORES.items():
         cells = [_auroc(records, key), *(_auroc(by_robot[b], key) for b in robots)]
         lines.append(f"| {name} | " + " | ".join(_fmt(c) for c in cells) + " |")
-    if any(k in records[0]["scores"] for k in ABLATIONS if k != "clara_sigma"):
-        lines += ["", "### Ablation of CLARA's uncertainty (AUROC)", "", head.rstrip("\n")]
-        for key, name in ABLATIONS.items():
+    lines += ["", "### Ablation of CLARA's uncertainty (AUROC)", "", head.rstrip("\n")]
+    for key, name in ABLATIONS.items():
+        if all(key in r["scores"] for r in records):
             cells = [_auroc(records, key), *(_auroc(by_robot[b], key) for b in robots)]
             lines.append(f"| {name} | " + " | ".join(_fmt(c) for c in cells) + " |")
     lines += ["", "### Classification: three-way accuracy", "", head.rstrip("\n")]

@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Request
 
 from services.clara.decision_mapping import classify_response
-from services.clara.dependencies import ClaraDep, DialoguesDep, ProfilesDep, SettingsDep
+from services.clara.dependencies import ClaraDep, DialoguesDep, GateDep, ProfilesDep, SettingsDep
 from services.clara.engine.pipeline import ClaraOptions
 from services.clara.llm_errors import llm_guard
 from shared.disconnect import unless_disconnected
@@ -21,6 +21,7 @@ async def classify(
     profiles: ProfilesDep,
     dialogues: DialoguesDep,
     settings: SettingsDep,
+    gate: GateDep,
     request: Request,
 ) -> ClassifyResponse:
     profile = await profiles.get(body.robot)
@@ -31,7 +32,7 @@ async def classify(
         max_plan_tokens=settings.max_plan_tokens,
         max_text_tokens=settings.max_text_tokens,
     )
-    async with llm_guard():
+    async with gate.interactive(), llm_guard():
         decision = await unless_disconnected(
             request,
             clara.classify(profile, body.goal, body.scene, threshold, options, seed=body.seed),

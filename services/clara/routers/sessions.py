@@ -9,7 +9,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Path, Request
 
 from services.clara.decision_mapping import classify_response
-from services.clara.dependencies import ClaraDep, DialoguesDep, ProfilesDep, SettingsDep
+from services.clara.dependencies import ClaraDep, DialoguesDep, GateDep, ProfilesDep, SettingsDep
 from services.clara.engine.pipeline import ClaraOptions
 from services.clara.llm_errors import llm_guard
 from shared.disconnect import unless_disconnected
@@ -39,6 +39,7 @@ async def answer(
     profiles: ProfilesDep,
     dialogues: DialoguesDep,
     settings: SettingsDep,
+    gate: GateDep,
     request: Request,
 ) -> DialoguePublic:
     record = await dialogues.get(session_id)
@@ -54,7 +55,7 @@ async def answer(
         max_plan_tokens=settings.max_plan_tokens,
         max_text_tokens=settings.max_text_tokens,
     )
-    async with llm_guard():
+    async with gate.interactive(), llm_guard():
         decision = await unless_disconnected(
             request,
             clara.classify(

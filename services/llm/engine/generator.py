@@ -2,7 +2,10 @@
 
 All samples of a request are decoded in one batch (the `n` samples of CLARA's context
 sampling cost about one forward per token, not n). Identical prompts are prefilled once and
-their KV cache rows repeated; different prompts are left-padded into the same batch. Rows
+their KV cache rows repeated. Different prompts are prefilled one by one and their caches
+left-padded into one decode batch: prefill is compute-bound on a CPU, and padding every
+prompt to the longest (CLARA's context samples differ by up to 2x in length) wasted a third
+of it; a batch whose prompts are equally long is prefilled in one forward. Rows
 that finish (EOS, stop string, length) leave the batch so the rest decode at full speed.
 One generation runs at a time (a lock), so concurrent requests never share a cache or RNG.
 """
@@ -114,6 +117,8 @@ class TextGenerator:
     def _prefill(self, encoded: list[list[int]], rows: list[Sample]) -> tuple[Any, ...]:
         unique = sorted({s.prompt_index for s in rows})
         width = max(len(encoded[p]) for p in unique)
+        if len({len(encoded[p]) for p in unique}) > 1:
+            return self._prefill_each(encoded, rows, unique, width)
         ids = torch.full((len(unique), width), self.pad_id, dtype=torch.long)
         mask = torch.zeros((len(unique), width), dtype=torch.long)
         for r, p in enumerate(unique):  # left padding keeps every row's last token aligned
@@ -134,6 +139,26 @@ class TextGenerator:
         # Without padding no mask is needed at all, and the causal fast path runs each step.
         row_mask = mask[expand] if padded else None
         return cache, out.logits[:, -1][expand], row_mask, positions[:, -1][expand]
+
+    def _prefill_each(
+        self, encoded: list[list[int]], rows: list[Sample], unique: list[int], width: int
+    ) -> tuple[Any, ...]:
+        caches, last_logits = [], []
+        for p in unique:
+            out = self.model(input_ids=torch.tensor([encoded[p]]), use_cache=True, logits_to_keep=1)
+            caches.append(out.past_key_values)
+            last_logits.append(out.logits[:, -1])
+        cache = caches[0]
+        for i, layer in enumerate(cache.layers):  # left-pad every row's keys and values
+            for name in ("keys", "values"):
+                parts = [getattr(c.layers[i], name) for c in caches]
+                padded = [torch.nn.functional.pad(t, (0, 0, width - t.shape[-2], 0)) for t in parts]
+                setattr(layer, name, torch.cat(padded, dim=0))
+        lengths = torch.tensor([len(encoded[p]) for p in unique])
+        mask = (torch.arange(width)[None, :] >= (width - lengths)[:, None]).long()
+        expand = torch.tensor([unique.index(s.prompt_index) for s in rows])
+        cache.batch_select_indices(expand)
+        return cache, torch.cat(last_logits)[expand], mask[expand], (lengths - 1)[expand]
 
     def _decode_batch(
         self,

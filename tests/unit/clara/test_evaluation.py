@@ -158,7 +158,7 @@ def test_one_harness_pass_on_a_scripted_model(tmp_path: Path) -> None:
         dataset.LabelledCommand("1", "do a thing", scene, "ambiguous", "tabletop"),
     ]
     model = MemoModel(ScriptedModel())
-    options = HarnessOptions(samples=4)
+    options = HarnessOptions(samples=4, ablations=True)
     thresholds = asyncio.run(
         calibrate(
             Clara(model),
