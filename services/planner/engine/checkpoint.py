@@ -1,0 +1,103 @@
+"""Planner checkpoints: safe formats only, no pickled objects.
+
+<dir>/manifest.json      format, backbone config, variant, training config, metrics
+<dir>/model.safetensors  the online network's weights (LM and value heads)
+<dir>/tokenizer.json     the vocabulary
+<dir>/grammar.json       the subgoal forms the consistency filter knows
+<dir>/training_state.pt  resumption only: step, optimizer, EMA target, RNG (tensors and
+                         plain containers, read back with torch.load(weights_only=True))
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+from safetensors.torch import load_file, save_file
+
+from services.planner.engine.decoding import LearnedSearchModel
+from services.planner.engine.model import BackboneConfig, TinyCausalPlanner
+from services.planner.engine.subgoal_grammar import SubgoalGrammar
+from services.planner.engine.tokenizer import PlannerTokenizer
+
+FORMAT = "vine-planner-checkpoint/1"
+MANIFEST, WEIGHTS, TOKENIZER, GRAMMAR = (
+    "manifest.json",
+    "model.safetensors",
+    "tokenizer.json",
+    "grammar.json",
+)
+TRAINING_STATE = "training_state.pt"
+
+
+@dataclass
+class LoadedPlanner:
+    model: TinyCausalPlanner
+    tokenizer: PlannerTokenizer
+    grammar: SubgoalGrammar
+    manifest: dict[str, Any]
+
+    @property
+    def variant(self) -> str:
+        return str(self.manifest["variant"])
+
+    def search_model(self, **options: Any) -> LearnedSearchModel:
+        return LearnedSearchModel(self.model, self.tokenizer, **options)
+
+
+def _write_json(path: Path, data: Any) -> None:
+    partial = path.with_suffix(path.suffix + ".partial")
+    partial.write_text(json.dumps(data, indent=2, ensure_ascii=False))
+    os.replace(partial, path)
+
+
+def save_checkpoint(
+    directory: Path,
+    model: TinyCausalPlanner,
+    tokenizer: PlannerTokenizer,
+    grammar: SubgoalGrammar,
+    *,
+    variant: str,
+    extra: dict[str, Any] | None = None,
+) -> Path:
+    directory.mkdir(parents=True, exist_ok=True)
+    weights = {k: v.detach().contiguous().cpu() for k, v in model.state_dict().items()}
+    save_file(weights, str(directory / WEIGHTS), metadata={"format": FORMAT})
+    _write_json(directory / TOKENIZER, tokenizer.to_json())
+    _write_json(directory / GRAMMAR, grammar.to_json())
+    manifest = {"format": FORMAT, "variant": variant, "backbone": model.config.to_json()}
+    _write_json(directory / MANIFEST, {**manifest, **(extra or {})})
+    return directory
+
+
+def load_checkpoint(directory: Path, device: str = "cpu") -> LoadedPlanner:
+    manifest = json.loads((directory / MANIFEST).read_text())
+    if manifest.get("format") != FORMAT:
+        raise ValueError(f"{directory} is not a planner checkpoint ({manifest.get('format')!r})")
+    model = TinyCausalPlanner(BackboneConfig.from_json(manifest["backbone"]))
+    model.load_state_dict(load_file(str(directory / WEIGHTS), device=device))
+    model.to(device).eval()
+    return LoadedPlanner(
+        model,
+        PlannerTokenizer.load(directory / TOKENIZER),
+        SubgoalGrammar.from_json(json.loads((directory / GRAMMAR).read_text())),
+        manifest,
+    )
+
+
+def save_training_state(directory: Path, state: dict[str, Any]) -> None:
+    partial = directory / (TRAINING_STATE + ".partial")
+    torch.save(state, partial)
+    os.replace(partial, directory / TRAINING_STATE)  # a killed run keeps the previous state
+
+
+def load_training_state(directory: Path) -> dict[str, Any] | None:
+    path = directory / TRAINING_STATE
+    if not path.exists():
+        return None
+    state: dict[str, Any] = torch.load(path, map_location="cpu", weights_only=True)
+    return state

@@ -1,0 +1,148 @@
+"""System 2's three calls on a backbone (section 3.4.3): edge proposals by beam search over
+the LM head, the next node by greedy decoding (Algorithm 1 line 6, "create child n_c
+(greedy)"), and V from the value head, batched.
+
+P(e | n) is the product of the edge's token probabilities including its terminator (the
+<node> that follows an ordinary edge, the <eos> after <done>), so the probabilities of all
+finite edges sum to at most one. Beam search stops once `width` edges have finished and no
+live beam can beat the worst of them (scores only fall as a beam grows).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import torch
+
+from services.planner.engine.model import PlannerBackbone
+from services.planner.engine.search_model import EdgeProposal
+from services.planner.engine.sequences import PlanContext, child_query, node_query
+from services.planner.engine.tokenizer import TokenCodec
+
+
+def _step(backbone: PlannerBackbone, ids: torch.Tensor, cache: Any) -> tuple[torch.Tensor, Any]:
+    out = backbone.forward_planner(ids, cache)
+    return torch.log_softmax(out.logits[:, -1].float(), dim=-1), out.cache
+
+
+@torch.no_grad()
+def batched_values(
+    backbone: PlannerBackbone, queries: Sequence[list[int]], pad_id: int, batch_size: int = 32
+) -> list[float]:
+    """V at the last token of each query: right padding is harmless under causal attention."""
+    out: list[float] = []
+    for start in range(0, len(queries), batch_size):
+        chunk = queries[start : start + batch_size]
+        width = max(len(q) for q in chunk)
+        ids = torch.full((len(chunk), width), pad_id, dtype=torch.long)
+        for i, q in enumerate(chunk):
+            ids[i, : len(q)] = torch.tensor(q)
+        values = backbone.forward_planner(ids).values
+        last = torch.tensor([len(q) - 1 for q in chunk])
+        out += values[torch.arange(len(chunk)), last].tolist()
+    return out
+
+
+class LearnedSearchModel:
+    """A `SearchModel` on a backbone (in eval mode: `load_checkpoint` returns it so) and its
+    tokenizer. Edges are at most `max_edge_tokens` long, predicted nodes `max_node_tokens`."""
+
+    def __init__(
+        self,
+        backbone: PlannerBackbone,
+        tokenizer: TokenCodec,
+        *,
+        max_edge_tokens: int = 24,
+        max_node_tokens: int = 256,
+        value_batch_size: int = 32,
+    ) -> None:
+        self.backbone = backbone
+        self.tok = tokenizer
+        self.max_edge_tokens = max_edge_tokens
+        self.max_node_tokens = max_node_tokens
+        self.value_batch_size = value_batch_size
+        self.terminators = torch.tensor([tokenizer.node_id, tokenizer.eos_id])
+        others = sorted(tokenizer.special_ids - {tokenizer.node_id, tokenizer.eos_id})
+        self.blocked = torch.tensor(others)
+
+    @property
+    def limit(self) -> int:
+        return self.backbone.context_length
+
+    @torch.no_grad()
+    def propose_edges(self, context: PlanContext, node: str, width: int) -> list[EdgeProposal]:
+        prompt = node_query(self.tok, context, node, self.limit)
+        max_tokens = min(self.max_edge_tokens, self.limit - len(prompt) - 1)
+        logp, cache = _step(self.backbone, torch.tensor([prompt]), None)
+        beams: list[list[int]] = [[]]
+        scores = torch.zeros(1)
+        finished: list[tuple[float, list[int]]] = []
+        for step in range(max_tokens + 1):
+            logp[:, self.blocked] = -torch.inf
+            if step == 0:  # an edge has at least one token
+                logp[:, self.terminators] = -torch.inf
+            total = (scores[:, None] + logp).flatten()
+            top = total.topk(min(2 * width, total.numel()))
+            keep_rows: list[int] = []
+            keep_tokens: list[int] = []
+            keep_scores: list[float] = []
+            for score, index in zip(top.values.tolist(), top.indices.tolist(), strict=True):
+                row, token = divmod(index, logp.shape[1])
+                if score == -float("inf"):
+                    break
+                if token in (self.tok.node_id, self.tok.eos_id):
+                    finished.append((score, beams[row]))
+                elif len(keep_rows) < width and step < max_tokens:
+                    keep_rows.append(row)
+                    keep_tokens.append(token)
+                    keep_scores.append(score)
+            finished.sort(key=lambda f: -f[0])
+            del finished[width:]
+            enough = len(finished) >= width and (
+                not keep_scores or keep_scores[0] <= finished[-1][0]
+            )
+            if not keep_rows or enough:
+                break
+            index_t = torch.tensor(keep_rows)
+            beams = [[*beams[r], t] for r, t in zip(keep_rows, keep_tokens, strict=True)]
+            scores = torch.tensor(keep_scores)
+            cache = self.backbone.reorder_cache(cache, index_t)
+            logp, cache = _step(self.backbone, torch.tensor(keep_tokens)[:, None], cache)
+        return self._distinct(finished, width)
+
+    def _distinct(self, finished: list[tuple[float, list[int]]], width: int) -> list[EdgeProposal]:
+        """Token sequences that decode to the same text are one edge: their mass adds up."""
+        mass: dict[str, float] = {}
+        for score, ids in finished:
+            text = self.tok.decode(ids).strip()
+            mass[text] = mass.get(text, 0.0) + math.exp(score)
+        ranked = sorted(mass.items(), key=lambda kv: (-kv[1], kv[0]))
+        return [EdgeProposal(text, p) for text, p in ranked[:width]]
+
+    @torch.no_grad()
+    def predict_nodes(self, items: Sequence[tuple[PlanContext, str, str]]) -> list[str]:
+        return [self._greedy_node(ctx, node, edge) for ctx, node, edge in items]
+
+    def _greedy_node(self, context: PlanContext, node: str, edge: str) -> str:
+        prompt = child_query(self.tok, context, node, edge, self.limit)
+        budget = min(self.max_node_tokens, self.limit - len(prompt))
+        logp, cache = _step(self.backbone, torch.tensor([prompt]), None)
+        stops = self.tok.special_ids
+        out: list[int] = []
+        for _ in range(budget):
+            logp[:, [self.tok.pad_id, self.tok.bos_id]] = -torch.inf
+            token = int(logp[0].argmax())
+            if token in stops:
+                break
+            out.append(token)
+            if len(prompt) + len(out) >= self.limit:
+                break
+            logp, cache = _step(self.backbone, torch.tensor([[token]]), cache)
+        return self.tok.decode(out)
+
+    @torch.no_grad()
+    def values(self, items: Sequence[tuple[PlanContext, str]]) -> list[float]:
+        queries = [node_query(self.tok, ctx, node, self.limit) for ctx, node in items]
+        return batched_values(self.backbone, queries, self.tok.pad_id, self.value_batch_size)

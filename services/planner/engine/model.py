@@ -1,0 +1,190 @@
+"""System 2's backbone: a causal language model with two heads on its last-layer features
+(section 3.4.2): "a language-modeling head to autoregress node/edge text and a scalar value
+head to predict leaf value based on the last layer feature of the language backbone".
+
+The seed's backbone is π0 merged with PaliGemma plus LoRA adapters; the embedded default
+here is a small pre-LN transformer trained from scratch on D_sys2 (CPU-sized: the default
+~1M parameters train in minutes on 2 cores). `PlannerBackbone` is the port the decoders and
+the tree search use, so a pretrained causal LM can stand in (see its docstring). The value
+head ends in a sigmoid: V(n) is a probability of success (Proposition 1, Eq. 3.1).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any, NamedTuple, Protocol
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+KVCache = list[tuple[torch.Tensor, torch.Tensor]]
+
+
+class BackboneOutput(NamedTuple):
+    logits: torch.Tensor  # (batch, length, vocab): next-token logits at every position
+    values: torch.Tensor  # (batch, length) in (0, 1): V read at every position
+    cache: Any  # opaque past state for incremental decoding (a KVCache here)
+
+
+class PlannerBackbone(Protocol):
+    """The planner's view of a backbone.
+
+    A pretrained causal LM from `transformers` with `peft` LoRA adapters fits by wrapping:
+    `forward_planner` calls `model(input_ids, past_key_values=cache, use_cache=True,
+    output_hidden_states=True)` and returns its logits, `sigmoid(value_head(hidden_states[-1]))`
+    (a `nn.Linear(hidden, 1)` trained with the adapters) and its `past_key_values`;
+    `reorder_cache` is `cache.reorder_cache(index)` (or index_select on each tensor), and
+    its tokenizer, with the seven special tokens added, is wrapped as a `TokenCodec`.
+    """
+
+    @property
+    def context_length(self) -> int: ...
+
+    def forward_planner(self, input_ids: torch.Tensor, cache: Any = None) -> BackboneOutput: ...
+
+    def reorder_cache(self, cache: Any, index: torch.Tensor) -> Any: ...
+
+
+@dataclass(frozen=True)
+class BackboneConfig:
+    vocab_size: int
+    d_model: int = 128
+    n_layers: int = 4
+    n_heads: int = 4
+    context_length: int = 512
+    ffn_multiplier: int = 4
+    dropout: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("vocab_size", "d_model", "n_layers", "n_heads", "context_length"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be positive, got {getattr(self, name)}")
+        if self.d_model % self.n_heads:
+            raise ValueError(f"d_model={self.d_model} is not divisible by n_heads={self.n_heads}")
+        if not 0.0 <= self.dropout < 1.0:
+            raise ValueError(f"dropout must be in [0, 1), got {self.dropout}")
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> BackboneConfig:
+        return cls(**data)
+
+
+class CausalSelfAttention(nn.Module):
+    def __init__(self, config: BackboneConfig) -> None:
+        super().__init__()
+        self.n_heads = config.n_heads
+        self.qkv = nn.Linear(config.d_model, 3 * config.d_model)
+        self.proj = nn.Linear(config.d_model, config.d_model)
+        self.dropout = config.dropout
+
+    def forward(
+        self, x: torch.Tensor, past: tuple[torch.Tensor, torch.Tensor] | None
+    ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
+        b, length, d = x.shape
+        q, k, v = (
+            t.view(b, length, self.n_heads, d // self.n_heads).transpose(1, 2)
+            for t in self.qkv(x).split(d, dim=2)
+        )
+        mask = None
+        if past is not None:
+            offset = past[0].shape[2]
+            k, v = torch.cat([past[0], k], dim=2), torch.cat([past[1], v], dim=2)
+            # query i sits at offset + i and sees every key up to there
+            mask = torch.ones(length, offset + length, dtype=torch.bool, device=x.device)
+            mask = mask.tril(diagonal=offset)
+        out = F.scaled_dot_product_attention(
+            q,
+            k,
+            v,
+            attn_mask=mask,
+            is_causal=past is None,
+            dropout_p=self.dropout if self.training else 0.0,
+        )
+        return self.proj(out.transpose(1, 2).reshape(b, length, d)), (k, v)
+
+
+class Block(nn.Module):
+    def __init__(self, config: BackboneConfig) -> None:
+        super().__init__()
+        hidden = config.ffn_multiplier * config.d_model
+        self.ln1 = nn.LayerNorm(config.d_model)
+        self.attn = CausalSelfAttention(config)
+        self.ln2 = nn.LayerNorm(config.d_model)
+        self.mlp = nn.Sequential(
+            nn.Linear(config.d_model, hidden),
+            nn.GELU(),
+            nn.Linear(hidden, config.d_model),
+            nn.Dropout(config.dropout),
+        )
+
+    def forward(
+        self, x: torch.Tensor, past: tuple[torch.Tensor, torch.Tensor] | None
+    ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
+        attended, present = self.attn(self.ln1(x), past)
+        x = x + attended
+        return x + self.mlp(self.ln2(x)), present
+
+
+class TinyCausalPlanner(nn.Module):
+    """The embedded backbone: token + learned position embeddings, pre-LN blocks, an LM head
+    and a value head (two layers, then a sigmoid) on the final layer norm's features."""
+
+    def __init__(self, config: BackboneConfig) -> None:
+        super().__init__()
+        self.config = config
+        self.token_embedding = nn.Embedding(config.vocab_size, config.d_model)
+        self.position_embedding = nn.Embedding(config.context_length, config.d_model)
+        self.blocks = nn.ModuleList(Block(config) for _ in range(config.n_layers))
+        self.ln_f = nn.LayerNorm(config.d_model)
+        self.lm_head = nn.Linear(config.d_model, config.vocab_size, bias=False)
+        self.value_head = nn.Sequential(
+            nn.Linear(config.d_model, config.d_model), nn.GELU(), nn.Linear(config.d_model, 1)
+        )
+        self.apply(self._init)
+        for module in self.modules():  # GPT-2's scaled init of the residual projections
+            if isinstance(module, CausalSelfAttention):
+                nn.init.normal_(module.proj.weight, std=0.02 / math.sqrt(2 * config.n_layers))
+
+    @staticmethod
+    def _init(module: nn.Module) -> None:
+        if isinstance(module, nn.Linear | nn.Embedding):
+            nn.init.normal_(module.weight, std=0.02)
+        if isinstance(module, nn.Linear) and module.bias is not None:
+            nn.init.zeros_(module.bias)
+
+    @property
+    def context_length(self) -> int:
+        return self.config.context_length
+
+    def forward_planner(self, input_ids: torch.Tensor, cache: Any = None) -> BackboneOutput:
+        past: KVCache | None = cache
+        offset = past[0][0].shape[2] if past else 0
+        length = input_ids.shape[1]
+        if offset + length > self.config.context_length:
+            raise ValueError(
+                f"{offset + length} tokens exceed the context of {self.config.context_length}"
+            )
+        positions = torch.arange(offset, offset + length, device=input_ids.device)
+        x = self.token_embedding(input_ids) + self.position_embedding(positions)
+        present: KVCache = []
+        for i, block in enumerate(self.blocks):
+            x, kv = block(x, past[i] if past else None)
+            present.append(kv)
+        h = self.ln_f(x)
+        values = torch.sigmoid(self.value_head(h).squeeze(-1))
+        return BackboneOutput(self.lm_head(h), values, present)
+
+    def forward(self, input_ids: torch.Tensor) -> BackboneOutput:
+        return self.forward_planner(input_ids)
+
+    def reorder_cache(self, cache: Any, index: torch.Tensor) -> KVCache:
+        return [(k.index_select(0, index), v.index_select(0, index)) for k, v in cache]
+
+
+def parameter_count(model: nn.Module) -> int:
+    return sum(p.numel() for p in model.parameters())

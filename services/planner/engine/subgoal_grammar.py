@@ -1,0 +1,110 @@
+"""Syntactic and scene-graph consistency of proposed edges (section 3.4.3: candidates are
+"filtered with syntactic templates and scene-graph consistency checks (e.g., whether
+referenced objects exist in the current graph)").
+
+A subgoal is `verb(arg, ...)` (App. B.0.2's Grasp-x, Insert-x in y, Pick-x, Push-x, Put-y on
+drawer, Close drawer, as the simulator labels them: `grasp(small charger)`,
+`insert(small charger, strip socket 0)`, `place(box, table)`), or the seed's `<done>`.
+The seed does not list its templates; here they are learned from the training edges, so the
+same code serves any task: a form is a verb with its number of arguments, and an argument
+must name a node of the *current* scene graph, except the constants seen in training at that
+position that were not nodes of their scene (e.g. `table`, which the graphs only mention in
+relations such as "spam can on table").
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+DONE_EDGE = "<done>"  # the seed's terminal edge: "terminal in G (e_k = <done>)"
+_FORM = re.compile(r"^([A-Za-z_]+)\((.*)\)$")
+# A node line of the scene-graph text form: "<name>[ <state>] at (u, v)[ box [...]]..."
+_NODE_LINE = re.compile(r"^(.+?) at \(-?\d+, -?\d+\)")
+_NODE_STATES = ("open", "closed")  # the gripper's state word, written after its name
+
+
+def parse_edge(edge: str) -> tuple[str, tuple[str, ...]] | None:
+    """`verb(a, b)` -> ("verb", ("a", "b")); None when it is not of that shape."""
+    match = _FORM.match(edge.strip())
+    if match is None:
+        return None
+    verb, inside = match.groups()
+    args = tuple(a.strip() for a in inside.split(",")) if inside.strip() else ()
+    if any(not a for a in args):
+        return None
+    return verb, args
+
+
+def scene_entities(scene: str) -> frozenset[str]:
+    """The node names of a scene-graph text (the `to_text` form of sim/scene_graph)."""
+    names = set()
+    for line in scene.splitlines():
+        match = _NODE_LINE.match(line)
+        if match is None:
+            continue
+        name = match.group(1)
+        for state in _NODE_STATES:
+            if name.endswith(f" {state}"):
+                name = name[: -len(state) - 1]
+        names.add(name)
+    return frozenset(names)
+
+
+@dataclass
+class SubgoalGrammar:
+    """Known forms `verb -> arity` and, per verb and argument position, the constants."""
+
+    forms: dict[str, int] = field(default_factory=dict)
+    constants: dict[str, list[list[str]]] = field(default_factory=dict)
+
+    @classmethod
+    def from_examples(cls, examples: Iterable[tuple[str, str]]) -> SubgoalGrammar:
+        """Learn from (edge, scene text of the node it left) pairs of the training set."""
+        forms: dict[str, int] = {}
+        constants: dict[str, list[set[str]]] = {}
+        for edge, scene in examples:
+            if edge == DONE_EDGE:
+                continue
+            parsed = parse_edge(edge)
+            if parsed is None:
+                raise ValueError(f"training edge {edge!r} is not of the form verb(arg, ...)")
+            verb, args = parsed
+            if forms.setdefault(verb, len(args)) != len(args):
+                raise ValueError(f"verb {verb!r} is used with {forms[verb]} and {len(args)} args")
+            slots = constants.setdefault(verb, [set() for _ in args])
+            present = scene_entities(scene)
+            for slot, arg in zip(slots, args, strict=True):
+                if arg not in present:
+                    slot.add(arg)
+        return cls(forms, {v: [sorted(s) for s in slots] for v, slots in constants.items()})
+
+    def check(self, edge: str, scene: str) -> str | None:
+        """Why `edge` is not a consistent subgoal in `scene`, or None when it is."""
+        if edge == DONE_EDGE:
+            return None
+        parsed = parse_edge(edge)
+        if parsed is None:
+            return "syntax: not of the form verb(arg, ...)"
+        verb, args = parsed
+        if verb not in self.forms:
+            return f"syntax: unknown subgoal {verb!r} (known: {', '.join(sorted(self.forms))})"
+        if len(args) != self.forms[verb]:
+            return f"syntax: {verb} takes {self.forms[verb]} arguments, got {len(args)}"
+        present = scene_entities(scene)
+        for position, arg in enumerate(args):
+            if arg not in present and arg not in self.constants[verb][position]:
+                return f"scene: {arg!r} is not in the scene graph"
+        return None
+
+    def to_json(self) -> dict[str, Any]:
+        return {"forms": dict(sorted(self.forms.items())), "constants": self.constants}
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> SubgoalGrammar:
+        return cls(
+            {str(k): int(v) for k, v in data["forms"].items()},
+            {str(k): [list(map(str, s)) for s in v] for k, v in data["constants"].items()},
+        )

@@ -1,0 +1,68 @@
+"""The configuration of a System 2 training run (training.py): optimisation, the value
+objective's gamma / tau_e / EMA decay (section 3.4.3, App. B), the held-out split and the
+backbone size. The defaults fit 2 CPU cores: ~1M parameters, a 512-token context (the
+longest D_sys2 trace of plug insertion is ~470 tokens).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Any
+
+from services.planner.engine.expectile_loss import DEFAULT_EMA_DECAY, DEFAULT_GAMMA, DEFAULT_TAU_E
+from services.planner.engine.model import BackboneConfig
+from services.planner.engine.variants import get_variant
+
+_BOOKKEEPING = ("checkpoint_every", "log_every")  # may change between a run and its resumption
+
+
+@dataclass(frozen=True)
+class TrainingConfig:
+    variant: str = "full"
+    epochs: float = 4.0
+    steps: int | None = None  # overrides epochs
+    batch_size: int = 16
+    learning_rate: float = 1e-3
+    warmup_steps: int = 50
+    weight_decay: float = 0.01
+    grad_clip: float = 1.0
+    value_weight: float = 1.0  # lambda of L_LM + lambda L_val
+    gamma: float = DEFAULT_GAMMA
+    tau_e: float = DEFAULT_TAU_E  # weight of overestimation, see expectile_loss.py
+    ema_decay: float = DEFAULT_EMA_DECAY
+    holdout_fraction: float = 0.2
+    seed: int = 0
+    d_model: int = 128
+    n_layers: int = 4
+    n_heads: int = 4
+    context_length: int = 512
+    dropout: float = 0.0
+    checkpoint_every: int = 100
+    log_every: int = 10
+
+    def __post_init__(self) -> None:
+        get_variant(self.variant)
+        for name in ("batch_size", "checkpoint_every", "log_every"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+        if self.epochs <= 0 and self.steps is None:
+            raise ValueError(f"epochs must be positive, got {self.epochs}")
+        if self.steps is not None and self.steps < 1:
+            raise ValueError(f"steps must be at least 1, got {self.steps}")
+
+    def backbone(self, vocab_size: int) -> BackboneConfig:
+        return BackboneConfig(
+            vocab_size,
+            self.d_model,
+            self.n_layers,
+            self.n_heads,
+            self.context_length,
+            dropout=self.dropout,
+        )
+
+    def total_steps(self, items: int) -> int:
+        return self.steps or max(1, math.ceil(self.epochs * math.ceil(items / self.batch_size)))
+
+    def identity(self) -> dict[str, Any]:
+        return {k: v for k, v in asdict(self).items() if k not in _BOOKKEEPING}

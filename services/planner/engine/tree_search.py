@@ -1,0 +1,237 @@
+"""Algorithm 1, "VINE: Batched Tree Search with Learned V" (section 3.4.3).
+
+    1  T = {n_0}; N = W = Q = 0 everywhere
+    2  for t = 1..T:
+    3    F <- frontier leaves; S <- top-B of F by Q
+    4    for n_p in S:
+    5      propose k edges (beam search); S(n_p, e) = alpha Q(n_p) + (1 - alpha) P(e | n_p);
+           keep tops
+    6    for kept (n_p, e): create child n_c (greedy); predict V(n_c) (batched)
+    7    for path nodes n_a to n_c: W(n_a) += V(n_c); N(n_a) += 1; Q(n_a) = W(n_a) / N(n_a)
+    8  return the plan traced from argmax_{n in F} Q(n)
+
+Choices where the seed is silent, all in SearchParams:
+- Proposals: the beam holds k * `overgenerate` edges; those failing the syntactic or
+  scene-graph check (subgoal_grammar) are dropped, then the k most probable are proposed.
+- "Keep tops": within one parent alpha Q(n_p) is a constant, so S only ranks across parents;
+  the `keep` best pairs of the batch by S are kept (default B * k, i.e. all of them).
+- Frontier: leaves that are not terminal (reached through <done>), not dead ends (no
+  proposal passed the filter) and above `max_depth` are expanded; the final argmax runs
+  over all leaves, ties going to complete plans, then deeper ones, then the earlier node.
+- A <done> child keeps its parent's scene and is terminal; under the learned V it gets the
+  parent's V (V is trained to 1 on goal nodes, App. B's boundary condition), under LM
+  confidence the confidence of its path.
+Variants (variants.py): chain forces B = k = keep = 1 (a greedy chain); tree scores leaves by
+LM confidence; full by the learned V.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, replace
+
+from services.planner.engine.search_model import SearchModel
+from services.planner.engine.search_tree import (
+    RejectedEdge,
+    SearchResult,
+    SearchTree,
+    TreeEdge,
+    TreeNode,
+)
+from services.planner.engine.sequences import PlanContext
+from services.planner.engine.subgoal_grammar import DONE_EDGE, SubgoalGrammar
+from services.planner.engine.variants import Variant, get_variant
+
+
+@dataclass(frozen=True)
+class SearchParams:
+    beam: int = 3  # B
+    proposals: int = 3  # k
+    alpha: float = 0.5
+    iterations: int = 8  # T
+    keep: int | None = None  # pairs kept per iteration by S (default B * k)
+    overgenerate: int = 2  # beam width = k * overgenerate, before the consistency filter
+    max_depth: int = 16
+
+    def __post_init__(self) -> None:
+        for name in ("beam", "proposals", "iterations", "overgenerate", "max_depth"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+        if not 0.0 <= self.alpha <= 1.0:
+            raise ValueError(f"alpha must be in [0, 1], got {self.alpha}")
+        if self.keep is not None and self.keep < 1:
+            raise ValueError(f"keep must be at least 1, got {self.keep}")
+
+    def for_variant(self, variant: Variant) -> SearchParams:
+        return replace(self, beam=1, proposals=1, keep=1) if variant.greedy else self
+
+
+@dataclass(frozen=True)
+class _Candidate:
+    parent: TreeNode
+    text: str
+    probability: float
+    score: float
+
+
+def search(
+    model: SearchModel,
+    grammar: SubgoalGrammar,
+    instruction: str,
+    scene: str,
+    *,
+    variant: str | Variant = "full",
+    params: SearchParams | None = None,
+    initial_scene: str | None = None,
+    history: Sequence[str] = (),
+) -> SearchResult:
+    """Plan from `scene` (the current node). When re-planning mid-episode, pass the episode's
+    `initial_scene` (s0) and the edges already executed as `history`."""
+    spec = get_variant(variant) if isinstance(variant, str) else variant
+    p = (params or SearchParams()).for_variant(spec)
+    base = PlanContext(instruction, initial_scene if initial_scene is not None else scene)
+    root_history = list(history)
+    root_value = (
+        1.0 if spec.leaf_score == "confidence" else _values(model, base, [(root_history, scene)])[0]
+    )
+    tree = SearchTree([TreeNode(0, None, 0, scene, root_history, root_value)])
+    keep = p.keep or p.beam * p.proposals
+    for _ in range(p.iterations):
+        selected = _select(tree, p)
+        if not selected:
+            break
+        tree.iterations += 1
+        candidates = [c for n in selected for c in _propose(model, grammar, base, tree, n, p)]
+        kept = sorted(candidates, key=lambda c: (-c.score, c.parent.id))[:keep]
+        for child in _expand(model, base, tree, kept, spec):
+            _backup(tree, child)
+    return _result(tree, spec, p)
+
+
+def _select(tree: SearchTree, p: SearchParams) -> list[TreeNode]:
+    """Line 3: the top-B expandable frontier leaves by Q."""
+    frontier = [
+        n for n in tree.leaves() if not (n.terminal or n.dead_end) and n.depth < p.max_depth
+    ]
+    return sorted(frontier, key=lambda n: (-n.q, n.id))[: p.beam]
+
+
+def _propose(
+    model: SearchModel,
+    grammar: SubgoalGrammar,
+    base: PlanContext,
+    tree: SearchTree,
+    parent: TreeNode,
+    p: SearchParams,
+) -> list[_Candidate]:
+    """Line 5: k consistent proposals of n_p with their S."""
+    context = PlanContext(base.instruction, base.scene, tuple(parent.history))
+    out: list[_Candidate] = []
+    for proposal in model.propose_edges(context, parent.scene, p.proposals * p.overgenerate):
+        reason = grammar.check(proposal.text, parent.scene)
+        if reason is not None:
+            tree.rejected.append(
+                RejectedEdge(parent.id, proposal.text, proposal.probability, reason)
+            )
+        elif len(out) < p.proposals:
+            score = p.alpha * parent.q + (1.0 - p.alpha) * proposal.probability
+            out.append(_Candidate(parent, proposal.text, proposal.probability, score))
+    parent.dead_end = not out
+    return out
+
+
+def _expand(
+    model: SearchModel, base: PlanContext, tree: SearchTree, kept: list[_Candidate], spec: Variant
+) -> list[TreeNode]:
+    """Line 6: the children of the kept pairs (greedy next nodes) and their V, batched."""
+    moving = [c for c in kept if c.text != DONE_EDGE]
+    predicted = iter(
+        model.predict_nodes(
+            [
+                (
+                    PlanContext(base.instruction, base.scene, tuple(c.parent.history)),
+                    c.parent.scene,
+                    c.text,
+                )
+                for c in moving
+            ]
+        )
+    )
+    children = []
+    for c in kept:
+        done = c.text == DONE_EDGE
+        scene = c.parent.scene if done else next(predicted)
+        node = TreeNode(
+            len(tree.nodes),
+            c.parent.id,
+            c.parent.depth + 1,
+            scene,
+            [*c.parent.history, c.text],
+            0.0,
+            terminal=done,
+        )
+        tree.nodes.append(node)
+        c.parent.children.append(node.id)
+        tree.edges.append(TreeEdge(c.parent.id, node.id, c.text, c.probability, c.score))
+        children.append(node)
+    for node, value in zip(children, _leaf_values(model, base, tree, children, spec), strict=True):
+        node.value = value
+    return children
+
+
+def _leaf_values(
+    model: SearchModel, base: PlanContext, tree: SearchTree, children: list[TreeNode], spec: Variant
+) -> list[float]:
+    if spec.leaf_score == "confidence":
+        return [_confidence(tree, node) for node in children]
+    fresh = [n for n in children if not n.terminal]
+    values = dict(
+        zip(
+            (n.id for n in fresh),
+            _values(model, base, [(n.history, n.scene) for n in fresh]),
+            strict=True,
+        )
+    )
+    return [
+        tree.nodes[n.parent].value if n.terminal and n.parent is not None else values[n.id]
+        for n in children
+    ]
+
+
+def _values(
+    model: SearchModel, base: PlanContext, nodes: list[tuple[list[str], str]]
+) -> list[float]:
+    if not nodes:
+        return []
+    return model.values(
+        [(PlanContext(base.instruction, base.scene, tuple(h)), s) for h, s in nodes]
+    )
+
+
+def _confidence(tree: SearchTree, node: TreeNode) -> float:
+    """Geometric mean of P(e | n) along the path (variants.py: the Tree variant's score)."""
+    logs = [math.log(max(tree.edge_into(n.id).probability, 1e-12)) for n in tree.path(node.id)[1:]]
+    return math.exp(sum(logs) / len(logs)) if logs else 1.0
+
+
+def _backup(tree: SearchTree, child: TreeNode) -> None:
+    """Line 7: W += V(n_c), N += 1, Q = W / N on every node from the root to n_c."""
+    for node in tree.path(child.id):
+        node.total += child.value
+        node.visits += 1
+        node.q = node.total / node.visits
+
+
+def _result(tree: SearchTree, spec: Variant, p: SearchParams) -> SearchResult:
+    """Line 8: the plan traced from the best leaf."""
+    best = max(tree.leaves(), key=lambda n: (n.q, n.terminal, n.depth, -n.id))
+    path = tree.path(best.id)
+    if best.terminal:
+        path = path[:-1]
+    plan: list[str] = [path[0].scene]
+    for node in path[1:]:
+        plan += [tree.edge_into(node.id).text, node.scene]
+    return SearchResult(
+        plan, plan[1::2], best.terminal, best.id, best.q, spec.name, asdict(p), tree
+    )

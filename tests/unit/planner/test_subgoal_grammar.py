@@ -1,0 +1,64 @@
+"""Syntactic and scene-graph consistency of edges (section 3.4.3)."""
+
+from __future__ import annotations
+
+from services.planner.engine.dataset import grammar_examples, transitions_from_rows
+from services.planner.engine.subgoal_grammar import (
+    DONE_EDGE,
+    SubgoalGrammar,
+    parse_edge,
+    scene_entities,
+)
+from tests.unit.planner import synthetic
+
+SIM_SCENE = (
+    "gripper open at (130, 10)\n"
+    "box at (138, 105) box [107 71 170 139]\n"
+    "drawer at (151, 119) box [72 43 230 196]\n"
+    "spam can at (69, 131) box [38 99 100 163] (occluded)\n"
+    "box inside drawer\n"
+    "spam can on table"
+)
+
+
+def _grammar() -> SubgoalGrammar:
+    return SubgoalGrammar.from_examples(grammar_examples(transitions_from_rows(synthetic.rows(4))))
+
+
+def test_scene_entities_are_the_node_names_of_the_text_form() -> None:
+    assert scene_entities(SIM_SCENE) == {"gripper", "box", "drawer", "spam can"}
+
+
+def test_edges_parse_as_verb_and_arguments() -> None:
+    assert parse_edge("insert(small charger, strip socket 0)") == (
+        "insert",
+        ("small charger", "strip socket 0"),
+    )
+    assert parse_edge("close(drawer)") == ("close", ("drawer",))
+    assert parse_edge("grasp(red block") is None
+    assert parse_edge("grasp(a, )") is None
+
+
+def test_forms_and_constants_are_learned_from_the_training_edges() -> None:
+    grammar = _grammar()
+    assert grammar.forms == {"grasp": 1, "place": 2}
+    assert grammar.constants["place"] == [[], []]  # the bowl is a node of the scene
+    table = SubgoalGrammar.from_examples([("place(box, table)", SIM_SCENE)])
+    assert table.constants["place"] == [[], ["table"]]
+    assert table.check("place(spam can, table)", SIM_SCENE) is None
+
+
+def test_inconsistent_edges_are_refused_with_a_reason() -> None:
+    grammar = _grammar()
+    start = synthetic.START
+    assert grammar.check("grasp(red block)", start) is None
+    assert grammar.check(DONE_EDGE, start) is None
+    assert (grammar.check("fly(red block)", start) or "").startswith("syntax: unknown")
+    assert (grammar.check("grasp(red block, bowl)", start) or "").startswith("syntax: grasp takes")
+    assert (grammar.check("grasp(purple block)", start) or "").startswith("scene:")
+    assert (grammar.check("grasp red block", start) or "").startswith("syntax:")
+
+
+def test_grammar_round_trips_through_json() -> None:
+    grammar = _grammar()
+    assert SubgoalGrammar.from_json(grammar.to_json()) == grammar

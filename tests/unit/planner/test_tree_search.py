@@ -1,0 +1,201 @@
+"""Algorithm 1 on a scripted stand-in of the backbone, and on a tiny trained one."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+import pytest
+
+from services.planner.engine.checkpoint import load_checkpoint
+from services.planner.engine.dataset import grammar_examples, transitions_from_rows
+from services.planner.engine.search_model import EdgeProposal
+from services.planner.engine.search_tree import SearchResult
+from services.planner.engine.sequences import PlanContext
+from services.planner.engine.subgoal_grammar import DONE_EDGE, SubgoalGrammar
+from services.planner.engine.training import TrainingConfig, train_planner
+from services.planner.engine.tree_search import SearchParams, search
+from tests.unit.planner import synthetic
+from tests.unit.planner.synthetic import START, fallen, holding, placed
+
+GRAMMAR = SubgoalGrammar.from_examples(grammar_examples(transitions_from_rows(synthetic.rows(4))))
+
+
+class ScriptedModel:
+    """The LM likes the blue block better; V knows that blue blocks fall over."""
+
+    def __init__(self) -> None:
+        self.proposals: dict[str, list[EdgeProposal]] = {
+            START: [
+                EdgeProposal("grasp(blue block)", 0.5),
+                EdgeProposal("grasp(purple block)", 0.2),  # not in the scene
+                EdgeProposal("grasp(red block)", 0.15),
+                EdgeProposal("fly(red block)", 0.1),  # not a subgoal form
+                EdgeProposal("place(red block, bowl)", 0.05),
+            ],
+            holding("blue"): [EdgeProposal("place(blue block, bowl)", 0.9)],
+            holding("red"): [EdgeProposal("place(red block, bowl)", 0.8)],
+            fallen("blue"): [EdgeProposal(DONE_EDGE, 0.7)],
+            placed("red"): [EdgeProposal(DONE_EDGE, 0.6)],
+        }
+        self.next = {
+            "grasp(blue block)": holding("blue"),
+            "grasp(red block)": holding("red"),
+            "place(blue block, bowl)": fallen("blue"),
+            "place(red block, bowl)": placed("red"),
+        }
+        self.value = {
+            START: 0.5,
+            holding("blue"): 0.2,
+            holding("red"): 0.8,
+            fallen("blue"): 0.0,
+            placed("red"): 1.0,
+        }
+        self.calls: list[tuple[str, int]] = []
+        self.value_batches: list[int] = []
+
+    def propose_edges(self, context: PlanContext, node: str, width: int) -> list[EdgeProposal]:
+        self.calls.append((node, width))
+        return self.proposals.get(node, [])[:width]
+
+    def predict_nodes(self, items: Sequence[tuple[PlanContext, str, str]]) -> list[str]:
+        return [self.next.get(edge, node) for _, node, edge in items]
+
+    def values(self, items: Sequence[tuple[PlanContext, str]]) -> list[float]:
+        self.value_batches.append(len(items))
+        return [self.value.get(node, 0.5) for _, node in items]
+
+
+def _run(variant: str, **params: object) -> tuple[ScriptedModel, SearchResult]:
+    model = ScriptedModel()
+    defaults: dict[str, object] = {"beam": 2, "proposals": 2, "iterations": 4}
+    result = search(
+        model,
+        GRAMMAR,
+        synthetic.INSTRUCTION,
+        START,
+        variant=variant,
+        params=SearchParams(**{**defaults, **params}),  # type: ignore[arg-type]
+    )
+    return model, result
+
+
+def test_the_plan_alternates_nodes_and_edges_and_the_tree_serialises() -> None:
+    _, result = _run("full")
+    plan = result.plan
+    assert plan[0] == START and len(plan) % 2 == 1
+    assert plan[1::2] == result.edges
+    tree = result.to_json()
+    assert json.loads(json.dumps(tree))["tree"]["nodes"][0]["scene"] == START
+    for node in tree["tree"]["nodes"]:
+        assert {"value", "visits", "total", "q"} <= node.keys()
+    for edge in tree["tree"]["edges"]:
+        assert 0.0 <= edge["probability"] <= 1.0
+
+
+def test_full_prefers_the_branch_with_higher_value() -> None:
+    _, result = _run("full")
+    assert result.edges == ["grasp(red block)", "place(red block, bowl)"]
+    assert result.complete
+    assert result.value == pytest.approx(1.0)
+
+
+def test_tree_and_chain_follow_the_language_model_confidence() -> None:
+    _, tree = _run("tree")
+    assert tree.edges[0] == "grasp(blue block)"
+    model, chain = _run("chain")
+    assert chain.edges == ["grasp(blue block)", "place(blue block, bowl)"]
+    assert all(width == 2 for _, width in model.calls)  # k = 1 times overgenerate 2
+    assert len(chain.tree.nodes) == 4  # root + one child a step
+
+
+def test_inconsistent_edges_are_filtered_and_recorded() -> None:
+    _, result = _run("full", proposals=3, overgenerate=2)
+    tree = result.tree
+    assert not {e.text for e in tree.edges} & {"grasp(purple block)", "fly(red block)"}
+    rejected = {r.text: r.reason for r in tree.rejected if r.parent == 0}
+    assert rejected["grasp(purple block)"].startswith("scene:")
+    assert rejected["fly(red block)"].startswith("syntax:")
+    # the filter checks form and grounding only: placing a block not yet held is allowed
+    root_children = [e.text for e in tree.edges if e.parent == 0]
+    assert root_children == ["grasp(blue block)", "grasp(red block)", "place(red block, bowl)"]
+
+
+def test_search_respects_b_k_and_t() -> None:
+    for beam, k, iterations in [(1, 1, 2), (2, 1, 3), (2, 2, 1), (3, 2, 5)]:
+        model, result = _run("full", beam=beam, proposals=k, iterations=iterations)
+        tree = result.tree
+        assert tree.iterations <= iterations
+        assert len(model.calls) <= beam * iterations
+        assert all(width == k * 2 for _, width in model.calls)
+        assert all(len(n.children) <= k for n in tree.nodes)
+        assert len(tree.nodes) <= 1 + iterations * beam * k
+        assert max(n.depth for n in tree.nodes) <= iterations
+        assert all(b <= beam * k for b in model.value_batches[1:])  # one V batch a step
+
+
+def test_backup_keeps_q_the_mean_of_the_values_below() -> None:
+    _, result = _run("full", iterations=1)
+    root = result.tree.nodes[0]
+    assert root.visits == 2 and root.q == pytest.approx((0.2 + 0.8) / 2)
+
+
+def test_keep_cuts_the_pairs_of_an_iteration_by_score() -> None:
+    _, result = _run("full", iterations=1, keep=1)
+    assert [e.text for e in result.tree.edges] == ["grasp(blue block)"]
+
+
+def test_params_are_validated_by_name() -> None:
+    with pytest.raises(ValueError, match="alpha"):
+        SearchParams(alpha=1.5)
+    with pytest.raises(ValueError, match="beam"):
+        SearchParams(beam=0)
+    with pytest.raises(KeyError, match="known"):
+        search(ScriptedModel(), GRAMMAR, "x", START, variant="forest")
+
+
+def test_full_on_a_tiny_trained_model_prefers_the_branch_that_succeeded(tmp_path: Path) -> None:
+    """Trained on both paths, the LM proposes red and blue about equally; V learned from the
+    failures tells them apart, and the plan takes the red block."""
+    data = synthetic.write(tmp_path / "sys2.jsonl", 6)
+    config = TrainingConfig(
+        variant="full",
+        steps=250,
+        d_model=32,
+        n_layers=1,
+        n_heads=2,
+        context_length=160,
+        batch_size=8,
+        learning_rate=3e-3,
+        warmup_steps=5,
+        holdout_fraction=0.0,
+    )
+    train_planner(data, tmp_path / "run", config, progress=False)
+    planner = load_checkpoint(tmp_path / "run")
+    model = planner.search_model(max_node_tokens=64)
+    root = PlanContext(synthetic.INSTRUCTION, START)
+    proposals = model.propose_edges(root, START, 2)
+    assert {p.text for p in proposals} == {"grasp(red block)", "grasp(blue block)"}
+    assert sum(p.probability for p in proposals) <= 1.0 + 1e-6
+    red, blue = model.values(
+        [
+            (root.then("grasp(red block)"), holding("red")),
+            (root.then("grasp(blue block)"), holding("blue")),
+        ]
+    )
+    assert red > 0.5 > blue
+    result = search(
+        model,
+        planner.grammar,
+        synthetic.INSTRUCTION,
+        START,
+        variant="full",
+        params=SearchParams(beam=2, proposals=2, iterations=3),
+    )
+    assert result.plan[0] == START and len(result.plan) == 2 * len(result.edges) + 1
+    assert result.edges[0] == "grasp(red block)"
+    for node in result.tree.nodes:
+        assert 0.0 <= node.value <= 1.0
+    for edge in result.tree.edges:
+        assert planner.grammar.check(edge.text, result.tree.nodes[edge.parent].scene) is None
