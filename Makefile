@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test lint typecheck openapi openapi-check up down status bench data clean
+.PHONY: venv demo test lint typecheck openapi openapi-check up down status bench data train eval-clara clean
 
 $(STAMP): requirements.txt requirements-nodeps.txt pyproject.toml
 	test -x $(PY) || $(PY_BOOT) -m venv $(VENV)
@@ -55,6 +55,17 @@ bench: $(STAMP)
 # resumable; written to .cache/datasets/ (HRI_DATA_DIR).
 data: $(STAMP)
 	$(PY) -m sim.demos.generate --task all
+
+# System 2 for every task and variant (chain, tree, full); the datasets first if missing.
+DATA_DIR ?= .cache/datasets
+train: $(STAMP)
+	@test -s $(DATA_DIR)/plug_insertion/sys2.jsonl -a -s $(DATA_DIR)/drawer_packing/sys2.jsonl \
+		|| $(PY) -m sim.demos.generate --task all
+	$(PY) -m services.planner.train
+
+# CLARA and every baseline on the labelled test set (docs/clara.md); about 75 min on 2 cores.
+eval-clara: $(STAMP)
+	$(PY) -m services.clara.evaluation --out results/clara-eval --calibration-stride 3
 
 clean:
 	rm -rf .run .pytest_cache .mypy_cache .ruff_cache

@@ -10,6 +10,7 @@ x-service: &service
     HRI_LOG_LEVEL: info
     HRI_LLM_URL: http://llm:8101
     HRI_CLARA_URL: http://clara:8103
+    HRI_PLANNER_URL: http://planner:8104
     HRI_SIM_URL: http://sim:8102
     LLM_BASE_URL: http://llm:8101/v1
 
@@ -55,6 +56,24 @@ services:
     depends_on:
       redis: {condition: service_healthy}
       llm: {condition: service_healthy}
+
+  planner:
+    <<: *service
+    command: ["python", "-m", "shared.serve", "services.planner.app:create_app", "--name", "planner",
+              "--host", "0.0.0.0", "--port", "8104"]
+    expose: ["8104"]
+    environment:
+      <<: *service-env
+    # Checkpoints from `make train` on the host, read-only.
+    volumes: ["./.cache/checkpoints:/app/.cache/checkpoints:ro"]
+    healthcheck:
+      test: ["CMD", "python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8104/healthz')"]
+      interval: 5s
+      timeout: 3s
+      retries: 20
+    depends_on:
+      redis: {condition: service_healthy}
+      sim: {condition: service_healthy}
 
   sim:
     <<: *service
@@ -104,6 +123,7 @@ services:
       redis: {condition: service_healthy}
       llm: {condition: service_healthy}
       clara: {condition: service_healthy}
+      planner: {condition: service_healthy}
       sim: {condition: service_healthy}
 
 volumes:

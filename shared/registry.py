@@ -76,6 +76,12 @@ SERVICES: dict[str, ServiceSpec] = {
             "CLARA: clear / ambiguous / infeasible commands, clarifying questions",
         ),
         ServiceSpec(
+            "planner",
+            "services.planner.app:create_app",
+            8104,
+            "VINE System 2: tree search over scene-graph subgoals with a failure-aware value",
+        ),
+        ServiceSpec(
             "sim",
             "sim.app:create_app",
             8102,

@@ -78,6 +78,54 @@ def sim_url(log_dir: Path, redis_url: str) -> Iterator[str]:
     process.stop()
 
 
+def tiny_planner_checkpoints(directory: Path) -> Path:
+    """Real checkpoints, trained here in seconds on the synthetic block task (two paths, one
+    that fails), in the `<task>-<variant>` layout `make train` writes."""
+    import torch
+
+    from services.planner.engine.training import TrainingConfig, train_planner
+    from tests.unit.planner import synthetic
+
+    torch.set_num_threads(1)
+    data = synthetic.write(directory / "sys2.jsonl", 6)
+    for variant in ("full", "chain"):
+        config = TrainingConfig(
+            variant=variant,
+            steps=250,
+            d_model=32,
+            n_layers=1,
+            n_heads=2,
+            context_length=512,
+            batch_size=8,
+            learning_rate=3e-3,
+            warmup_steps=5,
+            holdout_fraction=0.0,
+        )
+        train_planner(data, directory / f"blocks-{variant}", config, progress=False)
+    return directory
+
+
+@pytest.fixture(scope="session")
+def planner_url(
+    tmp_path_factory: pytest.TempPathFactory, log_dir: Path, redis_url: str, sim_url: str
+) -> Iterator[str]:
+    checkpoints = tiny_planner_checkpoints(tmp_path_factory.mktemp("planner-checkpoints"))
+    process, url = start_app(
+        "planner",
+        "services.planner.app:create_app",
+        log_dir,
+        {
+            "REDIS_URL": redis_url,
+            "PLANNER_CHECKPOINT_DIR": str(checkpoints),
+            "PLANNER_SIM_URL": sim_url,
+            "PLANNER_SCENE_GRAPH_BOXES": "projection",
+            "PLANNER_TORCH_THREADS": "1",
+        },
+    )
+    yield url
+    process.stop()
+
+
 @pytest.fixture(scope="session")
 def echo_url(log_dir: Path) -> Iterator[str]:
     process, url = start_app("echo", "tests.support.echo_app:create_app", log_dir)
@@ -104,11 +152,18 @@ def _gateway(
 
 @pytest.fixture(scope="session")
 def gateway_url(
-    log_dir: Path, redis_url: str, llm_url: str, clara_url: str, sim_url: str, echo_url: str
+    log_dir: Path,
+    redis_url: str,
+    llm_url: str,
+    clara_url: str,
+    sim_url: str,
+    echo_url: str,
+    planner_url: str,
 ) -> Iterator[str]:
     upstreams = {
         "llm": llm_url,
         "clara": clara_url,
+        "planner": planner_url,
         "sim": sim_url,
         "echo": echo_url,
         "dead": f"http://127.0.0.1:{free_port()}",
@@ -138,11 +193,10 @@ def strict_gateway_url(log_dir: Path, redis_url: str, echo_url: str) -> Iterator
 
 @pytest.fixture(scope="session")
 def contract_gateway_url(
-    log_dir: Path, redis_url: str, llm_url: str, clara_url: str, sim_url: str
+    log_dir: Path, redis_url: str, llm_url: str, clara_url: str, sim_url: str, planner_url: str
 ) -> Iterator[str]:
     """A gateway in front of exactly the registered services, as the committed document says."""
-    process, url = _gateway(
-        log_dir, "gateway-contract", redis_url, {"llm": llm_url, "clara": clara_url, "sim": sim_url}
-    )
+    upstreams = {"llm": llm_url, "clara": clara_url, "sim": sim_url, "planner": planner_url}
+    process, url = _gateway(log_dir, "gateway-contract", redis_url, upstreams)
     yield url
     process.stop()

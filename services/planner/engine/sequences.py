@@ -45,6 +45,10 @@ class TokenSequence:
     value_position: int  # index of the <edge> after the node: where V(n_k) is read
 
 
+class ContextOverflow(ValueError):
+    """A scene graph (node) too long for the planner's context: the caller's input, not a bug."""
+
+
 def _prefix(tok: TokenCodec, ctx: PlanContext, history: tuple[str, ...], scene: bool) -> list[int]:
     ids = [tok.bos_id, *tok.encode(ctx.instruction), tok.sep_id]
     if scene:
@@ -71,7 +75,7 @@ def fitted_prefix(
                 return ids
     minimal = _prefix(tok, ctx, (), False)
     if len(minimal) + len(node_ids) + 2 > limit:
-        raise ValueError(
+        raise ContextOverflow(
             f"a node of {len(node_ids)} tokens does not fit a context of {limit} tokens; "
             "raise the model's context_length"
         )

@@ -1,0 +1,102 @@
+"""`python -m services.planner.train`: train System 2 for every task and variant on the
+demonstration datasets (`make data`), one checkpoint folder per (task, variant), and
+print the held-out metrics side by side. Finished checkpoints are kept (delete the folder
+to retrain); an interrupted run resumes where it stopped.
+
+    .venv/bin/python -m services.planner.train                    # all tasks, all variants
+    .venv/bin/python -m services.planner.train --task plug_insertion --variant full --steps 400
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import shlex
+import sys
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from services.planner.engine.training import TrainingConfig, train_planner
+from services.planner.engine.variants import VARIANTS
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+DATA_DIR = Path(os.environ.get("HRI_DATA_DIR", REPO_ROOT / ".cache" / "datasets"))
+CHECKPOINT_DIR = (
+    Path(os.environ.get("HRI_CHECKPOINT_DIR", REPO_ROOT / ".cache" / "checkpoints")) / "planner"
+)
+TASKS = ("plug_insertion", "drawer_packing")
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _provenance(data: Path) -> dict[str, Any]:
+    """What the manifest needs to reproduce the run: the command, the data file and the
+    dataset's own manifest (its seeds and counts), as written by `make data`."""
+    dataset_manifest = data.parent / "manifest.json"
+    return {
+        "command": shlex.join(
+            [Path(sys.executable).name, "-m", "services.planner.train", *sys.argv[1:]]
+        ),
+        "data": {"path": str(data), "sha256": _sha256(data)},
+        "dataset": json.loads(dataset_manifest.read_text()) if dataset_manifest.exists() else None,
+    }
+
+
+def train_one(task: str, variant: str, args: argparse.Namespace) -> dict[str, Any]:
+    data = args.data / task / "sys2.jsonl"
+    if not data.exists():
+        raise SystemExit(f"no {data}: run `make data` first")
+    out = args.out / f"{task}-{variant}"
+    manifest_path = out / "manifest.json"
+    if manifest_path.exists() and "provenance" in json.loads(manifest_path.read_text()):
+        print(f"{task}/{variant}: kept {out} (delete it to retrain)")
+        return dict(json.loads(manifest_path.read_text()).get("metrics", {}))
+    config = TrainingConfig(variant=variant, steps=args.steps, seed=args.seed)
+    print(f"{task}/{variant}: training into {out}", flush=True)
+    result = train_planner(data, out, config)
+    manifest = json.loads(manifest_path.read_text())
+    manifest["provenance"] = _provenance(data)
+    manifest_path.write_text(json.dumps(manifest, indent=1) + "\n")
+    return result.metrics
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawTextHelpFormatter
+    )
+    parser.add_argument("--task", choices=[*TASKS, "all"], default="all")
+    parser.add_argument("--variant", choices=[*VARIANTS, "all"], default="all")
+    parser.add_argument("--steps", type=int, default=None, help="override the epochs")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--data", type=Path, default=DATA_DIR)
+    parser.add_argument("--out", type=Path, default=CHECKPOINT_DIR)
+    parser.add_argument("--threads", type=int, default=os.cpu_count() or 1)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    tasks = TASKS if args.task == "all" else (args.task,)
+    variants = tuple(VARIANTS) if args.variant == "all" else (args.variant,)
+    rows = [(t, v, train_one(t, v, args)) for t in tasks for v in variants]
+    header = ("task", "variant", "steps", "lm", "held-out lm", "value acc", "s")
+    print("\n{:<16}{:<8}{:>7}{:>8}{:>13}{:>11}{:>8}".format(*header))
+    for task, variant, m in rows:
+        held = m.get("heldout", {})
+        value = held.get("value_accuracy")
+        print(
+            f"{task:<16}{variant:<8}{m.get('steps', 0):>7}{m.get('train_lm_loss') or 0:>8.3f}"
+            f"{held.get('lm_loss') or 0:>13.3f}{'-' if value is None else f'{value:.3f}':>11}"
+            f"{m.get('seconds', 0):>8.0f}"
+        )
+
+
+if __name__ == "__main__":
+    main()
