@@ -65,7 +65,7 @@ train: $(STAMP)
 
 # CLARA and every baseline on the labelled test set (docs/clara.md); about 75 min on 2 cores.
 eval-clara: $(STAMP)
-	$(PY) -m services.clara.evaluation --out results/clara-eval --calibration-stride 3
+	$(PY) -m services.clara.evaluation --out results/clara-eval --calibration-stride 3 --test-stride 2
 
 clean:
 	rm -rf .run .pytest_cache .mypy_cache .ruff_cache

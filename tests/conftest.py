@@ -191,12 +191,42 @@ def strict_gateway_url(log_dir: Path, redis_url: str, echo_url: str) -> Iterator
     process.stop()
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
+def contract_clara_url(log_dir: Path, redis_url: str, llm_url: str) -> Iterator[str]:
+    """CLARA for the contract run alone: the calibration jobs schemathesis starts end with
+    this process at the end of the module instead of queueing in front of later tests, and
+    the thresholds it sets on the built-in robots live in a Redis database of their own."""
+    process, url = start_app(
+        "clara-contract",
+        "services.clara.app:create_app",
+        log_dir,
+        {
+            "REDIS_URL": redis_url.rsplit("/", 1)[0] + "/14",
+            "LLM_BASE_URL": f"{llm_url}/v1",
+            "CLARA_MAX_PLAN_TOKENS": "24",
+            "CLARA_MAX_TEXT_TOKENS": "16",
+        },
+    )
+    yield url
+    process.stop()
+
+
+@pytest.fixture(scope="module")
 def contract_gateway_url(
-    log_dir: Path, redis_url: str, llm_url: str, clara_url: str, sim_url: str, planner_url: str
+    log_dir: Path,
+    redis_url: str,
+    llm_url: str,
+    contract_clara_url: str,
+    sim_url: str,
+    planner_url: str,
 ) -> Iterator[str]:
     """A gateway in front of exactly the registered services, as the committed document says."""
-    upstreams = {"llm": llm_url, "clara": clara_url, "sim": sim_url, "planner": planner_url}
+    upstreams = {
+        "llm": llm_url,
+        "clara": contract_clara_url,
+        "sim": sim_url,
+        "planner": planner_url,
+    }
     process, url = _gateway(log_dir, "gateway-contract", redis_url, upstreams)
     yield url
     process.stop()

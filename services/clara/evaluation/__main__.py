@@ -14,6 +14,7 @@ import argparse
 import asyncio
 import json
 import os
+import signal
 import sys
 import tempfile
 from collections.abc import Iterator
@@ -98,7 +99,7 @@ async def run(args: argparse.Namespace, url: str) -> None:
         samples=args.samples, percentile=args.percentile, ablations=args.ablations
     )
     robots = set(BUILTIN_ROBOTS)
-    test = dataset.load(args.test, robots)[: args.limit]
+    test = dataset.load(args.test, robots)[:: args.test_stride][: args.limit]
     calibration = dataset.load(args.calibration, robots)
     if args.calibration_stride > 1:
         calibration = [
@@ -171,6 +172,12 @@ def main() -> None:
     parser.add_argument("--limit", type=int, default=None, help="first N test commands")
     parser.add_argument("--samples", type=int, default=10, help="H")
     parser.add_argument(
+        "--test-stride",
+        type=int,
+        default=1,
+        help="every k-th test command (2: one of each pair, still balanced by label)",
+    )
+    parser.add_argument(
         "--calibration-stride",
         type=int,
         default=1,
@@ -185,6 +192,8 @@ def main() -> None:
         "--write-thresholds", action="store_true", help="store them as the built-in defaults"
     )
     args = parser.parse_args()
+    # SIGTERM unwinds like Ctrl-C, so an embedded llm service started here is stopped too.
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     try:
         with language_model_url(args.llm_url) as url:
             asyncio.run(run(args, url))
