@@ -39,4 +39,7 @@ class LLMServerSettings(ServiceSettings):
         default=64, ge=1, description="Largest prompts x n generated in one pass."
     )
     context_length: int = Field(default=8192, ge=128, description="Prompt + completion tokens.")
+    prefix_cache_entries: int = Field(
+        default=16, ge=0, le=256, description="Recent prompts whose KV cache is reused (0: off)."
+    )
     load_models: bool = Field(default=True, description="Load models at start (off: fail 503).")

@@ -18,7 +18,9 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from transformers import DynamicCache
 
+from services.llm.engine.prefix_cache import PrefixCache
 from services.llm.engine.sampling import request_generator, sample_next
 
 
@@ -68,7 +70,13 @@ class GenerationResult:
 
 class TextGenerator:
     def __init__(
-        self, model: Any, tokenizer: Any, *, max_batch_rows: int = 64, context_length: int = 8192
+        self,
+        model: Any,
+        tokenizer: Any,
+        *,
+        max_batch_rows: int = 64,
+        context_length: int = 8192,
+        prefix_cache_entries: int = 16,
     ) -> None:
         self.model = model.eval()
         self.tokenizer = tokenizer
@@ -81,6 +89,7 @@ class TextGenerator:
             eos_ids.add(tokenizer.eos_token_id)
         self.eos_ids = eos_ids
         self._lock = threading.Lock()
+        self.prefix_cache = PrefixCache(prefix_cache_entries)
 
     @classmethod
     def from_checkpoint(cls, path: Path, *, dtype: torch.dtype, **kwargs: Any) -> TextGenerator:
@@ -117,7 +126,7 @@ class TextGenerator:
     def _prefill(self, encoded: list[list[int]], rows: list[Sample]) -> tuple[Any, ...]:
         unique = sorted({s.prompt_index for s in rows})
         width = max(len(encoded[p]) for p in unique)
-        if len({len(encoded[p]) for p in unique}) > 1:
+        if self.prefix_cache.entries > 0 or len({len(encoded[p]) for p in unique}) > 1:
             return self._prefill_each(encoded, rows, unique, width)
         ids = torch.full((len(unique), width), self.pad_id, dtype=torch.long)
         mask = torch.zeros((len(unique), width), dtype=torch.long)
@@ -145,9 +154,9 @@ class TextGenerator:
     ) -> tuple[Any, ...]:
         caches, last_logits = [], []
         for p in unique:
-            out = self.model(input_ids=torch.tensor([encoded[p]]), use_cache=True, logits_to_keep=1)
-            caches.append(out.past_key_values)
-            last_logits.append(out.logits[:, -1])
+            cache, logits = self._prefill_one(encoded[p])
+            caches.append(cache)
+            last_logits.append(logits)
         cache = caches[0]
         for i, layer in enumerate(cache.layers):  # left-pad every row's keys and values
             for name in ("keys", "values"):
@@ -159,6 +168,21 @@ class TextGenerator:
         expand = torch.tensor([unique.index(s.prompt_index) for s in rows])
         cache.batch_select_indices(expand)
         return cache, torch.cat(last_logits)[expand], mask[expand], (lengths - 1)[expand]
+
+    def _prefill_one(self, ids: list[int]) -> tuple[Any, torch.Tensor]:
+        reused, layers = self.prefix_cache.lookup(ids)
+        if layers is None:
+            out = self.model(input_ids=torch.tensor([ids]), use_cache=True, logits_to_keep=1)
+        else:
+            out = self.model(
+                input_ids=torch.tensor([ids[reused:]]),
+                position_ids=torch.arange(reused, len(ids))[None, :],
+                cache=DynamicCache(ddp_cache_data=layers),
+                use_cache=True,
+                logits_to_keep=1,
+            )
+        self.prefix_cache.store(ids, out.past_key_values)
+        return out.past_key_values, out.logits[:, -1]
 
     def _decode_batch(
         self,

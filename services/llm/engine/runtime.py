@@ -50,6 +50,7 @@ class LLMRuntime:
             dtype=resolve_dtype(settings.dtype),
             max_batch_rows=settings.max_batch_rows,
             context_length=settings.context_length,
+            prefix_cache_entries=settings.prefix_cache_entries,
         )
         embedder = TextEmbedder(packaged_embedding_model())
         log.info(
