@@ -63,7 +63,7 @@ train: $(STAMP)
 		|| $(PY) -m sim.demos.generate --task all
 	$(PY) -m services.planner.train
 
-# CLARA and every baseline on the labelled test set (docs/clara.md); about 75 min on 2 cores.
+# CLARA and every baseline on the labelled test set (docs/clara.md); about 45 min on 2 cores.
 eval-clara: $(STAMP)
 	$(PY) -m services.clara.evaluation --out results/clara-eval --calibration-stride 3 --test-stride 2
 

@@ -131,7 +131,7 @@ def tables(records: Sequence[dict[str, Any]], thresholds: dict[str, Any]) -> str
 
 def roc_plot(records: Sequence[dict[str, Any]], path: Path, size: int = 520) -> None:
     """ROC curves of every uncertainty score, drawn with OpenCV (no plotting library)."""
-    margin, legend = 50, 190
+    margin, legend = 50, 250
     image = np.full((size + 2 * margin, size + 2 * margin + legend, 3), 255, np.uint8)
     x0, y0 = margin, margin + size
 
@@ -160,7 +160,7 @@ def roc_plot(records: Sequence[dict[str, Any]], path: Path, size: int = 520) -> 
         cv2.polylines(image, [points], False, colour, 2, cv2.LINE_AA)
         y = margin + 20 + 22 * i
         cv2.line(image, (x0 + size + 15, y - 4), (x0 + size + 35, y - 4), colour, 2)
-        label = f"{name.split(' (')[0][:16]} {_fmt(_auroc(records, key))}"
+        label = f"{name.split(' (')[0][:26]} {_fmt(_auroc(records, key))}"
         cv2.putText(image, label, (x0 + size + 40, y), font, 0.38, (0, 0, 0), 1, cv2.LINE_AA)
     path.parent.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(path), image)
