@@ -54,19 +54,20 @@ def llm_url(log_dir: Path) -> Iterator[str]:
 
 @pytest.fixture(scope="session")
 def clara_url(log_dir: Path, redis_url: str, llm_url: str) -> Iterator[str]:
-    process, url = start_app(
-        "clara",
-        "services.clara.app:create_app",
-        log_dir,
-        {
-            "REDIS_URL": redis_url,
-            "LLM_BASE_URL": f"{llm_url}/v1",
-            "CLARA_MAX_PLAN_TOKENS": "24",
-            "CLARA_MAX_TEXT_TOKENS": "16",
-        },
-    )
+    process, url = _clara(log_dir, "clara", redis_url, llm_url)
     yield url
     process.stop()
+
+
+def _clara(log_dir: Path, name: str, redis_url: str, llm_url: str) -> tuple[ManagedProcess, str]:
+    # Short generations keep the suite quick on 2 cores; the model and code are the real ones.
+    env = {
+        "REDIS_URL": redis_url,
+        "LLM_BASE_URL": f"{llm_url}/v1",
+        "CLARA_MAX_PLAN_TOKENS": "24",
+        "CLARA_MAX_TEXT_TOKENS": "16",
+    }
+    return start_app(name, "services.clara.app:create_app", log_dir, env)
 
 
 @pytest.fixture(scope="session")
@@ -83,24 +84,14 @@ def tiny_planner_checkpoints(directory: Path) -> Path:
     that fails), in the `<task>-<variant>` layout `make train` writes."""
     import torch
 
-    from services.planner.engine.training import TrainingConfig, train_planner
+    from services.planner.engine.training import train_planner
     from tests.unit.planner import synthetic
 
     torch.set_num_threads(1)
     data = synthetic.write(directory / "sys2.jsonl", 6)
     for variant in ("full", "chain"):
-        config = TrainingConfig(
-            variant=variant,
-            steps=250,
-            d_model=32,
-            n_layers=1,
-            n_heads=2,
-            context_length=512,
-            batch_size=8,
-            learning_rate=3e-3,
-            warmup_steps=5,
-            holdout_fraction=0.0,
-        )
+        # A context as long as make train's, so real simulator scene graphs fit.
+        config = synthetic.tiny_config(variant, context_length=512)
         train_planner(data, directory / f"blocks-{variant}", config, progress=False)
     return directory
 
@@ -196,17 +187,7 @@ def contract_clara_url(log_dir: Path, redis_url: str, llm_url: str) -> Iterator[
     """CLARA for the contract run alone: the calibration jobs schemathesis starts end with
     this process at the end of the module instead of queueing in front of later tests, and
     the thresholds it sets on the built-in robots live in a Redis database of their own."""
-    process, url = start_app(
-        "clara-contract",
-        "services.clara.app:create_app",
-        log_dir,
-        {
-            "REDIS_URL": redis_url.rsplit("/", 1)[0] + "/14",
-            "LLM_BASE_URL": f"{llm_url}/v1",
-            "CLARA_MAX_PLAN_TOKENS": "24",
-            "CLARA_MAX_TEXT_TOKENS": "16",
-        },
-    )
+    process, url = _clara(log_dir, "clara-contract", redis_url.rsplit("/", 1)[0] + "/14", llm_url)
     yield url
     process.stop()
 

@@ -10,6 +10,7 @@ from pathlib import Path
 import httpx
 import pytest
 
+from shared.registry import SERVICES
 from shared.settings.gateway import DEV_API_KEY
 from tests.support.processes import REPO_ROOT, free_port
 
@@ -26,9 +27,7 @@ def _env(run_dir: Path, **extra: str) -> dict[str, str]:
         {
             "HRI_RUN_DIR": str(run_dir),
             "HRI_GATEWAY_PORT": str(free_port()),
-            "HRI_LLM_PORT": str(free_port()),
-            "HRI_SIM_PORT": str(free_port()),
-            "HRI_CLARA_PORT": str(free_port()),
+            **{spec.port_env: str(free_port()) for spec in SERVICES.values()},
             "HRI_REDIS_PORT": str(free_port()),
             "PYTHONPATH": str(REPO_ROOT),
             **extra,
@@ -64,13 +63,7 @@ def test_up_status_down(tmp_path: Path) -> None:
         state = json.loads((tmp_path / "platform.json").read_text())
         assert state["status"] == "ready"
         assert state["env"]["REDIS_URL"] == f"redis://127.0.0.1:{env['HRI_REDIS_PORT']}/0"
-        assert [p["name"] for p in state["processes"]] == [
-            "redis",
-            "llm",
-            "clara",
-            "sim",
-            "gateway",
-        ]
+        assert [p["name"] for p in state["processes"]] == ["redis", *SERVICES, "gateway"]
         gateway = f"http://127.0.0.1:{env['HRI_GATEWAY_PORT']}"
         assert httpx.get(f"{gateway}/readyz").json()["status"] == "ready"
         models = httpx.get(
@@ -79,7 +72,7 @@ def test_up_status_down(tmp_path: Path) -> None:
         assert models.status_code == 200
         status = _launcher("status", env)
         assert status.returncode == 0, status.stdout
-        assert status.stdout.count("healthy") == 4
+        assert status.stdout.count("healthy") == len(SERVICES) + 1
         assert _launcher("up", env).stdout.startswith("already running")
     finally:
         down = _launcher("down", env)

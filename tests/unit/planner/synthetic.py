@@ -82,3 +82,21 @@ def rows(episodes: int = 10) -> list[dict[str, Any]]:
 def write(path: Path, episodes: int = 10) -> Path:
     path.write_text("".join(json.dumps(r) + "\n" for r in rows(episodes)))
     return path
+
+
+def tiny_config(variant: str = "full", context_length: int = 160) -> Any:
+    """A model that learns this task in about 3 s on one thread (tests only)."""
+    from services.planner.engine.training import TrainingConfig
+
+    return TrainingConfig(
+        variant=variant,
+        steps=250,
+        d_model=32,
+        n_layers=1,
+        n_heads=2,
+        context_length=context_length,
+        batch_size=8,
+        learning_rate=3e-3,
+        warmup_steps=5,
+        holdout_fraction=0.0,
+    )

@@ -14,7 +14,7 @@ from services.planner.engine.search_model import EdgeProposal
 from services.planner.engine.search_tree import SearchResult
 from services.planner.engine.sequences import PlanContext
 from services.planner.engine.subgoal_grammar import DONE_EDGE, SubgoalGrammar
-from services.planner.engine.training import TrainingConfig, train_planner
+from services.planner.engine.training import train_planner
 from services.planner.engine.tree_search import SearchParams, search
 from tests.unit.planner import synthetic
 from tests.unit.planner.synthetic import START, fallen, holding, placed
@@ -159,19 +159,7 @@ def test_full_on_a_tiny_trained_model_prefers_the_branch_that_succeeded(tmp_path
     """Trained on both paths, the LM proposes red and blue about equally; V learned from the
     failures tells them apart, and the plan takes the red block."""
     data = synthetic.write(tmp_path / "sys2.jsonl", 6)
-    config = TrainingConfig(
-        variant="full",
-        steps=250,
-        d_model=32,
-        n_layers=1,
-        n_heads=2,
-        context_length=160,
-        batch_size=8,
-        learning_rate=3e-3,
-        warmup_steps=5,
-        holdout_fraction=0.0,
-    )
-    train_planner(data, tmp_path / "run", config, progress=False)
+    train_planner(data, tmp_path / "run", synthetic.tiny_config("full"), progress=False)
     planner = load_checkpoint(tmp_path / "run")
     model = planner.search_model(max_node_tokens=64)
     root = PlanContext(synthetic.INSTRUCTION, START)
