@@ -91,18 +91,30 @@ async def step_errors(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> 
 
 
 async def step_clara(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> None:
+    # Commands of the evaluation's test set (services/clara/evaluation/data/test.json) with
+    # the seeds the evaluation gave them, so the demo shows what the evaluation measured.
     headers = {"Authorization": f"Bearer {DEV_API_KEY}"}
-    scene = {"objects": ["red block", "blue block", "yellow block", "green bowl", "blue bowl"]}
-    for robot, goal, answer in (
-        ("tabletop", "put the red block in the green bowl", None),
-        ("tabletop", "put the block in the bowl", "the yellow block, in the blue bowl"),
-        ("tabletop", "clean the kitchen", None),
+    tabletop = {"objects": ["black block", "red block", "blue block", "red bowl", "black bowl"]}
+    office = {
+        "objects": ["coffee", "table", "bread", "desk", "robot", "water"],
+        "people": [
+            "person wearing yellow shirt",
+            "person wearing white shirt",
+            "person wearing black shirt",
+            "person wearing blue shirt",
+        ],
+        "floorplan": ["kitchen", "office", "desk for students", "workspace for robots"],
+    }
+    for robot, goal, scene, seed, answer in (
+        ("tabletop", "place the black block in the black bowl", tabletop, 117, None),
+        ("cooking", "I need a drink", office, 37, "a glass of water"),
+        ("tabletop", "clean the kitchen", tabletop, 0, None),
     ):
         body = (
             await http.post(
                 f"{gateway}/v1/clara/classify",
                 headers=headers,
-                json={"goal": goal, "scene": scene, "robot": robot, "seed": 0},
+                json={"goal": goal, "scene": scene, "robot": robot, "seed": seed},
             )
         ).json()
         detail = body.get("plan") or body.get("question") or body.get("explanation")
