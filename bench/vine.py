@@ -1,6 +1,7 @@
 """VINE's planner (System 2): plan latency against the per-step expansion width K (Fig. 3.8;
 the search's k), side by side for K = 1..5 in one run, in process on a trained checkpoint
-(`make train`), over the root scenes of held-out (unseen) episodes. Also how often the
+(`make train`), over the root scenes of episodes the checkpoint did not train on (its own
+held-out split, from the manifest's seed and fraction). Also how often the
 plan reaches <done> and whether its first subgoal matches a successful demonstration's.
 
     .venv/bin/python bench/vine.py [--task plug_insertion] [--scenes 10] [--iterations 8]
@@ -20,7 +21,7 @@ import torch
 from _processes import LOG_DIR  # noqa: F401  (puts the repository on sys.path)
 
 from services.planner.engine.checkpoint import load_checkpoint
-from services.planner.engine.dataset import read_transitions
+from services.planner.engine.dataset import read_transitions, split_episodes
 from services.planner.engine.tree_search import SearchParams, search
 from services.planner.train import CHECKPOINT_DIR, DATA_DIR
 
@@ -39,11 +40,13 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     planner = load_checkpoint(args.checkpoints / f"{args.task}-{args.variant}")
     rows = read_transitions(args.data / args.task / "sys2.jsonl")
-    roots = [t for t in rows if t.step == 0 and t.split == "unseen"][: args.scenes]
+    training = planner.manifest["training"]
+    _, heldout = split_episodes(rows, training["holdout_fraction"], training["seed"])
+    roots = [t for t in heldout if t.step == 0][: args.scenes]
     good_first = {(t.scene, t.edge) for t in rows if t.step == 0 and t.succeeded}
     model = planner.search_model()
     print(
-        f"planner {args.task}/{args.variant}: {len(roots)} unseen root scenes, B={args.beam}, "
+        f"planner {args.task}/{args.variant}: {len(roots)} held-out root scenes, B={args.beam}, "
         f"T={args.iterations}, {args.threads} threads"
     )
     print(f"  {'K':>2}{'p50 (s)':>10}{'p90 (s)':>10}{'complete':>10}{'first ok':>10}")
