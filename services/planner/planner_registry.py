@@ -34,11 +34,16 @@ class PlannerRegistry:
     def available(self) -> list[str]:
         return [f"{t}/{v}" for t, v in sorted(self.manifests)]
 
-    def get(self, task: str, variant: str) -> LoadedPlanner:
-        key = (task, variant)
-        if key not in self.manifests:
+    def require(self, task: str, variant: str) -> None:
+        """404 for a planner that is not on disk; cheap, loads nothing."""
+        if (task, variant) not in self.manifests:
             known = ", ".join(self.available()) or "none (run `make train`)"
             raise ProblemError(404, f"no trained planner {task}/{variant}; available: {known}")
+
+    def get(self, task: str, variant: str) -> LoadedPlanner:
+        """The planner, loaded on first use (blocking: call it off the event loop)."""
+        self.require(task, variant)
+        key = (task, variant)
         with self._lock:  # loaded once even when two requests ask at the same time
             if key not in self._loaded:
                 self._loaded[key] = load_checkpoint(self.directory / f"{task}-{variant}")

@@ -23,7 +23,7 @@ class Planning:
         self._lock = threading.Lock()
 
     async def plan(self, request: PlanRequest, scene: str) -> PlanPublic:
-        self.registry.get(request.task, request.variant)  # 404 before any work is queued
+        self.registry.require(request.task, request.variant)  # 404 before queueing any work
         return await asyncio.to_thread(self._plan, request, scene)
 
     def _plan(self, request: PlanRequest, scene: str) -> PlanPublic:
@@ -54,13 +54,7 @@ class Planning:
             edges=result.edges,
             complete=result.complete,
             value=result.value,
-            search=SearchParamsIn(
-                beam=result.params["beam"],
-                proposals=result.params["proposals"],
-                alpha=result.params["alpha"],
-                iterations=result.params["iterations"],
-                max_depth=result.params["max_depth"],
-            ),
+            search=SearchParamsIn(**{k: result.params[k] for k in SearchParamsIn.model_fields}),
             tree=PlanTreePublic.model_validate(tree),
             timing_ms={
                 "queued": round((waited - started) * 1000, 2),

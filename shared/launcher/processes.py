@@ -7,6 +7,7 @@ import os
 import signal
 import socket
 import subprocess
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -101,3 +102,35 @@ class ManagedProcess:
         except subprocess.TimeoutExpired:
             self.popen.kill()
             self.popen.wait(5)
+
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def start_app(
+    name: str, app: str, log_dir: Path, env: dict[str, str] | None = None, timeout_s: float = 60.0
+) -> tuple[ManagedProcess, str]:
+    """One service on a free local port, healthy before it returns (tests, benchmarks and
+    the CLARA evaluation start the real processes this way)."""
+    port = free_port()
+    process = ManagedProcess(
+        name=name,
+        command=[sys.executable, "-m", "shared.serve", app, "--name", name, "--port", str(port)],
+        log_path=log_dir / f"{name}.log",
+        ready=http_ready(f"http://127.0.0.1:{port}/healthz"),
+        env={"PYTHONPATH": str(REPO_ROOT), "HRI_LOG_LEVEL": "warning", **(env or {})},
+        startup_timeout_s=timeout_s,
+    )
+    process.start()
+    try:
+        process.wait_healthy()
+    except Exception:
+        process.stop()
+        raise
+    return process, f"http://127.0.0.1:{port}"

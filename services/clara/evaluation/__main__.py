@@ -32,17 +32,10 @@ from services.clara.evaluation.harness import HarnessOptions, calibrate, evaluat
 from services.clara.evaluation.memo_model import MemoModel
 from services.clara.evaluation.report import roc_plot, tables
 from shared.clients.llm import LLMClient
-from shared.launcher.processes import ManagedProcess, http_ready
+from shared.launcher.processes import http_ready, start_app
 from shared.registry import SERVICES
 
 THRESHOLDS_FILE = Path(__file__).resolve().parents[1] / "engine" / "calibrated_thresholds.json"
-
-
-def _answers(url: str) -> bool:
-    try:
-        return httpx.get(url.removesuffix("/v1") + "/healthz", timeout=2).status_code == 200
-    except httpx.HTTPError:
-        return False
 
 
 @contextmanager
@@ -51,38 +44,15 @@ def language_model_url(explicit: str | None) -> Iterator[str]:
     if url:
         yield url
         return
-    platform = f"http://127.0.0.1:{SERVICES['llm'].port}/v1"
-    if _answers(platform):
-        yield platform
+    platform = SERVICES["llm"].default_url()
+    if http_ready(f"{platform}/healthz")():
+        yield f"{platform}/v1"
         return
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    log = Path(tempfile.mkdtemp(prefix="clara-eval-")) / "llm.log"
-    process = ManagedProcess(
-        name="llm",
-        command=[
-            sys.executable,
-            "-m",
-            "shared.serve",
-            "services.llm.app:create_app",
-            "--name",
-            "llm",
-            "--port",
-            str(port),
-        ],
-        log_path=log,
-        ready=http_ready(f"http://127.0.0.1:{port}/healthz"),
-        env={"HRI_LOG_LEVEL": "warning"},
-        startup_timeout_s=600,
-    )
-    print(f"starting an embedded llm service (log: {log})", flush=True)
-    process.start()
+    log_dir = Path(tempfile.mkdtemp(prefix="clara-eval-"))
+    print(f"starting an embedded llm service (log: {log_dir / 'llm.log'})", flush=True)
+    process, started = start_app("llm", "services.llm.app:create_app", log_dir, timeout_s=600)
     try:
-        process.wait_healthy()
-        yield f"http://127.0.0.1:{port}/v1"
+        yield f"{started}/v1"
     finally:
         process.stop()
 

@@ -51,7 +51,7 @@ async def create_plan(
     store: StoreDep,
     settings: SettingsDep,
 ) -> PlanPublic:
-    planning.registry.get(body.task, body.variant)  # 404 before touching the simulator
+    planning.registry.require(body.task, body.variant)  # 404 before asking the simulator
     scene = body.scene_graph
     if scene is None:
         scene = await _scene_of_session(sim, str(body.session_id), settings.scene_graph_boxes)
