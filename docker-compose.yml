@@ -11,6 +11,7 @@ x-service: &service
     HRI_LLM_URL: http://llm:8101
     HRI_CLARA_URL: http://clara:8103
     HRI_PLANNER_URL: http://planner:8104
+    HRI_CONTROLLER_URL: http://controller:8105
     HRI_SIM_URL: http://sim:8102
     LLM_BASE_URL: http://llm:8101/v1
 
@@ -75,6 +76,25 @@ services:
       redis: {condition: service_healthy}
       sim: {condition: service_healthy}
 
+  controller:
+    <<: *service
+    command: ["python", "-m", "shared.serve", "services.controller.app:create_app", "--name", "controller",
+              "--host", "0.0.0.0", "--port", "8105"]
+    expose: ["8105"]
+    environment:
+      <<: *service-env
+    # Checkpoints from `make train` on the host, read-only.
+    volumes: ["./.cache/checkpoints:/app/.cache/checkpoints:ro"]
+    healthcheck:
+      test: ["CMD", "python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8105/healthz')"]
+      interval: 5s
+      timeout: 3s
+      retries: 20
+    depends_on:
+      redis: {condition: service_healthy}
+      sim: {condition: service_healthy}
+      planner: {condition: service_healthy}
+
   sim:
     <<: *service
     command: ["python", "-m", "shared.serve", "sim.app:create_app", "--name", "sim",
@@ -124,6 +144,7 @@ services:
       llm: {condition: service_healthy}
       clara: {condition: service_healthy}
       planner: {condition: service_healthy}
+      controller: {condition: service_healthy}
       sim: {condition: service_healthy}
 
 volumes:

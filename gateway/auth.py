@@ -28,6 +28,7 @@ def bearer_token(authorization: str | None) -> str | None:
     if not authorization:
         return None
     scheme, _, token = authorization.partition(" ")
-    if scheme.lower() != "bearer" or not token.strip():
+    # `Api-Key <key>` is what openpi-client sends to a policy server
+    if scheme.lower() not in ("bearer", "api-key") or not token.strip():
         return None
     return token.strip()

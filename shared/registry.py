@@ -82,6 +82,12 @@ SERVICES: dict[str, ServiceSpec] = {
             "VINE System 2: tree search over scene-graph subgoals with a failure-aware value",
         ),
         ServiceSpec(
+            "controller",
+            "services.controller.app:create_app",
+            8105,
+            "VINE System 1: flow-matching action chunks executed over the simulator stream",
+        ),
+        ServiceSpec(
             "sim",
             "sim.app:create_app",
             8102,

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from services.planner.engine.scene_delta import canonical, scene_delta
 from services.planner.engine.sequences import PlanContext
 from services.planner.engine.subgoal_grammar import DONE_EDGE
 
@@ -68,7 +69,7 @@ def transitions_from_rows(rows: Iterable[dict[str, Any]]) -> list[Transition]:
     for row in rows:
         key = (str(row["task"]), int(row["episode"]))
         if key not in first or row["step"] < first[key][0]:
-            first[key] = (int(row["step"]), str(row["node"]))
+            first[key] = (int(row["step"]), canonical(str(row["node"])))
     out = []
     for row in rows:
         key = (str(row["task"]), int(row["episode"]))
@@ -83,9 +84,9 @@ def transitions_from_rows(rows: Iterable[dict[str, Any]]) -> list[Transition]:
                 instruction=str(row["instruction"]),
                 scene=first[key][1],
                 history=tuple(row.get("history", ())),
-                node=str(row["node"]),
+                node=canonical(str(row["node"])),
                 edge=str(row["edge"]),
-                next_node=str(row["next_node"]),
+                next_node=canonical(str(row["next_node"])),
                 terminal=bool(row["terminal"]),
                 outcome=str(row["outcome"]),
                 episode_outcome=str(row["episode_outcome"]),
@@ -129,6 +130,12 @@ def grammar_examples(transitions: Iterable[Transition]) -> list[tuple[str, str]]
 def text_rows(transitions: Iterable[Transition]) -> list[dict[str, Any]]:
     """The text fields the tokenizer's vocabulary is built from."""
     return [
-        {"instruction": t.instruction, "node": t.node, "next_node": t.next_node, "edge": t.edge}
+        {
+            "instruction": t.instruction,
+            "node": t.node,
+            "next_node": t.next_node,
+            "delta": scene_delta(t.node, t.next_node),  # what the world model writes
+            "edge": t.edge,
+        }
         for t in transitions
     ]

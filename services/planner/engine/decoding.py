@@ -1,6 +1,7 @@
 """System 2's three calls on a backbone (section 3.4.3): edge proposals by beam search over
 the LM head, the next node by greedy decoding (Algorithm 1 line 6, "create child n_c
-(greedy)"), and V from the value head, batched.
+(greedy)", every child of an iteration in one batch, written as a scene delta), and V from
+the value head, batched.
 
 P(e | n) is the product of the edge's token probabilities including its terminator (the
 <node> that follows an ordinary edge, the <eos> after <done>), so the probabilities of all
@@ -17,6 +18,7 @@ from typing import Any
 import torch
 
 from services.planner.engine.model import PlannerBackbone
+from services.planner.engine.scene_delta import apply_delta
 from services.planner.engine.search_model import EdgeProposal
 from services.planner.engine.sequences import PlanContext, child_query, node_query
 from services.planner.engine.tokenizer import TokenCodec
@@ -123,24 +125,49 @@ class LearnedSearchModel:
 
     @torch.no_grad()
     def predict_nodes(self, items: Sequence[tuple[PlanContext, str, str]]) -> list[str]:
-        return [self._greedy_node(ctx, node, edge) for ctx, node, edge in items]
+        """Every child of the batch decoded together (left-padded prompts, greedy), each as a
+        scene delta that is then applied to its parent (scene_delta.py)."""
+        out: list[str] = []
+        for start in range(0, len(items), self.value_batch_size):
+            chunk = items[start : start + self.value_batch_size]
+            prompts = [child_query(self.tok, c, n, e, self.limit) for c, n, e in chunk]
+            deltas = self._greedy_batch(prompts)
+            out += [apply_delta(node, d) for (_, node, _), d in zip(chunk, deltas, strict=True)]
+        return out
 
-    def _greedy_node(self, context: PlanContext, node: str, edge: str) -> str:
-        prompt = child_query(self.tok, context, node, edge, self.limit)
-        budget = min(self.max_node_tokens, self.limit - len(prompt))
-        logp, cache = _step(self.backbone, torch.tensor([prompt]), None)
-        stops = self.tok.special_ids
-        out: list[int] = []
+    def _greedy_batch(self, prompts: list[list[int]]) -> list[str]:
+        width = max(len(p) for p in prompts)
+        budget = min(self.max_node_tokens, self.limit - width)
+        pads = torch.tensor([width - len(p) for p in prompts])
+        ids = torch.full((len(prompts), width), self.tok.pad_id, dtype=torch.long)
+        for i, p in enumerate(prompts):
+            ids[i, width - len(p) :] = torch.tensor(p)
+        steps = torch.arange(width)[None, :]
+        key_mask = steps >= pads[:, None]
+        positions = (steps - pads[:, None]).clamp(min=0)
+        out = self.backbone.forward_planner(ids, None, positions=positions, key_mask=key_mask)
+        logp, cache = torch.log_softmax(out.logits[:, -1].float(), dim=-1), out.cache
+        stops = torch.tensor(sorted(self.tok.special_ids))
+        finished = torch.zeros(len(prompts), dtype=torch.bool)
+        decoded: list[list[int]] = [[] for _ in prompts]
+        next_position = torch.tensor([len(p) for p in prompts])
         for _ in range(budget):
             logp[:, [self.tok.pad_id, self.tok.bos_id]] = -torch.inf
-            token = int(logp[0].argmax())
-            if token in stops:
+            tokens = logp.argmax(dim=-1)
+            finished |= torch.isin(tokens, stops)
+            if bool(finished.all()):
                 break
-            out.append(token)
-            if len(prompt) + len(out) >= self.limit:
+            for i in torch.nonzero(~finished).flatten().tolist():
+                decoded[i].append(int(tokens[i]))
+            if int(next_position.max()) >= self.limit:
                 break
-            logp, cache = _step(self.backbone, torch.tensor([[token]]), cache)
-        return self.tok.decode(out)
+            key_mask = torch.cat([key_mask, torch.ones(len(prompts), 1, dtype=torch.bool)], 1)
+            out = self.backbone.forward_planner(
+                tokens[:, None], cache, positions=next_position[:, None], key_mask=key_mask
+            )
+            logp, cache = torch.log_softmax(out.logits[:, -1].float(), dim=-1), out.cache
+            next_position = next_position + 1
+        return [self.tok.decode(d) for d in decoded]
 
     @torch.no_grad()
     def values(self, items: Sequence[tuple[PlanContext, str]]) -> list[float]:

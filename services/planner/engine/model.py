@@ -34,7 +34,8 @@ class PlannerBackbone(Protocol):
     A pretrained causal LM from `transformers` with `peft` LoRA adapters fits by wrapping:
     `forward_planner` calls `model(input_ids, past_key_values=cache, use_cache=True,
     output_hidden_states=True)` and returns its logits, `sigmoid(value_head(hidden_states[-1]))`
-    (a `nn.Linear(hidden, 1)` trained with the adapters) and its `past_key_values`;
+    (a `nn.Linear(hidden, 1)` trained with the adapters) and its `past_key_values`
+    (`positions` and `key_mask` map to `position_ids` and `attention_mask`);
     `reorder_cache` is `cache.reorder_cache(index)` (or index_select on each tensor), and
     its tokenizer, with the seven special tokens added, is wrapped as a `TokenCodec`.
     """
@@ -42,7 +43,14 @@ class PlannerBackbone(Protocol):
     @property
     def context_length(self) -> int: ...
 
-    def forward_planner(self, input_ids: torch.Tensor, cache: Any = None) -> BackboneOutput: ...
+    def forward_planner(
+        self,
+        input_ids: torch.Tensor,
+        cache: Any = None,
+        *,
+        positions: torch.Tensor | None = None,
+        key_mask: torch.Tensor | None = None,
+    ) -> BackboneOutput: ...
 
     def reorder_cache(self, cache: Any, index: torch.Tensor) -> Any: ...
 
@@ -83,7 +91,10 @@ class CausalSelfAttention(nn.Module):
         self.dropout = config.dropout
 
     def forward(
-        self, x: torch.Tensor, past: tuple[torch.Tensor, torch.Tensor] | None
+        self,
+        x: torch.Tensor,
+        past: tuple[torch.Tensor, torch.Tensor] | None,
+        key_mask: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
         b, length, d = x.shape
         q, k, v = (
@@ -91,18 +102,27 @@ class CausalSelfAttention(nn.Module):
             for t in self.qkv(x).split(d, dim=2)
         )
         mask = None
+        offset = 0
         if past is not None:
             offset = past[0].shape[2]
             k, v = torch.cat([past[0], k], dim=2), torch.cat([past[1], v], dim=2)
+        if past is not None or key_mask is not None:
             # query i sits at offset + i and sees every key up to there
             mask = torch.ones(length, offset + length, dtype=torch.bool, device=x.device)
             mask = mask.tril(diagonal=offset)
+            if key_mask is not None:  # (b, offset + length): False on left padding
+                mask = mask[None, None] & key_mask[:, None, None, :]
+                # a padding query would see no key at all: let it see itself (its output
+                # is never read) so softmax stays finite
+                own = torch.zeros_like(mask)
+                own[..., torch.arange(length), offset + torch.arange(length)] = True
+                mask = mask | own
         out = F.scaled_dot_product_attention(
             q,
             k,
             v,
             attn_mask=mask,
-            is_causal=past is None,
+            is_causal=mask is None,
             dropout_p=self.dropout if self.training else 0.0,
         )
         return self.proj(out.transpose(1, 2).reshape(b, length, d)), (k, v)
@@ -123,9 +143,12 @@ class Block(nn.Module):
         )
 
     def forward(
-        self, x: torch.Tensor, past: tuple[torch.Tensor, torch.Tensor] | None
+        self,
+        x: torch.Tensor,
+        past: tuple[torch.Tensor, torch.Tensor] | None,
+        key_mask: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
-        attended, present = self.attn(self.ln1(x), past)
+        attended, present = self.attn(self.ln1(x), past, key_mask)
         x = x + attended
         return x + self.mlp(self.ln2(x)), present
 
@@ -161,7 +184,17 @@ class TinyCausalPlanner(nn.Module):
     def context_length(self) -> int:
         return self.config.context_length
 
-    def forward_planner(self, input_ids: torch.Tensor, cache: Any = None) -> BackboneOutput:
+    def forward_planner(
+        self,
+        input_ids: torch.Tensor,
+        cache: Any = None,
+        *,
+        positions: torch.Tensor | None = None,
+        key_mask: torch.Tensor | None = None,
+    ) -> BackboneOutput:
+        """`positions` (b, length) and `key_mask` (b, cached + length) batch left-padded
+        prompts of different lengths: each row's tokens keep the positions they would have
+        alone, and no query attends to padding."""
         past: KVCache | None = cache
         offset = past[0][0].shape[2] if past else 0
         length = input_ids.shape[1]
@@ -169,11 +202,12 @@ class TinyCausalPlanner(nn.Module):
             raise ValueError(
                 f"{offset + length} tokens exceed the context of {self.config.context_length}"
             )
-        positions = torch.arange(offset, offset + length, device=input_ids.device)
+        if positions is None:
+            positions = torch.arange(offset, offset + length, device=input_ids.device)
         x = self.token_embedding(input_ids) + self.position_embedding(positions)
         present: KVCache = []
         for i, block in enumerate(self.blocks):
-            x, kv = block(x, past[i] if past else None)
+            x, kv = block(x, past[i] if past else None, key_mask)
             present.append(kv)
         h = self.ln_f(x)
         values = torch.sigmoid(self.value_head(h).squeeze(-1))

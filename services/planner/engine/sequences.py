@@ -1,9 +1,10 @@
 """The token layout of System 2's traces, shared by training and search so that both read
-the same contexts (section 3.4.3).
+the same contexts (section 3.4.3). The world model writes the next node as the lines that
+change (scene_delta.py), and the search applies them to the parent.
 
     prefix(l, s0, z) = <bos> instruction <sep> s0 <sep> (<edge> e_0) ... (<edge> e_{k-1})
     node query       = prefix <node> n_k <edge>                  V(n_k) is read at this <edge>
-    transition       = node query  e_k <node> n_{k+1} <eos>
+    transition       = node query  e_k <node> delta(n_k -> n_{k+1}) <eos>
     done (goal)      = node query  <done> <eos>
 
 The seed conditions on the instruction l, the initial scene s0 and the context z_{0:k-1};
@@ -20,6 +21,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from services.planner.engine.scene_delta import scene_delta
 from services.planner.engine.subgoal_grammar import DONE_EDGE
 from services.planner.engine.tokenizer import TokenCodec
 
@@ -105,7 +107,8 @@ def transition_sequence(
             raise ValueError("only the done edge has no next node")
         targets = [*edge_ids, tok.eos_id]
     else:
-        targets = [*edge_ids, tok.node_id, *tok.encode(next_node), tok.eos_id]
+        delta = tok.encode(scene_delta(node, next_node))
+        targets = [*edge_ids, tok.node_id, *delta, tok.eos_id]
     query = node_query(tok, ctx, node, limit)
     ids = (query + targets)[:limit]
     mask = ([False] * len(query) + [True] * len(targets))[:limit]

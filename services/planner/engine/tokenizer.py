@@ -31,7 +31,7 @@ PAD, UNK, BOS, EOS, SEP, NODE, EDGE = (
 )
 SPECIAL_TOKENS = (PAD, UNK, BOS, EOS, SEP, NODE, EDGE)
 FORMAT = "vine-planner-tokenizer/1"
-SYS2_TEXT_FIELDS = ("instruction", "node", "next_node", "edge")
+SYS2_TEXT_FIELDS = ("instruction", "node", "next_node", "edge", "delta")
 
 # Every character falls in one alternative, so the pieces always concatenate back to the text.
 _PIECE = re.compile(r" ?[A-Za-z_]+| ?\d+| ?[^\sA-Za-z\d]|\n|\s")
@@ -109,9 +109,11 @@ class PlannerTokenizer:
 
         def texts() -> Iterable[str]:
             yield DONE_EDGE
+            yield "\n- \n+ "  # the markers of scene deltas (scene_delta.py)
             for row in rows:
                 for name in SYS2_TEXT_FIELDS:
-                    yield str(row[name])
+                    if name in row:  # "delta" (the world model's output) is derived
+                        yield str(row[name])
 
         return cls.build(texts(), **kwargs)
 

@@ -31,6 +31,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
 
+from services.planner.engine.scene_delta import canonical
 from services.planner.engine.search_model import SearchModel
 from services.planner.engine.search_tree import (
     RejectedEdge,
@@ -90,6 +91,8 @@ def search(
     `initial_scene` (s0) and the edges already executed as `history`."""
     spec = get_variant(variant) if isinstance(variant, str) else variant
     p = (params or SearchParams()).for_variant(spec)
+    scene = canonical(scene)  # the line order the world model's deltas apply in
+    initial_scene = canonical(initial_scene) if initial_scene is not None else None
     base = PlanContext(instruction, initial_scene if initial_scene is not None else scene)
     root_history = list(history)
     root_value = (

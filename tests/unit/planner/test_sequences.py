@@ -5,6 +5,7 @@ from __future__ import annotations
 import pytest
 
 from services.planner.engine.dataset import transitions_from_rows
+from services.planner.engine.scene_delta import apply_delta
 from services.planner.engine.sequences import (
     EDGE_ALLOWANCE,
     child_query,
@@ -28,7 +29,9 @@ def test_a_trace_starts_with_the_search_queries_of_its_node_and_edge() -> None:
     assert seq.ids[: len(child)] == child
     assert seq.ids[-1] == tok.eos_id
     targets = [i for i, m in zip(seq.ids, seq.loss_mask, strict=True) if m]
-    assert tok.decode(targets) == t.edge + t.next_node
+    delta = tok.decode(targets)[len(t.edge) :]
+    assert tok.decode(targets).startswith(t.edge)
+    assert apply_delta(t.node, delta) == t.next_node  # the world model writes only the change
     assert t.context.history == ("grasp(red block)",)
 
 

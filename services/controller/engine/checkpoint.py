@@ -1,0 +1,138 @@
+"""Controller checkpoints, safe formats only:
+
+<dir>/manifest.json      format, policy config, feature spec, execution defaults, metrics,
+                         provenance (command, data)
+<dir>/model.safetensors  the policy's weights and the normaliser's tensors
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from safetensors.torch import load_file, save_file
+
+from services.controller.engine.features import (
+    Condition,
+    FeatureSpec,
+    RobotState,
+    encode_condition,
+    encode_state,
+)
+from services.controller.engine.policy import ActionNormalizer, FlowMatchingPolicy, PolicyConfig
+from services.controller.engine.uncertainty import chunk_variance
+
+FORMAT = "vine-controller-checkpoint/1"
+MANIFEST, WEIGHTS = "manifest.json", "model.safetensors"
+
+
+@dataclass(frozen=True)
+class ChunkPrediction:
+    actions: np.ndarray  # (H, 8) absolute joint targets and gripper command
+    samples: np.ndarray  # (samples, H, 8) every sampled chunk, absolute
+    p_done: float
+    variance: float  # within-chunk variance across samples (normalised units)
+
+
+@dataclass
+class LoadedPolicy:
+    policy: FlowMatchingPolicy
+    normalizer: ActionNormalizer
+    spec: FeatureSpec
+    manifest: dict[str, Any]
+
+    @property
+    def horizon(self) -> int:
+        return self.policy.config.horizon
+
+    @property
+    def uncertainty_threshold(self) -> float:
+        held = self.manifest.get("metrics", {}).get("held_out", {})
+        return float(held.get("uncertainty_threshold", float("inf")))
+
+    def predict(
+        self,
+        state: RobotState,
+        condition: Condition,
+        *,
+        samples: int = 1,
+        steps: int = 10,
+        generator: torch.Generator | None = None,
+    ) -> ChunkPrediction:
+        s = self.normalizer.encode_state(encode_state(self.spec, state))[None]
+        c = encode_condition(self.spec, condition)[None]
+        chunks, p_done = self.policy.sample(
+            torch.from_numpy(s),
+            torch.from_numpy(c),
+            samples=samples,
+            steps=steps,
+            generator=generator,
+        )
+        normalised = chunks[0].numpy()
+        absolute = self.normalizer.decode_actions(normalised, np.asarray(state.target)[None])
+        return ChunkPrediction(
+            actions=absolute[0],
+            samples=absolute,
+            p_done=float(p_done[0]),
+            variance=float(chunk_variance(normalised[None])[0]),
+        )
+
+    @torch.no_grad()
+    def done_probability(self, state: RobotState, condition: Condition) -> float:
+        """p_done alone (the done head on the shared context; no flow steps)."""
+        s = self.normalizer.encode_state(encode_state(self.spec, state))[None]
+        c = encode_condition(self.spec, condition)[None]
+        context = self.policy.encode(torch.from_numpy(s), torch.from_numpy(c))
+        return float(torch.sigmoid(self.policy.done_logit(context))[0])
+
+
+def _write_json(path: Path, data: Any) -> None:
+    partial = path.with_suffix(path.suffix + ".partial")
+    partial.write_text(json.dumps(data, indent=2, ensure_ascii=False))
+    os.replace(partial, path)
+
+
+def save_checkpoint(
+    directory: Path,
+    policy: FlowMatchingPolicy,
+    normalizer: ActionNormalizer,
+    spec: FeatureSpec,
+    extra: dict[str, Any] | None = None,
+) -> Path:
+    directory.mkdir(parents=True, exist_ok=True)
+    weights = {f"policy.{k}": v.detach().contiguous() for k, v in policy.state_dict().items()}
+    weights.update(normalizer.to_tensors())
+    partial = directory / (WEIGHTS + ".partial")
+    save_file(weights, str(partial), metadata={"format": FORMAT})
+    os.replace(partial, directory / WEIGHTS)
+    manifest = {
+        "format": FORMAT,
+        "policy": policy.config.to_json(),
+        "features": spec.to_json(),
+        **(extra or {}),
+    }
+    _write_json(directory / MANIFEST, manifest)  # last: a folder with a manifest is complete
+    return directory
+
+
+def load_checkpoint(directory: Path) -> LoadedPolicy:
+    manifest = json.loads((directory / MANIFEST).read_text())
+    if manifest.get("format") != FORMAT:
+        raise ValueError(f"{directory} is not a controller checkpoint ({manifest.get('format')!r})")
+    tensors = load_file(str(directory / WEIGHTS))
+    policy = FlowMatchingPolicy(PolicyConfig.from_json(manifest["policy"]))
+    policy.load_state_dict(
+        {k.removeprefix("policy."): v for k, v in tensors.items() if k.startswith("policy.")}
+    )
+    policy.eval()
+    return LoadedPolicy(
+        policy,
+        ActionNormalizer.from_tensors(tensors),
+        FeatureSpec.from_json(manifest["features"]),
+        manifest,
+    )

@@ -1,0 +1,142 @@
+"""D_sys1 as training tensors: every control frame of the *successful* demonstrations
+(section 3.4.4: System 1 imitates successes only), with its action chunk, its condition and
+its done label.
+
+A frame inside edge k is conditioned on (l, e_k, n_k, n_{k+1}) from the episode's keyframes;
+its chunk is the next H recorded actions (the last action repeated past the episode's end);
+it is "done" in the last `done_window` frames of its edge (the controller checks p_done once
+per executed chunk prefix, so the window must cover one). The flat baseline's frames carry
+the instruction only, and are done in the episode's last `done_window` frames.
+
+Episodes are split by index into training and held-out demonstrations (every
+`holdout_every`-th), so the reported chunk error and done accuracy are not on training data.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from services.controller.engine.features import (
+    Condition,
+    FeatureSpec,
+    RobotState,
+    encode_condition,
+    encode_state,
+)
+from shared import msgpack_numpy
+
+
+@dataclass
+class FrameSet:
+    states: np.ndarray  # (N, state_dim), raw (normalised at training time)
+    conditions: np.ndarray  # (N, condition_dim)
+    reference: np.ndarray  # (N, 7): the tracked targets before each frame; chunks are relative
+    chunk_index: np.ndarray  # (N, H) rows of `actions` making each frame's chunk
+    actions: np.ndarray  # (M, 8) every recorded action, episodes concatenated
+    done: np.ndarray  # (N,) float 0/1
+    episodes: list[int]
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    def chunks(self, rows: np.ndarray) -> np.ndarray:
+        return self.actions[self.chunk_index[rows]]
+
+
+def load_demonstrations(root: Path) -> list[dict[str, Any]]:
+    """Every recorded episode of a task (`make data` writes `<root>/episodes/*.msgpack`)."""
+    paths = sorted((root / "episodes").glob("*.msgpack"))
+    if not paths:
+        raise FileNotFoundError(f"no episodes under {root / 'episodes'}: run `make data` first")
+    return [msgpack_numpy.unpackb(p.read_bytes()) for p in paths]
+
+
+def split_episodes(
+    episodes: Iterable[dict[str, Any]], holdout_every: int = 10
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    train: list[dict[str, Any]] = []
+    held_out: list[dict[str, Any]] = []
+    for episode in episodes:
+        (held_out if episode["index"] % holdout_every == holdout_every - 1 else train).append(
+            episode
+        )
+    return train, held_out
+
+
+def _frame_state(episode: dict[str, Any], t: int) -> RobotState:
+    """The state before action t: the last command is action t-1 (at t = 0 the arm holds
+    its reset pose, so the targets are the joints and the gripper is open)."""
+    previous = episode["action"][t - 1] if t > 0 else None
+    return RobotState(
+        qpos=episode["qpos"][t],
+        gripper=float(previous[7]) if previous is not None else 0.0,
+        opening=float(episode["gripper_opening"][t]),
+        objects=list(episode["object_poses"][t]),
+        arm_target=previous[:7] if previous is not None else episode["qpos"][t],
+    )
+
+
+def _segments(episode: dict[str, Any], spec: FeatureSpec) -> list[tuple[int, int, Condition]]:
+    """(start, end, condition) of each conditioning segment of an episode."""
+    length = len(episode["action"])
+    instruction = episode["instruction"]
+    if spec.conditioning == "instruction":
+        return [(0, length, Condition(instruction))]
+    keyframes = episode["keyframes"]
+    out = []
+    for k, subgoal in enumerate(episode["subgoals"]):
+        condition = Condition(
+            instruction, subgoal["label"], keyframes[k]["text"], keyframes[k + 1]["text"]
+        )
+        out.append((subgoal["start"], min(subgoal["end"], length), condition))
+    return out
+
+
+def build_frames(
+    episodes: Iterable[dict[str, Any]], spec: FeatureSpec, horizon: int, done_window: int = 8
+) -> FrameSet:
+    states, conditions, reference, chunk_rows, done, actions = [], [], [], [], [], []
+    used: list[int] = []
+    offset = 0
+    for episode in episodes:
+        if episode["outcome"]["status"] != "success":
+            continue
+        length = len(episode["action"])
+        used.append(int(episode["index"]))
+        actions.append(np.asarray(episode["action"], dtype=np.float32))
+        for start, end, condition in _segments(episode, spec):
+            encoded = encode_condition(spec, condition)
+            for t in range(start, end):
+                states.append(encode_state(spec, _frame_state(episode, t)))
+                conditions.append(encoded)
+                reference.append(_frame_state(episode, t).target)
+                chunk_rows.append(offset + np.minimum(np.arange(t, t + horizon), length - 1))
+                done.append(1.0 if t >= end - done_window else 0.0)
+        offset += length
+    if not states:
+        raise ValueError("no successful demonstrations to train on")
+    return FrameSet(
+        states=np.stack(states).astype(np.float32),
+        conditions=np.stack(conditions).astype(np.float32),
+        reference=np.stack(reference).astype(np.float32),
+        chunk_index=np.stack(chunk_rows),
+        actions=np.concatenate(actions),
+        done=np.asarray(done, dtype=np.float32),
+        episodes=used,
+    )
+
+
+def to_tensors(frames: FrameSet, rows: np.ndarray, normalizer: Any) -> dict[str, torch.Tensor]:
+    chunks = normalizer.encode_actions(frames.chunks(rows), frames.reference[rows])
+    return {
+        "state": torch.from_numpy(normalizer.encode_state(frames.states[rows])),
+        "condition": torch.from_numpy(frames.conditions[rows]),
+        "chunk": torch.from_numpy(chunks),
+        "done": torch.from_numpy(frames.done[rows]),
+    }

@@ -1,0 +1,156 @@
+"""What the policy sees, as fixed-size float vectors.
+
+State (the robot and the objects, section 3.4.4's "robot state"): 7 joint positions, the
+joint targets being tracked (as offsets from the joints: where in a motion the arm is, which
+the positions alone do not tell), the gripper command, the finger gap, and up to
+`max_objects` object poses (xyz + wxyz) each with a presence flag.
+
+Conditioning: the instruction, plus for System 1 the active edge e_k and the predicted next
+node n_{k+1}, encoded as hashed words of the edge and, from the scene graphs, the pixel
+centres of the edge's arguments now (the node the edge starts from) and of its first
+argument in the next node (where the manipulated object should end up).
+
+Two conditioning modes (a registry, not an if-chain): `subgoal` is System 1; `instruction`
+is the flat baseline, which gets the instruction only and zeros where the subgoal would be.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from services.controller.engine.subgoal_text import hashed_words, node_centers, parse_edge
+
+ARM_JOINTS = 7
+ACTION_DIM = 8  # 7 joint targets + gripper
+
+
+@dataclass(frozen=True)
+class FeatureSpec:
+    max_objects: int = 3
+    instruction_dim: int = 32
+    edge_dim: int = 64
+    image_width: int = 320  # the scene graph's image, for normalising pixel centres
+    image_height: int = 240
+    conditioning: str = "subgoal"
+
+    def __post_init__(self) -> None:
+        if self.conditioning not in CONDITIONINGS:
+            known = ", ".join(sorted(CONDITIONINGS))
+            raise ValueError(f"unknown conditioning {self.conditioning!r}; known: {known}")
+
+    @property
+    def state_dim(self) -> int:
+        return 2 * ARM_JOINTS + 2 + self.max_objects * 8
+
+    @property
+    def condition_dim(self) -> int:
+        return self.instruction_dim + self.edge_dim + 3 * 3 + 3
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> FeatureSpec:
+        return cls(**data)
+
+
+@dataclass(frozen=True)
+class RobotState:
+    """One observation, in the order of the task's objects."""
+
+    qpos: np.ndarray  # (7,)
+    gripper: float  # last gripper command, 0 open .. 1 closed
+    opening: float  # finger gap (m)
+    objects: Sequence[np.ndarray]  # each (7,): xyz, wxyz
+    arm_target: np.ndarray | None = None  # (7,) the targets being tracked; None: = qpos
+
+    @property
+    def target(self) -> np.ndarray:
+        """The reference chunks are relative to: the tracked targets (the joints if unknown)."""
+        return self.qpos if self.arm_target is None else self.arm_target
+
+    @classmethod
+    def from_observation(cls, obs: dict[str, Any]) -> RobotState:
+        """From the simulator's observation (stream or REST form)."""
+        objects = []
+        for pose in obs["objects"].values():
+            if isinstance(pose, dict):
+                pose = [*pose["position"], *pose["quaternion"]]
+            objects.append(np.asarray(pose, dtype=np.float32))
+        target = obs.get("arm_target")
+        return cls(
+            qpos=np.asarray(obs["qpos"], dtype=np.float32),
+            gripper=float(obs["gripper"]),
+            opening=float(obs["gripper_opening"]),
+            objects=objects,
+            arm_target=None if target is None else np.asarray(target, dtype=np.float32),
+        )
+
+
+@dataclass(frozen=True)
+class Condition:
+    instruction: str
+    edge: str = ""
+    node: str = ""  # the scene-graph text where the edge starts
+    next_node: str = ""  # the planner's predicted scene after the edge
+
+
+def encode_state(spec: FeatureSpec, state: RobotState) -> np.ndarray:
+    out = np.zeros(spec.state_dim, dtype=np.float32)
+    out[:ARM_JOINTS] = state.qpos[:ARM_JOINTS]
+    out[ARM_JOINTS : 2 * ARM_JOINTS] = state.target[:ARM_JOINTS] - state.qpos[:ARM_JOINTS]
+    base = 2 * ARM_JOINTS
+    out[base] = state.gripper
+    out[base + 1] = state.opening * 10.0  # ~0..0.8, the scale of the others
+    for i, pose in enumerate(list(state.objects)[: spec.max_objects]):
+        start = base + 2 + 8 * i
+        out[start : start + 7] = pose[:7]
+        out[start + 7] = 1.0
+    return out
+
+
+def _center(
+    spec: FeatureSpec, centers: dict[str, tuple[int, int]], name: str | None
+) -> list[float]:
+    if name is None or name not in centers:
+        return [0.0, 0.0, 0.0]
+    u, v = centers[name]
+    return [u / spec.image_width, v / spec.image_height, 1.0]
+
+
+def _subgoal(spec: FeatureSpec, condition: Condition) -> np.ndarray:
+    subgoal = parse_edge(condition.edge)
+    now, after = node_centers(condition.node), node_centers(condition.next_node)
+    first = subgoal.args[0] if subgoal.args else None
+    second = subgoal.args[1] if len(subgoal.args) > 1 else None
+    gripper = _center(spec, now, "gripper")
+    return np.concatenate(
+        [
+            hashed_words(condition.instruction, spec.instruction_dim),
+            hashed_words(condition.edge, spec.edge_dim),
+            _center(spec, now, first),
+            _center(spec, now, second),
+            _center(spec, after, first),
+            gripper,
+        ]
+    ).astype(np.float32)
+
+
+def _instruction_only(spec: FeatureSpec, condition: Condition) -> np.ndarray:
+    out = np.zeros(spec.condition_dim, dtype=np.float32)
+    out[: spec.instruction_dim] = hashed_words(condition.instruction, spec.instruction_dim)
+    return out
+
+
+CONDITIONINGS: dict[str, Callable[[FeatureSpec, Condition], np.ndarray]] = {
+    "subgoal": _subgoal,
+    "instruction": _instruction_only,
+}
+
+
+def encode_condition(spec: FeatureSpec, condition: Condition) -> np.ndarray:
+    return CONDITIONINGS[spec.conditioning](spec, condition)

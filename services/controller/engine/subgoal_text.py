@@ -1,0 +1,62 @@
+"""Reading the texts System 1 is conditioned on: a subgoal edge `verb(arg, arg)` and the
+scene-graph text form (one `name[ state] at (u, v)[ box ...]` line per node, then relations),
+whether the graph is the simulator's or the planner's predicted next node."""
+
+from __future__ import annotations
+
+import re
+import zlib
+from dataclasses import dataclass
+
+import numpy as np
+
+_EDGE = re.compile(r"^\s*([A-Za-z_][\w ]*?)\s*\((.*)\)\s*$")
+_NODE_LINE = re.compile(r"^(?P<head>.+?) at \((?P<u>-?\d+), (?P<v>-?\d+)\)")
+_WORD = re.compile(r"[a-z]+|\d+")
+
+
+@dataclass(frozen=True)
+class Subgoal:
+    verb: str
+    args: tuple[str, ...]
+
+
+def parse_edge(text: str) -> Subgoal:
+    """`insert(small charger, strip socket 0)` -> Subgoal("insert", ("small charger", ...)).
+    A text that is not of that form is a bare verb with no arguments."""
+    match = _EDGE.match(text)
+    if not match:
+        return Subgoal(text.strip().lower(), ())
+    args = tuple(a.strip().lower() for a in match.group(2).split(",") if a.strip())
+    return Subgoal(match.group(1).strip().lower(), args)
+
+
+def node_centers(scene: str) -> dict[str, tuple[int, int]]:
+    """Entity name -> pixel centre, from the node lines of a scene-graph text. A line's head
+    is the name, possibly followed by a state word (`gripper open`): both forms are keyed."""
+    centers: dict[str, tuple[int, int]] = {}
+    for line in scene.splitlines():
+        match = _NODE_LINE.match(line.strip())
+        if not match:
+            continue
+        head = match.group("head").strip().lower()
+        uv = (int(match.group("u")), int(match.group("v")))
+        centers[head] = uv
+        if " " in head:
+            centers.setdefault(head.rsplit(" ", 1)[0], uv)
+    return centers
+
+
+def stable_hash(word: str) -> int:
+    return zlib.crc32(word.encode())
+
+
+def hashed_words(text: str, dim: int) -> np.ndarray:
+    """Feature hashing of the words and numbers of `text` (signed, L2-normalised): no
+    vocabulary to ship, and an edge or instruction never seen in training still encodes."""
+    out = np.zeros(dim, dtype=np.float32)
+    for word in _WORD.findall(text.lower()):
+        h = stable_hash(word)
+        out[h % dim] += 1.0 if (h >> 16) & 1 else -1.0
+    norm = float(np.linalg.norm(out))
+    return out / norm if norm > 0 else out

@@ -1,0 +1,164 @@
+"""The policy as an openpi-compatible WebSocket server, so `openpi_client`'s
+`WebsocketClientPolicy` (and any robot or simulator that speaks its protocol) can query our
+flow-matching policy unchanged:
+
+1. on connect the server sends one msgpack frame of metadata;
+2. the client sends observations, msgpack-numpy maps; the server answers each with
+   `{"actions": (H, 8) float32, "p_done": float, "variance": float, "policy_timing": {...}}`;
+3. an observation that cannot be used is answered with a text frame (openpi's client
+   raises it as an error) and the socket is closed with 1007 and the reason.
+
+Observation keys (either spelling):
+    qpos (7,) | observation/state (9,) = [7 joints, gripper command, finger gap]
+    gripper, gripper_opening            (with qpos)
+    objects (n, 7) | observation/objects (n * 7,)   xyz + wxyz per object, n <= 3
+    prompt: the instruction;  edge, node, next_node: System 1's subgoal (texts, optional)
+    samples (1..16), flow_steps (1..50): optional
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from typing import Any
+
+import numpy as np
+from fastapi import WebSocket, WebSocketDisconnect
+
+from services.controller.engine.checkpoint import LoadedPolicy
+from services.controller.engine.features import ARM_JOINTS, Condition, RobotState
+from shared import msgpack_numpy
+
+PROTOCOL = "hri-controller-policy/1 (openpi websocket-compatible)"
+MAX_FRAME = 1024 * 1024
+MAX_TEXT = 8000
+
+
+class BadObservation(ValueError):
+    pass
+
+
+def metadata(policy: LoadedPolicy, task: str, name: str) -> dict[str, Any]:
+    return {
+        "protocol": PROTOCOL,
+        "task": task,
+        "policy": name,
+        "conditioning": policy.spec.conditioning,
+        "horizon": policy.horizon,
+        "action_dim": 8,
+        "action_space": "absolute joint-position targets (rad) x 7, gripper 0 open .. 1 closed",
+        "max_objects": policy.spec.max_objects,
+        "observation_keys": [
+            "qpos",
+            "gripper",
+            "gripper_opening",
+            "objects",
+            "observation/state",
+            "observation/objects",
+            "prompt",
+            "edge",
+            "node",
+            "next_node",
+            "samples",
+            "flow_steps",
+        ],
+    }
+
+
+def _vector(obs: dict[str, Any], key: str, length: int | None = None) -> np.ndarray:
+    try:
+        value = np.asarray(obs[key], dtype=np.float64)
+    except (TypeError, ValueError):
+        raise BadObservation(f"{key} must be numeric") from None
+    if length is not None and value.shape != (length,):
+        raise BadObservation(f"{key} must have shape ({length},), got {value.shape}")
+    if not np.all(np.isfinite(value)):
+        raise BadObservation(f"{key} contains NaN or infinite values")
+    return value
+
+
+def _text(obs: dict[str, Any], key: str, required: bool = False) -> str:
+    value = obs.get(key, "")
+    if required and not value:
+        raise BadObservation(f"{key} is required")
+    if not isinstance(value, str) or len(value) > MAX_TEXT:
+        raise BadObservation(f"{key} must be a string of at most {MAX_TEXT} characters")
+    return value
+
+
+def _int(obs: dict[str, Any], key: str, default: int, low: int, high: int) -> int:
+    value = obs.get(key, default)
+    if not isinstance(value, int | np.integer) or not low <= int(value) <= high:
+        raise BadObservation(f"{key} must be an integer in [{low}, {high}]")
+    return int(value)
+
+
+def parse_observation(obs: Any, max_objects: int) -> tuple[RobotState, Condition, int, int]:
+    if not isinstance(obs, dict):
+        raise BadObservation("an observation must be a map")
+    if "observation/state" in obs:
+        state = _vector(obs, "observation/state", ARM_JOINTS + 2)
+        qpos, gripper, opening = state[:ARM_JOINTS], state[ARM_JOINTS], state[ARM_JOINTS + 1]
+    elif "qpos" in obs:
+        qpos = _vector(obs, "qpos", ARM_JOINTS)
+        gripper = float(_vector(obs, "gripper", None)) if "gripper" in obs else 0.0
+        opening = float(_vector(obs, "gripper_opening", None)) if "gripper_opening" in obs else 0.0
+    else:
+        raise BadObservation("send qpos (7,) or observation/state (9,)")
+    key = "observation/objects" if "observation/objects" in obs else "objects"
+    objects = _vector(obs, key) if key in obs else np.zeros((0, 7))
+    if objects.size % 7:
+        raise BadObservation(f"{key} must hold 7 numbers (xyz, wxyz) per object")
+    objects = objects.reshape(-1, 7)
+    if len(objects) > max_objects:
+        raise BadObservation(f"{key}: at most {max_objects} objects")
+    robot = RobotState(qpos.astype(np.float32), float(gripper), float(opening), list(objects))
+    condition = Condition(
+        _text(obs, "prompt", required=True),
+        _text(obs, "edge"),
+        _text(obs, "node"),
+        _text(obs, "next_node"),
+    )
+    return robot, condition, _int(obs, "samples", 1, 1, 16), _int(obs, "flow_steps", 10, 1, 50)
+
+
+async def serve_policy(websocket: WebSocket, policy: LoadedPolicy, task: str, name: str) -> None:
+    await websocket.accept()
+    await websocket.send_bytes(msgpack_numpy.packb(metadata(policy, task, name)))
+    try:
+        while True:
+            message = await websocket.receive()
+            if message["type"] == "websocket.disconnect":
+                return
+            raw = message.get("bytes")
+            try:
+                if raw is None:
+                    raise BadObservation("send observations as binary msgpack frames")
+                if len(raw) > MAX_FRAME:
+                    raise BadObservation(f"frame exceeds {MAX_FRAME} bytes")
+                try:
+                    obs = msgpack_numpy.unpackb(raw, max_bytes=MAX_FRAME)
+                except Exception as exc:
+                    raise BadObservation(f"bad msgpack frame ({type(exc).__name__})") from None
+                state, condition, samples, steps = parse_observation(obs, policy.spec.max_objects)
+            except BadObservation as exc:
+                await websocket.send_text(f"bad observation: {exc}")
+                await websocket.close(1007, str(exc)[:120])
+                return
+            began = time.perf_counter()
+            prediction = await asyncio.to_thread(
+                policy.predict, state, condition, samples=samples, steps=steps
+            )
+            infer_ms = (time.perf_counter() - began) * 1000
+            await websocket.send_bytes(
+                msgpack_numpy.packb(
+                    {
+                        "actions": prediction.actions.astype(np.float32),
+                        "p_done": prediction.p_done,
+                        "variance": prediction.variance,
+                        "policy_timing": {"infer_ms": round(infer_ms, 3)},
+                    }
+                )
+            )
+    except WebSocketDisconnect:
+        return

@@ -1,0 +1,134 @@
+"""`POST /executions` runs a plan in a simulator session; `GET /executions/{id}` reads it;
+`POST /executions/{id}/stop` aborts it with the arm held; `WS /executions/{id}/events`
+streams its events (every past one first, then live; closed with 1000 when it ends)."""
+
+from __future__ import annotations
+
+import asyncio
+from typing import Annotated, Any
+
+import httpx
+from fastapi import APIRouter, Path, WebSocket, WebSocketDisconnect
+
+from services.controller.dependencies import ManagerDep, PlannerDep, RegistryDep, SimDep
+from services.controller.engine.executor import PlanStep
+from services.controller.engine.replanning import plan_steps
+from services.controller.engine.subgoal_text import node_centers, parse_edge
+from shared.clients.base import ServiceClient, ServiceError
+from shared.models.controller import ExecutionCreate, ExecutionPublic
+from shared.problem import ProblemError, problem_response
+
+router = APIRouter(prefix="/executions", tags=["executions"])
+ExecutionId = Annotated[str, Path(pattern=r"^[0-9a-f]{32}$", description="Execution id.")]
+
+
+async def _call(client: ServiceClient, what: str, path: str, **params: Any) -> dict[str, Any]:
+    try:
+        response = await client.request("GET", path, params=params or None)
+    except ServiceError as exc:
+        if exc.status == 404:
+            raise ProblemError(404, f"no {what}: {exc}") from None
+        raise ProblemError(502, f"the {what} request failed: {exc}") from None
+    except httpx.HTTPError as exc:
+        raise ProblemError(
+            503,
+            f"the {what} service is unreachable ({type(exc).__name__})",
+            headers={"Retry-After": "5"},
+        ) from None
+    data: dict[str, Any] = response.json()
+    return data
+
+
+def _check_objects(steps: list[PlanStep], scene: str, field: str) -> None:
+    """Every argument of every edge must name something in the session's scene."""
+    names = set(node_centers(scene))
+    for i, step in enumerate(steps):
+        for arg in parse_edge(step.edge).args:
+            if arg not in names:
+                raise ProblemError.invalid_field(
+                    f"{field}[{2 * i + 1}]",
+                    f"edge {step.edge!r} names {arg!r}, which is not in the session's scene "
+                    f"(known: {', '.join(sorted(names))})",
+                )
+
+
+@router.post("", response_model=ExecutionPublic, status_code=202, summary="Execute a plan")
+async def create_execution(
+    body: ExecutionCreate,
+    manager: ManagerDep,
+    registry: RegistryDep,
+    planner: PlannerDep,
+    sim: SimDep,
+) -> ExecutionPublic:
+    registry.require(body.task, body.policy)
+    scene = str(
+        (
+            await _call(
+                sim,
+                "simulator session",
+                f"/sessions/{body.session_id}/scene-graph",
+                boxes="projection",
+            )
+        )["text"]
+    )
+    tree = None
+    if body.policy == "flat":
+        steps = [PlanStep("", "")]
+    elif body.plan_id is not None:
+        plan = await _call(planner, "plan", f"/plans/{body.plan_id}")
+        steps, tree = plan_steps(plan["plan"]), plan["tree"]
+        _check_objects(steps, scene, "plan_id")
+    else:
+        assert body.plan is not None
+        steps = plan_steps(body.plan)
+        _check_objects(steps, scene, "body.plan")
+    execution = await manager.start(body, steps, tree)
+    return execution.public()
+
+
+@router.get("/{execution_id}", response_model=ExecutionPublic, summary="One execution")
+async def get_execution(execution_id: ExecutionId, manager: ManagerDep) -> ExecutionPublic:
+    return await manager.public(execution_id)
+
+
+@router.post(
+    "/{execution_id}/stop", response_model=ExecutionPublic, summary="Abort, holding the arm"
+)
+async def stop_execution(execution_id: ExecutionId, manager: ManagerDep) -> ExecutionPublic:
+    return await manager.stop(execution_id)
+
+
+@router.websocket("/{execution_id}/events")
+async def execution_events(websocket: WebSocket, execution_id: str) -> None:
+    manager = websocket.app.state.executions
+    execution = manager.live(execution_id)
+    if execution is None:
+        try:
+            await manager.public(execution_id)
+            detail = f"execution {execution_id} has finished; GET it for the outcome"
+            status = 410
+        except ProblemError as exc:
+            detail, status = exc.detail, exc.status
+        await websocket.send_denial_response(
+            problem_response(status, detail, instance=websocket.url.path)
+        )
+        return
+    await websocket.accept()
+    sent = 0
+    try:
+        while True:
+            async with execution.changed:
+                if sent >= len(execution.events) and not execution.finished:
+                    try:
+                        await asyncio.wait_for(execution.changed.wait(), 15.0)
+                    except TimeoutError:
+                        pass
+            backlog = execution.events[sent:]
+            for event in backlog:
+                await websocket.send_json(event)
+            sent += len(backlog)
+            if execution.finished and sent >= len(execution.events):
+                await websocket.close(1000, f"execution {execution.status}")
+                return
+    except WebSocketDisconnect:
+        return

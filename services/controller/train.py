@@ -1,0 +1,112 @@
+"""`python -m services.controller.train`: train System 1 (conditioning on the subgoal) and
+the flat baseline (instruction only) for every task on the successful demonstrations of
+`make data`, one checkpoint folder per (task, policy), with held-out metrics. Finished
+checkpoints are kept (delete the folder to retrain).
+
+    .venv/bin/python -m services.controller.train                  # every task and policy
+    .venv/bin/python -m services.controller.train --task plug_insertion --policy subgoal
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shlex
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from services.controller.engine.checkpoint import save_checkpoint
+from services.controller.engine.dataset import build_frames, load_demonstrations, split_episodes
+from services.controller.engine.features import FeatureSpec
+from services.controller.engine.policy import PolicyConfig
+from services.controller.engine.training import TrainingConfig, train_policy
+
+REPO_ROOT = Path(__file__).resolve().parents[2]
+DATA_DIR = Path(os.environ.get("HRI_DATA_DIR", REPO_ROOT / ".cache" / "datasets"))
+CHECKPOINT_DIR = (
+    Path(os.environ.get("HRI_CHECKPOINT_DIR", REPO_ROOT / ".cache" / "checkpoints")) / "controller"
+)
+TASKS = ("plug_insertion", "drawer_packing")
+POLICIES = {"subgoal": "System 1 (edge + next node)", "flat": "flat baseline (instruction)"}
+CONDITIONING = {"subgoal": "subgoal", "flat": "instruction"}
+
+
+def train_one(task: str, policy_name: str, args: argparse.Namespace) -> dict[str, Any]:
+    out = args.out / f"{task}-{policy_name}"
+    if (out / "manifest.json").exists() and not args.force:
+        manifest: dict[str, Any] = json.loads((out / "manifest.json").read_text())
+        print(f"{out}: already trained (delete it or pass --force to retrain)")
+        return manifest
+    spec = FeatureSpec(conditioning=CONDITIONING[policy_name])
+    started = time.perf_counter()
+    train_eps, held_eps = split_episodes(load_demonstrations(args.data / task))
+    train_frames = build_frames(train_eps, spec, args.horizon)
+    held_frames = build_frames(held_eps, spec, args.horizon)
+    print(
+        f"{task}/{policy_name}: {len(train_frames)} frames of {len(train_frames.episodes)} "
+        f"successful episodes ({len(held_frames.episodes)} held out), "
+        f"{time.perf_counter() - started:.0f} s to build"
+    )
+    config = TrainingConfig(steps=args.steps, batch_size=args.batch_size, seed=args.seed)
+    policy_config = PolicyConfig(
+        state_dim=spec.state_dim, condition_dim=spec.condition_dim, horizon=args.horizon
+    )
+
+    def progress(step: int, losses: dict[str, float]) -> None:
+        shown = " ".join(f"{k} {v:.4f}" for k, v in losses.items())
+        print(f"  step {step + 1}/{config.steps}: {shown}", flush=True)
+
+    policy, normalizer, metrics = train_policy(
+        train_frames, held_frames, policy_config, config, progress
+    )
+    extra = {
+        "task": task,
+        "policy_name": policy_name,
+        "training": config.to_json(),
+        "metrics": metrics,
+        "execution": {"kappa_done": 0.5, "execute_steps": 8, "flow_steps": 10},
+        "command": shlex.join(
+            [Path(sys.executable).name, "-m", "services.controller.train", *sys.argv[1:]]
+        ),
+        "data": {
+            "root": str(args.data / task),
+            "train_episodes": train_frames.episodes,
+            "held_out_episodes": held_frames.episodes,
+        },
+    }
+    save_checkpoint(out, policy, normalizer, spec, extra)
+    print(f"{out}: held out {json.dumps(metrics.get('held_out'))}")
+    return json.loads((out / "manifest.json").read_text())
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--task", choices=[*TASKS, "all"], default="all")
+    parser.add_argument("--policy", choices=[*POLICIES, "all"], default="all")
+    parser.add_argument("--steps", type=int, default=TrainingConfig.steps)
+    parser.add_argument("--batch-size", type=int, default=TrainingConfig.batch_size)
+    parser.add_argument("--horizon", type=int, default=16)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--data", type=Path, default=DATA_DIR)
+    parser.add_argument("--out", type=Path, default=CHECKPOINT_DIR)
+    parser.add_argument("--threads", type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument("--force", action="store_true", help="retrain finished checkpoints")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    tasks = TASKS if args.task == "all" else (args.task,)
+    policies = list(POLICIES) if args.policy == "all" else [args.policy]
+    for task in tasks:
+        for name in policies:
+            train_one(task, name, args)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,83 @@
+"""The flow-matching policy learns a chunk distribution; the focal loss; checkpoints."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from services.controller.engine.checkpoint import load_checkpoint, save_checkpoint
+from services.controller.engine.dataset import FrameSet
+from services.controller.engine.features import Condition, FeatureSpec, RobotState
+from services.controller.engine.policy import FlowMatchingPolicy, PolicyConfig, focal_loss
+from services.controller.engine.training import TrainingConfig, train_policy
+
+SPEC = FeatureSpec(max_objects=1, instruction_dim=4, edge_dim=4)
+H = 4
+
+
+def synthetic_frames(n: int, seed: int) -> FrameSet:
+    """Chunks that move joint 0 by +0.1 per step when condition[0] > 0, else -0.1."""
+    rng = np.random.default_rng(seed)
+    states = rng.normal(size=(n, SPEC.state_dim)).astype(np.float32)
+    conditions = np.zeros((n, SPEC.condition_dim), np.float32)
+    sign = rng.choice([-1.0, 1.0], size=n)
+    conditions[:, 0] = sign
+    reference = np.zeros((n, 7), np.float32)
+    actions = np.zeros((n * H, 8), np.float32)
+    for i in range(n):
+        for h in range(H):
+            actions[i * H + h, 0] = sign[i] * 0.1 * (h + 1)
+            actions[i * H + h, 7] = 1.0 if sign[i] > 0 else 0.0
+    return FrameSet(
+        states=states,
+        conditions=conditions,
+        reference=reference,
+        chunk_index=np.arange(n * H).reshape(n, H),
+        actions=actions,
+        done=(sign > 0).astype(np.float32),
+        episodes=list(range(n)),
+    )
+
+
+def _trained() -> tuple[FlowMatchingPolicy, object, dict]:
+    config = PolicyConfig(
+        SPEC.state_dim, SPEC.condition_dim, horizon=H, hidden_dim=64, context_dim=32
+    )
+    training = TrainingConfig(steps=400, batch_size=64, learning_rate=3e-3, eval_frames=256)
+    return train_policy(synthetic_frames(512, 0), synthetic_frames(256, 1), config, training)
+
+
+def test_training_learns_the_conditioned_chunks_and_the_done_head() -> None:
+    torch.manual_seed(0)
+    _policy, _normalizer, metrics = _trained()
+    held = metrics["held_out"]
+    assert held["joint_abs_error_rad"] < 0.03, held  # chunks move 0.1 .. 0.4 rad
+    assert held["done_accuracy"] > 0.95, held
+    assert metrics["train_frames"] == 512
+
+
+def test_focal_loss_is_small_for_confident_right_answers_and_large_for_wrong_ones() -> None:
+    labels = torch.tensor([1.0, 0.0])
+    right = focal_loss(torch.tensor([6.0, -6.0]), labels)
+    wrong = focal_loss(torch.tensor([-6.0, 6.0]), labels)
+    unsure = focal_loss(torch.tensor([0.0, 0.0]), labels)
+    assert right < unsure < wrong
+
+
+def test_a_checkpoint_predicts_the_same_chunks_after_loading(tmp_path: Path) -> None:
+    torch.manual_seed(0)
+    policy, normalizer, metrics = _trained()
+    save_checkpoint(tmp_path, policy, normalizer, SPEC, {"metrics": metrics})  # type: ignore[arg-type]
+    loaded = load_checkpoint(tmp_path)
+    state = RobotState(np.zeros(7, np.float32), 0.0, 0.0, [np.zeros(7, np.float32)])
+    condition = Condition("do it")
+    a = loaded.predict(state, condition, generator=torch.Generator().manual_seed(5))
+    from services.controller.engine.checkpoint import LoadedPolicy
+
+    b = LoadedPolicy(policy, normalizer, SPEC, {}).predict(  # type: ignore[arg-type]
+        state, condition, generator=torch.Generator().manual_seed(5)
+    )
+    assert np.allclose(a.actions, b.actions) and a.actions.shape == (H, 8)
+    assert loaded.uncertainty_threshold == metrics["held_out"]["uncertainty_threshold"]

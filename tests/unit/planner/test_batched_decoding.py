@@ -1,0 +1,47 @@
+"""Batched world-model decoding (left-padded prompts with a key mask) is the same function as
+decoding each prompt alone."""
+
+from __future__ import annotations
+
+import torch
+
+from services.planner.engine.decoding import LearnedSearchModel
+from services.planner.engine.model import BackboneConfig, TinyCausalPlanner
+from services.planner.engine.sequences import PlanContext
+from services.planner.engine.tokenizer import PlannerTokenizer
+from tests.unit.planner import synthetic
+
+
+def _model() -> tuple[TinyCausalPlanner, PlannerTokenizer]:
+    tok = PlannerTokenizer.from_sys2_rows(synthetic.rows(2))
+    torch.manual_seed(3)
+    model = TinyCausalPlanner(BackboneConfig(vocab_size=len(tok), d_model=32, n_layers=2))
+    return model.eval(), tok
+
+
+def test_padded_rows_see_the_same_logits_as_unpadded_ones() -> None:
+    model, _ = _model()
+    short = torch.tensor([[5, 6, 7]])
+    long = torch.tensor([[9, 8, 5, 6, 7]])
+    alone = model.forward_planner(short).logits[0, -1]
+    ids = torch.cat([torch.tensor([[0, 0]]), short], dim=1)
+    batch = torch.cat([ids, long])
+    key_mask = torch.tensor([[False, False, True, True, True], [True] * 5])
+    positions = torch.tensor([[0, 0, 0, 1, 2], [0, 1, 2, 3, 4]])
+    out = model.forward_planner(batch, positions=positions, key_mask=key_mask)
+    assert torch.allclose(out.logits[0, -1], alone, atol=1e-5)
+    assert torch.allclose(out.logits[1, -1], model.forward_planner(long).logits[0, -1], atol=1e-5)
+
+
+def test_batched_children_equal_children_decoded_one_by_one() -> None:
+    model, tok = _model()
+    search = LearnedSearchModel(model, tok, max_node_tokens=12)
+    ctx = PlanContext(synthetic.INSTRUCTION, synthetic.START)
+    items = [
+        (ctx, synthetic.START, "grasp(red block)"),
+        (ctx.then("grasp(blue block)"), synthetic.holding("blue"), "place(blue block, bowl)"),
+        (ctx, synthetic.START, "grasp(blue block)"),
+    ]
+    together = search.predict_nodes(items)
+    alone = [search.predict_nodes([item])[0] for item in items]
+    assert together == alone

@@ -1,0 +1,46 @@
+"""The world model's scene deltas give back the next node exactly, and any decoded text
+gives a well-formed node."""
+
+from __future__ import annotations
+
+from services.planner.engine.scene_delta import apply_delta, canonical, scene_delta
+
+PARENT = """gripper open at (130, 10)
+dock at (132, 103)
+small charger at (107, 112) box [101 105 113 119]
+strip socket 0 at (186, 113)
+small charger inside dock"""
+
+CHILD = """gripper closed at (107, 60)
+dock at (132, 103)
+small charger at (107, 70) box [101 63 113 77]
+strip socket 0 at (186, 113)
+gripper grasped small charger"""
+
+
+def test_a_delta_names_only_the_changed_lines_and_restores_the_child() -> None:
+    delta = scene_delta(PARENT, CHILD)
+    assert "dock at (132, 103)" not in delta and "strip socket 0" not in delta
+    assert "- small charger inside dock" in delta.splitlines()
+    assert "+ gripper grasped small charger" in delta.splitlines()
+    assert "- small charger" in delta.splitlines()  # a node line goes by its head
+    assert apply_delta(PARENT, delta) == canonical(CHILD)
+    assert len(delta.splitlines()) == 6  # of the child's 5 lines and the parent's 5
+
+
+def test_an_unchanged_scene_has_an_empty_delta() -> None:
+    assert scene_delta(PARENT, PARENT) == ""
+    assert apply_delta(PARENT, "") == canonical(PARENT)
+
+
+def test_malformed_or_impossible_deltas_still_give_a_node() -> None:
+    out = apply_delta(PARENT, "- no such line\nrubbish\n+ \n+ bowl at (1, 2)")
+    lines = out.splitlines()
+    assert "bowl at (1, 2)" in lines and "rubbish" not in out
+    assert lines[0].startswith("gripper")  # canonical order: the gripper, nodes, relations
+    assert lines[-1] == "small charger inside dock"
+
+
+def test_canonical_is_idempotent_and_drops_blank_lines() -> None:
+    text = canonical(PARENT + "\n\n")
+    assert canonical(text) == text and "" not in text.splitlines()
