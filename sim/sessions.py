@@ -22,6 +22,7 @@ from sim.tasks import TASKS, load_task
 from sim.tasks.base import ManipulationTask, State, TaskConfig
 
 _SESSION_ID = re.compile(r"^[0-9a-f]{32}$")
+SESSION_DELETED = 4004  # close code of a stream whose session was deleted
 
 
 @dataclass
@@ -35,6 +36,7 @@ class Session:
     lock: asyncio.Lock = field(default_factory=asyncio.Lock)
     last_seq: int = -1
     stream_token: object | None = None  # the connection that currently streams
+    deleted: bool = False  # ended over REST: never saved again, its stream is closed
     last_active: float = field(default_factory=time.monotonic)
 
     @property
@@ -158,10 +160,16 @@ class SessionManager:
         return session
 
     async def delete(self, session: Session) -> None:
+        session.deleted = True
         self.sessions.pop(session.id, None)
         await self.store.delete(session.id)
+        close = getattr(session.stream_token, "close", None)
+        if close is not None:  # a client still streaming learns why, instead of a silent stop
+            await close(SESSION_DELETED, "the session was deleted")
 
     async def save(self, session: Session) -> None:
+        if session.deleted:
+            return  # a stream ending after the delete must not bring the session back
         await self.store.save(session.id, session.saved())
 
     async def expire_idle(self) -> None:

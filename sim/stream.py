@@ -118,7 +118,7 @@ class StreamConnection:
                 continue
             if message["type"] == "websocket.disconnect":
                 return
-            if self.session.stream_token is not self:
+            if self.session.stream_token is not self or self.session.deleted:
                 return
             try:
                 payload, binary = decode(message, self.settings.stream_frame_bytes)

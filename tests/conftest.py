@@ -118,6 +118,37 @@ def planner_url(
 
 
 @pytest.fixture(scope="session")
+def controller_checkpoints(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list]:
+    from tests.support.controller_checkpoints import tiny_controller_checkpoints
+
+    return tiny_controller_checkpoints(tmp_path_factory.mktemp("controller-checkpoints"))
+
+
+@pytest.fixture(scope="session")
+def controller_url(
+    controller_checkpoints: tuple[Path, list],
+    log_dir: Path,
+    redis_url: str,
+    sim_url: str,
+    planner_url: str,
+) -> Iterator[str]:
+    process, url = start_app(
+        "controller",
+        "services.controller.app:create_app",
+        log_dir,
+        {
+            "REDIS_URL": redis_url,
+            "CONTROLLER_CHECKPOINT_DIR": str(controller_checkpoints[0]),
+            "CONTROLLER_SIM_URL": sim_url,
+            "CONTROLLER_PLANNER_URL": planner_url,
+            "CONTROLLER_LINK_TIMEOUT_S": "10",
+        },
+    )
+    yield url
+    process.stop()
+
+
+@pytest.fixture(scope="session")
 def echo_url(log_dir: Path) -> Iterator[str]:
     process, url = start_app("echo", "tests.support.echo_app:create_app", log_dir)
     yield url
@@ -150,11 +181,13 @@ def gateway_url(
     sim_url: str,
     echo_url: str,
     planner_url: str,
+    controller_url: str,
 ) -> Iterator[str]:
     upstreams = {
         "llm": llm_url,
         "clara": clara_url,
         "planner": planner_url,
+        "controller": controller_url,
         "sim": sim_url,
         "echo": echo_url,
         "dead": f"http://127.0.0.1:{free_port()}",
@@ -200,6 +233,7 @@ def contract_gateway_url(
     contract_clara_url: str,
     sim_url: str,
     planner_url: str,
+    controller_url: str,
 ) -> Iterator[str]:
     """A gateway in front of exactly the registered services, as the committed document says."""
     upstreams = {
@@ -207,6 +241,7 @@ def contract_gateway_url(
         "clara": contract_clara_url,
         "sim": sim_url,
         "planner": planner_url,
+        "controller": controller_url,
     }
     process, url = _gateway(log_dir, "gateway-contract", redis_url, upstreams)
     yield url

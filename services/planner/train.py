@@ -52,6 +52,30 @@ def _provenance(data: Path) -> dict[str, Any]:
     }
 
 
+def refresh_grammar(data: Path, out: Path) -> None:
+    """Rebuild a kept checkpoint's grammar.json (forms, constants, preconditions) from its own
+    training split; the weights do not depend on it."""
+    from services.planner.engine.checkpoint import GRAMMAR
+    from services.planner.engine.dataset import (
+        grammar_examples,
+        read_transitions,
+        split_episodes,
+        successful_only,
+    )
+    from services.planner.engine.subgoal_grammar import SubgoalGrammar
+    from services.planner.engine.variants import get_variant
+
+    training = json.loads((out / "manifest.json").read_text())["training"]
+    train, _ = split_episodes(
+        read_transitions(data), training["holdout_fraction"], training["seed"]
+    )
+    if not get_variant(training["variant"]).train_on_failures:
+        train = successful_only(train)
+    grammar = SubgoalGrammar.from_examples(grammar_examples(train))
+    (out / GRAMMAR).write_text(json.dumps(grammar.to_json(), indent=2))
+    print(f"{out}: grammar rebuilt ({sum(map(len, grammar.requires.values()))} preconditions)")
+
+
 def train_one(task: str, variant: str, args: argparse.Namespace) -> dict[str, Any]:
     data = args.data / task / "sys2.jsonl"
     if not data.exists():
@@ -59,6 +83,8 @@ def train_one(task: str, variant: str, args: argparse.Namespace) -> dict[str, An
     out = args.out / f"{task}-{variant}"
     manifest_path = out / "manifest.json"
     if manifest_path.exists() and "provenance" in json.loads(manifest_path.read_text()):
+        if args.refresh_grammar:
+            refresh_grammar(data, out)
         print(f"{task}/{variant}: kept {out} (delete it to retrain)")
         return dict(json.loads(manifest_path.read_text()).get("metrics", {}))
     config = TrainingConfig(variant=variant, steps=args.steps, seed=args.seed)
@@ -81,6 +107,11 @@ def main() -> None:
     parser.add_argument("--data", type=Path, default=DATA_DIR)
     parser.add_argument("--out", type=Path, default=CHECKPOINT_DIR)
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1)
+    parser.add_argument(
+        "--refresh-grammar",
+        action="store_true",
+        help="rebuild grammar.json of kept checkpoints (after a grammar change; no retraining)",
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     tasks = TASKS if args.task == "all" else (args.task,)

@@ -154,6 +154,22 @@ def test_seq_must_increase(gateway_url: str) -> None:
     assert closed.value.rcvd.code == 1008
 
 
+def test_deleting_a_streamed_session_closes_its_stream_and_it_stays_gone(
+    gateway_url: str,
+) -> None:
+    session = _session(gateway_url)
+    ws = _stream(gateway_url, session["id"], "json")
+    json.loads(ws.recv())
+    deleted = httpx.delete(f"{gateway_url}/v1/sim/sessions/{session['id']}", headers=AUTH)
+    assert deleted.status_code == 204
+    with pytest.raises(ConnectionClosed) as closed:
+        ws.recv(timeout=3)
+    assert closed.value.rcvd.code == 4004 and "deleted" in closed.value.rcvd.reason
+    time.sleep(0.3)
+    gone = httpx.get(f"{gateway_url}/v1/sim/sessions/{session['id']}", headers=AUTH)
+    assert gone.status_code == 404  # not resurrected from Redis by the closing stream
+
+
 def test_silent_client_gets_a_hold_and_a_new_connection_supersedes(gateway_url: str) -> None:
     session = _session(gateway_url)
     first = _stream(gateway_url, session["id"], "json")

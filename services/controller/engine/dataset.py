@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 from services.controller.engine.features import (
+    ARM_JOINTS,
     Condition,
     FeatureSpec,
     RobotState,
@@ -69,16 +70,33 @@ def split_episodes(
     return train, held_out
 
 
-def _frame_state(episode: dict[str, Any], t: int) -> RobotState:
+def tracked_targets(episode: dict[str, Any]) -> np.ndarray:
+    """(T, 7) the joint targets the arm was tracking before each frame: the commanded actions
+    after the simulator's limits (joint range, velocity), replayed from the reset pose. This
+    is what the simulator reports as `arm_target` at run time, so chunks are learned relative
+    to the same reference they are decoded against (a fast wrist turn is rate limited: the
+    commanded action leads the tracked target)."""
+    from sim.tasks import load_task
+
+    limiter = load_task(episode["task"]).limiter
+    actions = np.asarray(episode["action"], dtype=np.float64)
+    out = np.empty((len(actions), ARM_JOINTS), dtype=np.float32)
+    target = np.asarray(episode["qpos"][0], dtype=np.float64)
+    for t, action in enumerate(actions):
+        out[t] = target
+        target = limiter.limit(action, target).arm_target
+    return out
+
+
+def _frame_state(episode: dict[str, Any], t: int, targets: np.ndarray) -> RobotState:
     """The state before action t: the last command is action t-1 (at t = 0 the arm holds
-    its reset pose, so the targets are the joints and the gripper is open)."""
-    previous = episode["action"][t - 1] if t > 0 else None
+    its reset pose, with the gripper open)."""
     return RobotState(
         qpos=episode["qpos"][t],
-        gripper=float(previous[7]) if previous is not None else 0.0,
+        gripper=float(episode["action"][t - 1][7]) if t > 0 else 0.0,
         opening=float(episode["gripper_opening"][t]),
         objects=list(episode["object_poses"][t]),
-        arm_target=previous[:7] if previous is not None else episode["qpos"][t],
+        arm_target=targets[t],
     )
 
 
@@ -110,12 +128,13 @@ def build_frames(
         length = len(episode["action"])
         used.append(int(episode["index"]))
         actions.append(np.asarray(episode["action"], dtype=np.float32))
+        targets = tracked_targets(episode)
         for start, end, condition in _segments(episode, spec):
             encoded = encode_condition(spec, condition)
             for t in range(start, end):
-                states.append(encode_state(spec, _frame_state(episode, t)))
+                states.append(encode_state(spec, _frame_state(episode, t, targets)))
                 conditions.append(encoded)
-                reference.append(_frame_state(episode, t).target)
+                reference.append(targets[t])
                 chunk_rows.append(offset + np.minimum(np.arange(t, t + horizon), length - 1))
                 done.append(1.0 if t >= end - done_window else 0.0)
         offset += length

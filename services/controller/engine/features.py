@@ -1,9 +1,10 @@
 """What the policy sees, as fixed-size float vectors.
 
 State (the robot and the objects, section 3.4.4's "robot state"): 7 joint positions, the
-joint targets being tracked (as offsets from the joints: where in a motion the arm is, which
-the positions alone do not tell), the gripper command, the finger gap, and up to
-`max_objects` object poses (xyz + wxyz) each with a presence flag.
+gripper command, the finger gap, and up to `max_objects` object poses (xyz + wxyz) each with
+a presence flag. The joint targets being tracked are not a feature (the lag behind them is a
+shortcut a cloned policy leans on and then drifts with in closed loop); they are the
+reference the chunk's offsets are decoded against.
 
 Conditioning: the instruction, plus for System 1 the active edge e_k and the predicted next
 node n_{k+1}, encoded as hashed words of the edge and, from the scene graphs, the pixel
@@ -44,7 +45,7 @@ class FeatureSpec:
 
     @property
     def state_dim(self) -> int:
-        return 2 * ARM_JOINTS + 2 + self.max_objects * 8
+        return ARM_JOINTS + 2 + self.max_objects * 8
 
     @property
     def condition_dim(self) -> int:
@@ -102,8 +103,7 @@ class Condition:
 def encode_state(spec: FeatureSpec, state: RobotState) -> np.ndarray:
     out = np.zeros(spec.state_dim, dtype=np.float32)
     out[:ARM_JOINTS] = state.qpos[:ARM_JOINTS]
-    out[ARM_JOINTS : 2 * ARM_JOINTS] = state.target[:ARM_JOINTS] - state.qpos[:ARM_JOINTS]
-    base = 2 * ARM_JOINTS
+    base = ARM_JOINTS
     out[base] = state.gripper
     out[base + 1] = state.opening * 10.0  # ~0..0.8, the scale of the others
     for i, pose in enumerate(list(state.objects)[: spec.max_objects]):

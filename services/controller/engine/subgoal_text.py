@@ -13,6 +13,7 @@ import numpy as np
 _EDGE = re.compile(r"^\s*([A-Za-z_][\w ]*?)\s*\((.*)\)\s*$")
 _NODE_LINE = re.compile(r"^(?P<head>.+?) at \((?P<u>-?\d+), (?P<v>-?\d+)\)")
 _WORD = re.compile(r"[a-z]+|\d+")
+_NODE_STATES = ("open", "closed")  # the gripper's state word, written after its name
 
 
 @dataclass(frozen=True)
@@ -42,8 +43,9 @@ def node_centers(scene: str) -> dict[str, tuple[int, int]]:
         head = match.group("head").strip().lower()
         uv = (int(match.group("u")), int(match.group("v")))
         centers[head] = uv
-        if " " in head:
-            centers.setdefault(head.rsplit(" ", 1)[0], uv)
+        name, _, state = head.rpartition(" ")
+        if name and state in _NODE_STATES:
+            centers.setdefault(name, uv)
     return centers
 
 

@@ -46,16 +46,19 @@ class TrainingConfig:
 
 
 Progress = Callable[[int, dict[str, float]], None]
+STATE_STD_FLOOR = 0.05
 
 
 def fit_normalizer(frames: FrameSet) -> ActionNormalizer:
     rel = frames.actions[frames.chunk_index[:, -1], :ARM_JOINTS] - frames.reference
     arm_scale = np.maximum(rel.std(axis=0), 1e-3)
-    std = frames.states.std(axis=0)
+    # A floor on the spread: a feature that barely varies in the demonstrations (a resting
+    # object's height) must not turn millimetres of closed-loop drift into many sigmas.
+    std = np.maximum(frames.states.std(axis=0), STATE_STD_FLOOR)
     return ActionNormalizer(
         arm_scale=arm_scale.astype(np.float32),
         state_mean=frames.states.mean(axis=0).astype(np.float32),
-        state_std=np.where(std > 1e-4, std, 1.0).astype(np.float32),
+        state_std=std.astype(np.float32),
     )
 
 

@@ -41,7 +41,7 @@ async def _call(client: ServiceClient, what: str, path: str, **params: Any) -> d
 
 def _check_objects(steps: list[PlanStep], scene: str, field: str) -> None:
     """Every argument of every edge must name something in the session's scene."""
-    names = set(node_centers(scene))
+    names = {n for n in node_centers(scene) if not n.endswith((" open", " closed"))}
     for i, step in enumerate(steps):
         for arg in parse_edge(step.edge).args:
             if arg not in names:

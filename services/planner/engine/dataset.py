@@ -122,9 +122,10 @@ def successful_only(transitions: Iterable[Transition]) -> list[Transition]:
     return [t for t in transitions if t.succeeded]
 
 
-def grammar_examples(transitions: Iterable[Transition]) -> list[tuple[str, str]]:
-    """(edge, scene of the node it left): what subgoal_grammar learns its forms from."""
-    return [(t.edge, t.node) for t in transitions]
+def grammar_examples(transitions: Iterable[Transition]) -> list[tuple[str, str, str]]:
+    """(edge, scene it left, scene it led to): what subgoal_grammar learns its forms and
+    preconditions from."""
+    return [(t.edge, t.node, t.next_node) for t in transitions]
 
 
 def text_rows(transitions: Iterable[Transition]) -> list[dict[str, Any]]:

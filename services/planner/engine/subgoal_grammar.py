@@ -10,6 +10,13 @@ same code serves any task: a form is a verb with its number of arguments, and an
 must name a node of the *current* scene graph, except the constants seen in training at that
 position that were not nodes of their scene (e.g. `table`, which the graphs only mention in
 relations such as "spam can on table").
+
+Preconditions are learned the same way, as relation templates over a verb's arguments
+(`gripper grasped {0}`, `{0} inside dock`): a template true in at least `REQUIRED_SHARE` of
+the scenes a verb was taken from is required, and one that the verb makes true (in at least
+`EFFECT_SHARE` of the scenes it led to) but that never held before it is forbidden. So the
+search does not propose inserting a charger the gripper does not hold, or grasping one
+already held, without a line of task-specific code.
 """
 
 from __future__ import annotations
@@ -24,6 +31,9 @@ _FORM = re.compile(r"^([A-Za-z_]+)\((.*)\)$")
 # A node line of the scene-graph text form: "<name>[ <state>] at (u, v)[ box [...]]..."
 _NODE_LINE = re.compile(r"^(.+?) at \(-?\d+, -?\d+\)")
 _NODE_STATES = ("open", "closed")  # the gripper's state word, written after its name
+REQUIRED_SHARE = 0.95
+EFFECT_SHARE = 0.5
+MIN_EXAMPLES = 10  # no precondition is learned for a verb seen fewer times
 
 
 def parse_edge(edge: str) -> tuple[str, tuple[str, ...]] | None:
@@ -53,19 +63,50 @@ def scene_entities(scene: str) -> frozenset[str]:
     return frozenset(names)
 
 
+def relation_lines(scene: str) -> set[str]:
+    return {ln.strip() for ln in scene.splitlines() if ln.strip() and not _NODE_LINE.match(ln)}
+
+
+def _templates(scene: str, args: tuple[str, ...]) -> set[str]:
+    """The scene's relation lines that mention an argument, with the arguments as {i}."""
+    out = set()
+    order = sorted(range(len(args)), key=lambda i: -len(args[i]))  # longest name first
+    for line in relation_lines(scene):
+        template = line
+        for i in order:
+            template = re.sub(rf"(?<![\w]){re.escape(args[i])}(?![\w])", f"{{{i}}}", template)
+        if template != line:
+            out.add(template)
+    return out
+
+
+def _fill(template: str, args: tuple[str, ...]) -> str:
+    for i, arg in enumerate(args):
+        template = template.replace(f"{{{i}}}", arg)
+    return template
+
+
 @dataclass
 class SubgoalGrammar:
-    """Known forms `verb -> arity` and, per verb and argument position, the constants."""
+    """Known forms `verb -> arity`, per verb and argument position the constants, and per
+    verb the learned required and forbidden relation templates."""
 
     forms: dict[str, int] = field(default_factory=dict)
     constants: dict[str, list[list[str]]] = field(default_factory=dict)
+    requires: dict[str, list[str]] = field(default_factory=dict)
+    forbids: dict[str, list[str]] = field(default_factory=dict)
 
     @classmethod
-    def from_examples(cls, examples: Iterable[tuple[str, str]]) -> SubgoalGrammar:
-        """Learn from (edge, scene text of the node it left) pairs of the training set."""
+    def from_examples(
+        cls, examples: Iterable[tuple[str, str] | tuple[str, str, str]]
+    ) -> SubgoalGrammar:
+        """Learn from (edge, scene it left[, scene it led to]) of the training set."""
         forms: dict[str, int] = {}
         constants: dict[str, list[set[str]]] = {}
-        for edge, scene in examples:
+        before: dict[str, list[set[str]]] = {}
+        after: dict[str, list[set[str]]] = {}
+        for example in examples:
+            edge, scene = example[0], example[1]
             if edge == DONE_EDGE:
                 continue
             parsed = parse_edge(edge)
@@ -79,7 +120,31 @@ class SubgoalGrammar:
             for slot, arg in zip(slots, args, strict=True):
                 if arg not in present:
                     slot.add(arg)
-        return cls(forms, {v: [sorted(s) for s in slots] for v, slots in constants.items()})
+            before.setdefault(verb, []).append(_templates(scene, args))
+            if len(example) > 2:
+                after.setdefault(verb, []).append(_templates(example[2], args))  # type: ignore[misc]
+        requires: dict[str, list[str]] = {}
+        forbids: dict[str, list[str]] = {}
+        for verb, scenes in before.items():
+            if len(scenes) < MIN_EXAMPLES:
+                continue
+            seen = set().union(*scenes)
+            requires[verb] = sorted(
+                t for t in seen if sum(t in s for s in scenes) >= REQUIRED_SHARE * len(scenes)
+            )
+            results = after.get(verb, [])
+            effects = set().union(*results) if results else set()
+            forbids[verb] = sorted(
+                t
+                for t in effects - seen
+                if sum(t in s for s in results) >= EFFECT_SHARE * len(results)
+            )
+        return cls(
+            forms,
+            {v: [sorted(s) for s in slots] for v, slots in constants.items()},
+            {v: t for v, t in requires.items() if t},
+            {v: t for v, t in forbids.items() if t},
+        )
 
     def check(self, edge: str, scene: str) -> str | None:
         """Why `edge` is not a consistent subgoal in `scene`, or None when it is."""
@@ -97,14 +162,28 @@ class SubgoalGrammar:
         for position, arg in enumerate(args):
             if arg not in present and arg not in self.constants[verb][position]:
                 return f"scene: {arg!r} is not in the scene graph"
+        relations = relation_lines(scene)
+        for template in self.requires.get(verb, []):
+            if _fill(template, args) not in relations:
+                return f"scene: {verb} needs {_fill(template, args)!r}"
+        for template in self.forbids.get(verb, []):
+            if _fill(template, args) in relations:
+                return f"scene: {verb} is pointless while {_fill(template, args)!r}"
         return None
 
     def to_json(self) -> dict[str, Any]:
-        return {"forms": dict(sorted(self.forms.items())), "constants": self.constants}
+        return {
+            "forms": dict(sorted(self.forms.items())),
+            "constants": self.constants,
+            "requires": self.requires,
+            "forbids": self.forbids,
+        }
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> SubgoalGrammar:
         return cls(
             {str(k): int(v) for k, v in data["forms"].items()},
             {str(k): [list(map(str, s)) for s in v] for k, v in data["constants"].items()},
+            {str(k): list(map(str, v)) for k, v in data.get("requires", {}).items()},
+            {str(k): list(map(str, v)) for k, v in data.get("forbids", {}).items()},
         )

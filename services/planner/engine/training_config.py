@@ -20,7 +20,7 @@ _BOOKKEEPING = ("checkpoint_every", "log_every")  # may change between a run and
 @dataclass(frozen=True)
 class TrainingConfig:
     variant: str = "full"
-    epochs: float = 4.0
+    epochs: float = 8.0
     steps: int | None = None  # overrides epochs
     batch_size: int = 16
     learning_rate: float = 1e-3

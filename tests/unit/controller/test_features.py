@@ -54,12 +54,13 @@ def _state(objects: int) -> RobotState:
     )
 
 
-def test_state_carries_joints_target_offsets_and_present_objects() -> None:
+def test_state_carries_joints_gripper_and_present_objects() -> None:
     spec = FeatureSpec()
     out = encode_state(spec, _state(2))
     assert out.shape == (spec.state_dim,)
-    assert np.allclose(out[7:14], 0.5)  # the targets, as offsets from the joints
-    flags = out[16 + 7 :: 8]
+    assert np.allclose(out[:7], np.arange(7)) and out[7] == 1.0
+    assert _state(2).target[0] == 0.5  # chunks are decoded against the tracked targets
+    flags = out[9 + 7 :: 8]
     assert flags.tolist() == [1.0, 1.0, 0.0]
 
 

@@ -62,3 +62,25 @@ def test_inconsistent_edges_are_refused_with_a_reason() -> None:
 def test_grammar_round_trips_through_json() -> None:
     grammar = _grammar()
     assert SubgoalGrammar.from_json(grammar.to_json()) == grammar
+
+
+def test_preconditions_are_learned_from_the_scenes_around_each_verb() -> None:
+    examples = []
+    for colour in ("red", "blue") * 6:
+        start = f"gripper open at (1, 1)\n{colour} block at (2, 2)\n{colour} block on table"
+        held = f"gripper closed at (2, 2)\n{colour} block at (2, 2)\ngripper grasped {colour} block"
+        placed = f"gripper open at (3, 3)\n{colour} block at (3, 3)\n{colour} block inside bowl"
+        examples += [
+            (f"grasp({colour} block)", start, held),
+            (f"place({colour} block, bowl)", held, placed),
+        ]
+    grammar = SubgoalGrammar.from_examples(examples)
+    assert grammar.requires == {"grasp": ["{0} on table"], "place": ["gripper grasped {0}"]}
+    assert grammar.forbids["grasp"] == ["gripper grasped {0}"]
+    scene = "gripper open at (1, 1)\nred block at (2, 2)\nblue block at (5, 5)\nred block on table"
+    assert grammar.check("grasp(red block)", scene) is None
+    assert "needs 'gripper grasped red block'" in str(
+        grammar.check("place(red block, bowl)", scene)
+    )
+    assert "needs 'blue block on table'" in str(grammar.check("grasp(blue block)", scene))
+    assert SubgoalGrammar.from_json(grammar.to_json()) == grammar
