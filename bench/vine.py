@@ -6,8 +6,9 @@ plan reaches <done> and whether its first subgoal matches a successful demonstra
 
     .venv/bin/python bench/vine.py [--task plug_insertion] [--scenes 10] [--iterations 8]
 
-Target (issue #5): K = 4 in <= 1 s on 2 CPU cores. Chunk inference of System 1 (the
-controller) joins this script with the controller.
+Then System 1's chunk inference p50/p99, System 1 and the flat policy side by side.
+
+Targets (issue #5): K = 4 in <= 1 s on 2 CPU cores; chunk inference p99 <= 20 ms.
 """
 
 from __future__ import annotations
@@ -36,23 +37,32 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--checkpoints", type=Path, default=CHECKPOINT_DIR)
     parser.add_argument("--data", type=Path, default=DATA_DIR)
+    parser.add_argument("--no-chunks", action="store_true", help="skip System 1's chunk latency")
+    parser.add_argument("--chunk-repeats", type=int, default=5)
+    parser.add_argument("--no-plans", action="store_true", help="skip the planner's latency")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
+    if not args.no_plans:
+        plan_latency(args)
+    if not args.no_chunks:
+        chunk_latency(args)
+
+
+def plan_latency(args: argparse.Namespace) -> None:
     planner = load_checkpoint(args.checkpoints / f"{args.task}-{args.variant}")
     rows = read_transitions(args.data / args.task / "sys2.jsonl")
     training = planner.manifest["training"]
     _, heldout = split_episodes(rows, training["holdout_fraction"], training["seed"])
     roots = [t for t in heldout if t.step == 0][: args.scenes]
-    good_first = {(t.scene, t.edge) for t in rows if t.step == 0 and t.succeeded}
     model = planner.search_model()
     print(
         f"planner {args.task}/{args.variant}: {len(roots)} held-out root scenes, B={args.beam}, "
         f"T={args.iterations}, {args.threads} threads"
     )
-    print(f"  {'K':>2}{'p50 (s)':>10}{'p90 (s)':>10}{'complete':>10}{'first ok':>10}")
+    print(f"  {'K':>2}{'p50 (s)':>10}{'p90 (s)':>10}{'complete':>10}{'edges':>8}")
     for k in range(1, 6):
         params = SearchParams(beam=args.beam, proposals=k, iterations=args.iterations)
-        times, complete, first_ok = [], 0, 0
+        times, complete, edges = [], 0, 0
         for root in roots:
             started = time.perf_counter()
             result = search(
@@ -65,13 +75,59 @@ def main() -> None:
             )
             times.append(time.perf_counter() - started)
             complete += result.complete
-            first_ok += bool(result.edges) and (root.scene, result.edges[0]) in good_first
+            edges += len(result.edges)
         p90 = sorted(times)[max(0, int(0.9 * len(times)) - 1)]
         print(
             f"  {k:>2}{statistics.median(times):>10.2f}{p90:>10.2f}"
-            f"{complete / len(roots):>10.2f}{first_ok / len(roots):>10.2f}"
+            f"{complete / len(roots):>10.2f}{edges / len(roots):>8.1f}"
         )
     print("  (target: K=4 p50 <= 1 s on 2 CPU cores)")
+
+
+def chunk_latency(args: argparse.Namespace) -> None:
+    """System 1 chunk inference (H x 8, 10 flow steps) on held-out demonstration frames,
+    System 1 and the flat policy side by side, one sample and the replanning monitor's four."""
+    import numpy as np
+
+    from services.controller.engine.checkpoint import load_checkpoint as load_policy
+    from services.controller.engine.dataset import frame_state, load_demonstrations, tracked_targets
+    from services.controller.engine.features import Condition
+
+    root = args.checkpoints.parent / "controller"
+    episodes = [e for e in load_demonstrations(args.data / args.task) if e["index"] % 10 == 9]
+    frames = []
+    for episode in episodes[:10]:
+        targets = tracked_targets(episode)
+        for k, subgoal in enumerate(episode["subgoals"]):
+            t = subgoal["start"]
+            condition = Condition(
+                episode["instruction"],
+                subgoal["label"],
+                episode["keyframes"][k]["text"],
+                episode["keyframes"][k + 1]["text"],
+            )
+            frames.append((frame_state(episode, t, targets, t), condition))
+    print(
+        f"\ncontroller {args.task}: chunk inference on {len(frames)} held-out frames, "
+        f"{args.threads} threads"
+    )
+    print(f"  {'policy':<10}{'samples':>8}{'p50 (ms)':>10}{'p99 (ms)':>10}")
+    for name in ("subgoal", "flat"):
+        path = root / f"{args.task}-{name}"
+        if not (path / "manifest.json").exists():
+            print(f"  {name:<10} (no checkpoint: make train)")
+            continue
+        policy = load_policy(path)
+        for samples in (1, 4):
+            times = []
+            for _ in range(args.chunk_repeats):
+                for state, condition in frames:
+                    started = time.perf_counter()
+                    policy.predict(state, condition, samples=samples)
+                    times.append((time.perf_counter() - started) * 1000)
+            p50, p99 = np.percentile(times, 50), np.percentile(times, 99)
+            print(f"  {name:<10}{samples:>8}{p50:>10.2f}{p99:>10.2f}")
+    print("  (target: p99 <= 20 ms)")
 
 
 if __name__ == "__main__":

@@ -29,6 +29,7 @@ from shared.problem import ProblemError
 from shared.redis_store import RedisStore
 
 FINISHED = "finished"
+MAX_VIDEO_FRAMES = 1200  # ~8 min of execution at one frame per 8 ticks
 
 
 @dataclass
@@ -52,6 +53,7 @@ class Execution:
     changed: asyncio.Condition = field(default_factory=asyncio.Condition)
     executor: Executor | None = None
     task: asyncio.Task[None] | None = None
+    frames: list[tuple[int, bytes]] = field(default_factory=list)
 
     @property
     def finished(self) -> bool:
@@ -123,7 +125,8 @@ class ExecutionManager:
                 409, f"session {request.session_id} is being driven by execution {busy.id}"
             )
         policy = await asyncio.to_thread(self.registry.get, request.task, request.policy)
-        link = SimStreamLink(self.sim_url, request.session_id, self.link_timeout_s)
+        frames = MAX_VIDEO_FRAMES if request.options.record_video else 0
+        link = SimStreamLink(self.sim_url, request.session_id, self.link_timeout_s, frames)
         await link.observe()  # 404/503 now, as problem+json, rather than inside the task
         o = request.options
         options = ExecutionOptions(
@@ -146,6 +149,7 @@ class ExecutionManager:
             await self._event(execution, event)
 
         execution.executor = Executor(policy, link, options, on_event, replanner)
+        execution.frames = link.frames  # filled as the link receives them
         self.executions[execution.id] = execution
         await self._save(execution)
         execution.task = asyncio.create_task(self._drive(execution, link))

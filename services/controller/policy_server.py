@@ -13,6 +13,7 @@ Observation keys (either spelling):
     gripper, gripper_opening            (with qpos)
     objects (n, 7) | observation/objects (n * 7,)   xyz + wxyz per object, n <= 3
     prompt: the instruction;  edge, node, next_node: System 1's subgoal (texts, optional)
+    edge_ticks: control ticks since the edge began (optional, default 0)
     samples (1..16), flow_steps (1..50): optional
 """
 
@@ -112,7 +113,13 @@ def parse_observation(obs: Any, max_objects: int) -> tuple[RobotState, Condition
     objects = objects.reshape(-1, 7)
     if len(objects) > max_objects:
         raise BadObservation(f"{key}: at most {max_objects} objects")
-    robot = RobotState(qpos.astype(np.float32), float(gripper), float(opening), list(objects))
+    robot = RobotState(
+        qpos.astype(np.float32),
+        float(gripper),
+        float(opening),
+        list(objects),
+        edge_ticks=_int(obs, "edge_ticks", 0, 0, 100_000),
+    )
     condition = Condition(
         _text(obs, "prompt", required=True),
         _text(obs, "edge"),

@@ -31,8 +31,12 @@ def _observation(obs: dict[str, Any]) -> LinkObservation:
 
 
 class SimStreamLink:
-    def __init__(self, sim_url: str, session_id: str, timeout_s: float = 30.0) -> None:
+    def __init__(
+        self, sim_url: str, session_id: str, timeout_s: float = 30.0, record_frames: int = 0
+    ) -> None:
         self.base = sim_url.rstrip("/")
+        self.record_frames = record_frames  # keep up to this many camera frames (JPEG)
+        self.frames: list[tuple[int, bytes]] = []
         self.session_id = session_id
         self.timeout_s = timeout_s
         self.http = httpx.AsyncClient(base_url=self.base, timeout=timeout_s, trust_env=False)
@@ -84,7 +88,9 @@ class SimStreamLink:
             await self.connect()
         seq = self.seq
         self.seq += 1
-        frame = {"seq": seq, "actions": np.asarray(actions, dtype=np.float64)}
+        frame: dict[str, Any] = {"seq": seq, "actions": np.asarray(actions, dtype=np.float64)}
+        if len(self.frames) < self.record_frames:
+            frame["render"] = "scene"  # the stream attaches the frame after the chunk
         try:
             await self.ws.send(msgpack_numpy.packb(frame))
             while True:
@@ -98,6 +104,8 @@ class SimStreamLink:
         except websockets.ConnectionClosed as exc:
             raise LinkError(f"the simulator closed the stream ({exc.code}: {exc.reason})") from None
         self.last = _observation(reply["obs"])
+        if isinstance(reply.get("image"), bytes):
+            self.frames.append((self.last.tick, reply["image"]))
         return self.last
 
     async def hold(self) -> None:

@@ -33,6 +33,11 @@ class ExecutionOptionsIn(BaseModel):
     max_edge_ticks: int = Field(
         default=400, ge=8, le=4000, description="An edge not done after this many ticks stalls."
     )
+    record_video: bool = Field(
+        default=False,
+        description="Ask the simulator for a camera frame after every executed chunk "
+        "(GET /executions/{id}/video.mp4).",
+    )
 
 
 class ExecutionCreate(BaseModel):

@@ -216,7 +216,7 @@ def test_the_policy_stream_through_the_gateway_and_many_clients(gateway_url: str
             for _ in range(3):
                 out = policy.infer({"qpos": np.zeros(7), "prompt": "plug the chargers"})
                 assert out["actions"].shape == (16, 8)
-        except BaseException as exc:  # noqa: BLE001 - reported below
+        except BaseException as exc:
             errors.append(exc)
 
     threads = [threading.Thread(target=client) for _ in range(4)]

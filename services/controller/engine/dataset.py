@@ -88,7 +88,9 @@ def tracked_targets(episode: dict[str, Any]) -> np.ndarray:
     return out
 
 
-def _frame_state(episode: dict[str, Any], t: int, targets: np.ndarray) -> RobotState:
+def frame_state(
+    episode: dict[str, Any], t: int, targets: np.ndarray, segment_start: int
+) -> RobotState:
     """The state before action t: the last command is action t-1 (at t = 0 the arm holds
     its reset pose, with the gripper open)."""
     return RobotState(
@@ -97,6 +99,7 @@ def _frame_state(episode: dict[str, Any], t: int, targets: np.ndarray) -> RobotS
         opening=float(episode["gripper_opening"][t]),
         objects=list(episode["object_poses"][t]),
         arm_target=targets[t],
+        edge_ticks=t - segment_start,
     )
 
 
@@ -132,7 +135,7 @@ def build_frames(
         for start, end, condition in _segments(episode, spec):
             encoded = encode_condition(spec, condition)
             for t in range(start, end):
-                states.append(encode_state(spec, _frame_state(episode, t, targets)))
+                states.append(encode_state(spec, frame_state(episode, t, targets, start)))
                 conditions.append(encoded)
                 reference.append(targets[t])
                 chunk_rows.append(offset + np.minimum(np.arange(t, t + horizon), length - 1))

@@ -16,7 +16,7 @@ from __future__ import annotations
 import asyncio
 import time
 from collections.abc import Awaitable, Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol
 
 import numpy as np
@@ -154,9 +154,10 @@ class Executor:
                     report.ticks = observation.tick
                     return
                 began = time.perf_counter()
+                state = replace(observation.state, edge_ticks=observation.tick - start_tick)
                 prediction = await asyncio.to_thread(
                     self.policy.predict,
-                    observation.state,
+                    state,
                     condition,
                     samples=samples,
                     steps=opts.flow_steps,
@@ -170,9 +171,8 @@ class Executor:
                     report.status, report.reason = observation.status, observation.reason
                     await self.link.hold()
                     return
-                p_done = await asyncio.to_thread(
-                    self.policy.done_probability, observation.state, condition
-                )
+                state = replace(observation.state, edge_ticks=observation.tick - start_tick)
+                p_done = await asyncio.to_thread(self.policy.done_probability, state, condition)
                 await self.events(
                     {
                         "type": "chunk",

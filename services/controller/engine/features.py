@@ -2,7 +2,10 @@
 
 State (the robot and the objects, section 3.4.4's "robot state"): 7 joint positions, the
 gripper command, the finger gap, and up to `max_objects` object poses (xyz + wxyz) each with
-a presence flag. The joint targets being tracked are not a feature (the lag behind them is a
+a presence flag, and the ticks since the active edge began (the phase of a motion: a
+minimum-jerk move barely moves in its first ticks, so from positions alone a policy that
+has just started looks like one that has not, and keeps starting over). The joint targets
+being tracked are not a feature (the lag behind them is a
 shortcut a cloned policy leans on and then drifts with in closed loop); they are the
 reference the chunk's offsets are decoded against.
 
@@ -45,7 +48,7 @@ class FeatureSpec:
 
     @property
     def state_dim(self) -> int:
-        return ARM_JOINTS + 2 + self.max_objects * 8
+        return ARM_JOINTS + 3 + self.max_objects * 8
 
     @property
     def condition_dim(self) -> int:
@@ -68,6 +71,7 @@ class RobotState:
     opening: float  # finger gap (m)
     objects: Sequence[np.ndarray]  # each (7,): xyz, wxyz
     arm_target: np.ndarray | None = None  # (7,) the targets being tracked; None: = qpos
+    edge_ticks: int = 0  # control ticks since the active edge (flat: the episode) began
 
     @property
     def target(self) -> np.ndarray:
@@ -106,8 +110,9 @@ def encode_state(spec: FeatureSpec, state: RobotState) -> np.ndarray:
     base = ARM_JOINTS
     out[base] = state.gripper
     out[base + 1] = state.opening * 10.0  # ~0..0.8, the scale of the others
+    out[base + 2] = min(state.edge_ticks, 400) / 100.0
     for i, pose in enumerate(list(state.objects)[: spec.max_objects]):
-        start = base + 2 + 8 * i
+        start = base + 3 + 8 * i
         out[start : start + 7] = pose[:7]
         out[start + 7] = 1.0
     return out

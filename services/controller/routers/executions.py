@@ -8,12 +8,13 @@ import asyncio
 from typing import Annotated, Any
 
 import httpx
-from fastapi import APIRouter, Path, WebSocket, WebSocketDisconnect
+from fastapi import APIRouter, Path, Response, WebSocket, WebSocketDisconnect
 
 from services.controller.dependencies import ManagerDep, PlannerDep, RegistryDep, SimDep
 from services.controller.engine.executor import PlanStep
 from services.controller.engine.replanning import plan_steps
 from services.controller.engine.subgoal_text import node_centers, parse_edge
+from services.controller.video import frames_to_mp4
 from shared.clients.base import ServiceClient, ServiceError
 from shared.models.controller import ExecutionCreate, ExecutionPublic
 from shared.problem import ProblemError, problem_response
@@ -96,6 +97,22 @@ async def get_execution(execution_id: ExecutionId, manager: ManagerDep) -> Execu
 )
 async def stop_execution(execution_id: ExecutionId, manager: ManagerDep) -> ExecutionPublic:
     return await manager.stop(execution_id)
+
+
+@router.get(
+    "/{execution_id}/video.mp4",
+    summary="The execution's camera video",
+    response_class=Response,
+    responses={200: {"content": {"video/mp4": {}}, "description": "The frames, as mp4."}},
+)
+async def execution_video(execution_id: ExecutionId, manager: ManagerDep) -> Response:
+    execution = manager.live(execution_id)
+    if execution is None:
+        await manager.public(execution_id)  # 404 when unknown
+        raise ProblemError(410, "this execution's frames are no longer held by this process")
+    steps = execution.request.options.execute_steps
+    video = await asyncio.to_thread(frames_to_mp4, list(execution.frames), steps)
+    return Response(video, media_type="video/mp4")
 
 
 @router.websocket("/{execution_id}/events")

@@ -122,7 +122,7 @@ class SubgoalGrammar:
                     slot.add(arg)
             before.setdefault(verb, []).append(_templates(scene, args))
             if len(example) > 2:
-                after.setdefault(verb, []).append(_templates(example[2], args))  # type: ignore[misc]
+                after.setdefault(verb, []).append(_templates(example[2], args))
         requires: dict[str, list[str]] = {}
         forbids: dict[str, list[str]] = {}
         for verb, scenes in before.items():

@@ -60,7 +60,7 @@ def test_state_carries_joints_gripper_and_present_objects() -> None:
     assert out.shape == (spec.state_dim,)
     assert np.allclose(out[:7], np.arange(7)) and out[7] == 1.0
     assert _state(2).target[0] == 0.5  # chunks are decoded against the tracked targets
-    flags = out[9 + 7 :: 8]
+    flags = out[10 + 7 :: 8]
     assert flags.tolist() == [1.0, 1.0, 0.0]
 
 
