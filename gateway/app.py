@@ -20,6 +20,7 @@ from starlette.websockets import WebSocket
 
 from gateway.access import AccessControl
 from gateway.http_proxy import HttpProxy
+from gateway.interactions import router as interactions_router
 from gateway.openapi_source import AggregatedOpenAPI
 from gateway.ws_proxy import WebSocketProxy
 from shared.models.common import CheckResult
@@ -137,7 +138,7 @@ def create_app(settings: GatewaySettings | None = None) -> FastAPI:
         "and WebSocket, with API keys (`Authorization: Bearer <key>`), per-key rate limits, "
         "request ids and problem+json errors.",
         settings=settings,
-        routers=[_meta_router()],
+        routers=[_meta_router(), interactions_router],
         lifespan=_lifespan,
         readiness_checks=[redis_ready, *(_upstream_check(n) for n in sorted(settings.upstreams))],
         serve_openapi=False,
