@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test lint typecheck openapi openapi-check up down status bench data train eval-clara clean
+.PHONY: venv demo test lint typecheck openapi openapi-check up down status bench data train eval-clara eval-vine clean
 
 $(STAMP): requirements.txt requirements-nodeps.txt pyproject.toml
 	test -x $(PY) || $(PY_BOOT) -m venv $(VENV)
@@ -56,12 +56,20 @@ bench: $(STAMP)
 data: $(STAMP)
 	$(PY) -m sim.demos.generate --task all
 
-# System 2 for every task and variant (chain, tree, full); the datasets first if missing.
+# VINE for every task: System 2 (chain, tree, full) and System 1 (subgoal, flat), the
+# datasets first if missing; finished checkpoints are kept (docs/planner.md, docs/controller.md).
 DATA_DIR ?= .cache/datasets
 train: $(STAMP)
 	@test -s $(DATA_DIR)/plug_insertion/sys2.jsonl -a -s $(DATA_DIR)/drawer_packing/sys2.jsonl \
 		|| $(PY) -m sim.demos.generate --task all
 	$(PY) -m services.planner.train
+	$(PY) -m services.controller.train
+
+# Closed-loop success (Table 3.1) and the K curve (Fig. 3.8): EPISODES per task, split and
+# method (default 45); writes results/vine_eval.json and results/vine-eval/report.md.
+EPISODES ?= 45
+eval-vine: $(STAMP)
+	$(PY) -m services.controller.evaluation --episodes $(EPISODES)
 
 # CLARA and every baseline on the labelled test set (docs/clara.md); about 45 min on 2 cores.
 eval-clara: $(STAMP)

@@ -170,6 +170,63 @@ async def step_sim(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> Non
         await http.delete(f"{gateway}/v1/sim/sessions/{session['id']}", headers=headers)
 
 
+async def step_vine(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> None:
+    """VINE on an unseen config: plan (System 2), execute (System 1) over the stream."""
+    headers = {"Authorization": f"Bearer {DEV_API_KEY}"}
+    planners = (await http.get(f"{gateway}/v1/planner/planners", headers=headers)).json()
+    policies = (await http.get(f"{gateway}/v1/controller/policies", headers=headers)).json()
+    have = {(p["task"], p["variant"]) for p in planners["data"]}
+    if ("plug_insertion", "full") not in have or not policies["count"]:
+        print("  no trained VINE checkpoints here: run `make train` (about an hour on 2 cores)")
+        return
+    body = {"task": "plug_insertion", "config": "unseen-strip-colour", "seed": 1_000_003}
+    session = (await http.post(f"{gateway}/v1/sim/sessions", headers=headers, json=body)).json()
+    instruction = "plug the chargers into the power strip, from right to left"
+    started = time.perf_counter()
+    plan = (
+        await http.post(
+            f"{gateway}/v1/planner/plans",
+            headers=headers,
+            json={
+                "instruction": instruction,
+                "task": "plug_insertion",
+                "session_id": session["id"],
+            },
+        )
+    ).json()
+    print(
+        f"  plan in {time.perf_counter() - started:.1f} s ({len(plan['tree']['nodes'])} nodes, "
+        f"complete={plan['complete']}): {plan['edges']}"
+    )
+    execution = (
+        await http.post(
+            f"{gateway}/v1/controller/executions",
+            headers=headers,
+            json={
+                "session_id": session["id"],
+                "task": "plug_insertion",
+                "instruction": instruction,
+                "plan_id": plan["id"],
+                "options": {"record_video": True},
+            },
+        )
+    ).json()
+    while execution["finished_at"] is None:
+        await asyncio.sleep(0.5)
+        execution = (
+            await http.get(f"{gateway}/v1/controller/executions/{execution['id']}", headers=headers)
+        ).json()
+    print(
+        f"  execution {execution['status']} after {execution['ticks']} ticks, edges done "
+        f"{execution['edges_done']}; {execution['reason']}"
+    )
+    print(
+        f"  chunk inference p50 {execution['query_ms_p50']} ms, p99 {execution['query_ms_p99']} "
+        f"ms; video at /v1/controller/executions/{execution['id']}/video.mp4, tree at "
+        f"/v1/planner/plans/{plan['id']}/tree.svg"
+    )
+
+
 STEPS: list[tuple[str, Step]] = [
     ("gateway readiness", step_health),
     ("API keys", step_auth),
@@ -178,6 +235,7 @@ STEPS: list[tuple[str, Step]] = [
     ("LLM: embeddings (CLARA's sigma is built on these)", step_embeddings),
     ("CLARA: clear, ambiguous (with an answer) and infeasible commands", step_clara),
     ("simulator: plug insertion over the action stream (order matters)", step_sim),
+    ("VINE: plan by tree search, execute flow-matching chunks (unseen strip colour)", step_vine),
     ("bad input and the API document", step_errors),
 ]
 

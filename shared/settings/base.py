@@ -2,12 +2,23 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Literal
 
 from pydantic import AliasChoices, Field, RedisDsn
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 DEFAULT_REDIS_URL = "redis://127.0.0.1:6379/0"
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def trained_or_committed(kind: str) -> Path:
+    """Where a model service finds its checkpoints: `make train`'s folder once it holds any,
+    else the small ones committed for `make demo` on a fresh clone."""
+    trained = REPO_ROOT / ".cache" / "checkpoints" / kind
+    if trained.is_dir() and any((p / "manifest.json").exists() for p in trained.iterdir()):
+        return trained
+    return REPO_ROOT / "models" / "vine" / kind
 
 
 class ServiceSettings(BaseSettings):

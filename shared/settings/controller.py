@@ -8,9 +8,7 @@ from pydantic import AliasChoices, Field
 from pydantic_settings import SettingsConfigDict
 
 from shared.registry import SERVICES
-from shared.settings.base import ServiceSettings
-
-REPO_ROOT = Path(__file__).resolve().parents[2]
+from shared.settings.base import ServiceSettings, trained_or_committed
 
 
 class ControllerSettings(ServiceSettings):
@@ -18,8 +16,9 @@ class ControllerSettings(ServiceSettings):
 
     port: int = Field(default=SERVICES["controller"].port, ge=1, le=65535)
     checkpoint_dir: Path = Field(
-        default=REPO_ROOT / ".cache" / "checkpoints" / "controller",
-        description="Folders `<task>-<policy>` (policy: subgoal | flat) written by `make train`.",
+        default_factory=lambda: trained_or_committed("controller"),
+        description="Folders `<task>-<policy>` (policy: subgoal | flat) written by `make "
+        "train`; until then the small committed ones in `models/vine/controller`.",
     )
     sim_url: str = Field(
         default_factory=lambda: SERVICES["sim"].resolved_url(),

@@ -9,9 +9,7 @@ from pydantic import AliasChoices, Field
 from pydantic_settings import SettingsConfigDict
 
 from shared.registry import SERVICES
-from shared.settings.base import ServiceSettings
-
-REPO_ROOT = Path(__file__).resolve().parents[2]
+from shared.settings.base import ServiceSettings, trained_or_committed
 
 
 class PlannerSettings(ServiceSettings):
@@ -19,8 +17,9 @@ class PlannerSettings(ServiceSettings):
 
     port: int = Field(default=SERVICES["planner"].port, ge=1, le=65535)
     checkpoint_dir: Path = Field(
-        default=REPO_ROOT / ".cache" / "checkpoints" / "planner",
-        description="Folders `<task>-<variant>` written by `make train`.",
+        default_factory=lambda: trained_or_committed("planner"),
+        description="Folders `<task>-<variant>` written by `make train`; until then the "
+        "small committed ones in `models/vine/planner`.",
     )
     sim_url: str = Field(
         default_factory=lambda: SERVICES["sim"].resolved_url(),

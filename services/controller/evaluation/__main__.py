@@ -23,9 +23,8 @@ import os
 import sys
 import zlib
 from pathlib import Path
-from typing import Any
 
-from services.controller.evaluation.episodes import METHODS, EpisodeSpec
+from services.controller.evaluation.episodes import METHODS, EpisodeSpec, init_worker, run_in_worker
 from services.controller.evaluation.report import write_results
 from sim.demos.plans import EVALUATION_SEED_BASE
 from sim.tasks import load_task
@@ -51,18 +50,6 @@ def cell_specs(
         for i in range(episodes)
         for m in methods
     ]
-
-
-def _init_worker(threads: int) -> None:
-    import torch
-
-    torch.set_num_threads(threads)
-
-
-def _run(spec: EpisodeSpec, checkpoints: str) -> dict[str, Any]:
-    from services.controller.evaluation.episodes import run_episode
-
-    return run_episode(spec, Path(checkpoints))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -117,10 +104,10 @@ def main(argv: list[str] | None = None) -> int:
     with (
         records_path.open("a") as out,
         concurrent.futures.ProcessPoolExecutor(
-            args.workers, mp_context=context, initializer=_init_worker, initargs=(1,)
+            args.workers, mp_context=context, initializer=init_worker, initargs=(1,)
         ) as pool,
     ):
-        futures = {pool.submit(_run, s, str(args.checkpoints)): s for s in todo}
+        futures = {pool.submit(run_in_worker, s, str(args.checkpoints)): s for s in todo}
         for n, future in enumerate(concurrent.futures.as_completed(futures), 1):
             record = future.result()
             out.write(json.dumps(record) + "\n")

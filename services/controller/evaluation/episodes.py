@@ -125,3 +125,14 @@ def run_episode(spec: EpisodeSpec, checkpoints: Path) -> dict[str, Any]:
         execution_s=round(time.perf_counter() - began, 2),
     )
     return record
+
+
+def init_worker(threads: int) -> None:
+    """Each evaluation process computes on `threads` cores (the pool holds one per core)."""
+    import torch
+
+    torch.set_num_threads(threads)
+
+
+def run_in_worker(spec: EpisodeSpec, checkpoints: str) -> dict[str, Any]:
+    return run_episode(spec, Path(checkpoints))

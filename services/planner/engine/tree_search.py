@@ -11,7 +11,8 @@
     8  return the plan traced from argmax_{n in F} Q(n)
 
 Choices where the seed is silent, all in SearchParams:
-- Proposals: the beam holds k * `overgenerate` edges; those failing the syntactic or
+- Proposals: the beam holds max(k * `overgenerate`, `min_beam`) edges (so a greedy chain
+  still has alternatives when its best edge fails the filter); those failing the syntactic or
   scene-graph check (subgoal_grammar) are dropped, then the k most probable are proposed.
 - "Keep tops": within one parent alpha Q(n_p) is a constant, so S only ranks across parents;
   the `keep` best pairs of the batch by S are kept (default B * k, i.e. all of them).
@@ -53,10 +54,11 @@ class SearchParams:
     iterations: int = 8  # T
     keep: int | None = None  # pairs kept per iteration by S (default B * k)
     overgenerate: int = 2  # beam width = k * overgenerate, before the consistency filter
+    min_beam: int = 4  # ... and at least this
     max_depth: int = 16
 
     def __post_init__(self) -> None:
-        for name in ("beam", "proposals", "iterations", "overgenerate", "max_depth"):
+        for name in ("beam", "proposals", "iterations", "overgenerate", "max_depth", "min_beam"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
         if not 0.0 <= self.alpha <= 1.0:
@@ -131,7 +133,8 @@ def _propose(
     """Line 5: k consistent proposals of n_p with their S."""
     context = PlanContext(base.instruction, base.scene, tuple(parent.history))
     out: list[_Candidate] = []
-    for proposal in model.propose_edges(context, parent.scene, p.proposals * p.overgenerate):
+    width = max(p.proposals * p.overgenerate, p.min_beam)
+    for proposal in model.propose_edges(context, parent.scene, width):
         reason = grammar.check(proposal.text, parent.scene)
         if reason is not None:
             tree.rejected.append(

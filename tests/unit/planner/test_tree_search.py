@@ -106,7 +106,7 @@ def test_tree_and_chain_follow_the_language_model_confidence() -> None:
     assert tree.edges[0] == "grasp(blue block)"
     model, chain = _run("chain")
     assert chain.edges == ["grasp(blue block)", "place(blue block, bowl)"]
-    assert all(width == 2 for _, width in model.calls)  # k = 1 times overgenerate 2
+    assert all(width == 4 for _, width in model.calls)  # max(k * overgenerate, min_beam)
     assert len(chain.tree.nodes) == 4  # root + one child a step
 
 
@@ -128,7 +128,7 @@ def test_search_respects_b_k_and_t() -> None:
         tree = result.tree
         assert tree.iterations <= iterations
         assert len(model.calls) <= beam * iterations
-        assert all(width == k * 2 for _, width in model.calls)
+        assert all(width == max(k * 2, 4) for _, width in model.calls)  # min_beam 4
         assert all(len(n.children) <= k for n in tree.nodes)
         assert len(tree.nodes) <= 1 + iterations * beam * k
         assert max(n.depth for n in tree.nodes) <= iterations
