@@ -21,7 +21,9 @@ CHECKS = (
 )
 
 
-def _schemathesis(document: Path, base_url: str, *headers: str, examples: int = 8) -> None:
+def _schemathesis(
+    document: Path, base_url: str, *headers: str, examples: int = 8, exclude: tuple[str, ...] = ()
+) -> None:
     command = [
         sys.executable,
         "-m",
@@ -46,6 +48,8 @@ def _schemathesis(document: Path, base_url: str, *headers: str, examples: int = 
     ]
     for header in headers:
         command += ["--header", header]
+    for path in exclude:
+        command += ["--exclude-path", path]
     # In a fresh directory: schemathesis keeps a crash cache in the working directory and
     # replays it first, which would make one run depend on the last.
     with tempfile.TemporaryDirectory() as workdir:
@@ -58,8 +62,14 @@ def test_llm_service_honours_its_document(llm_url: str) -> None:
 
 
 def test_gateway_honours_the_aggregated_document(contract_gateway_url: str) -> None:
+    # POST /v1/interactions opens a simulator session and runs CLARA, the planner and the
+    # controller per request: fuzzing it would hold the LLM for minutes and fill the
+    # simulator's sessions. tests/integration/test_interactions.py covers it, bad input too.
     _schemathesis(
-        OPENAPI_DIR / "gateway.json", contract_gateway_url, f"Authorization: Bearer {TEST_KEY}"
+        OPENAPI_DIR / "gateway.json",
+        contract_gateway_url,
+        f"Authorization: Bearer {TEST_KEY}",
+        exclude=("/v1/interactions",),
     )
 
 
