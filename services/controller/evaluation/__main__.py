@@ -6,8 +6,8 @@ per-step expansion width K = 1..5 on unseen plug insertion (Fig. 3.8).
 Every method of a cell runs on the same episodes (config round robin over the split, seeds
 from sim.demos.plans.EVALUATION_SEED_BASE up: disjoint from every training seed), so the
 rows are paired. Each finished episode is appended to `<out>/records.jsonl`, so an
-interrupted run resumes; `<out>/../vine_eval.json` and the tables are rebuilt from all
-records at the end.
+interrupted run resumes, and runs of one task then the other add up; `<out>/../vine_eval.json`
+and the tables are rebuilt from all records of the folder at the end.
 
     .venv/bin/python -m services.controller.evaluation --episodes 45
     .venv/bin/python -m services.controller.evaluation --episodes 4 --tasks plug_insertion
@@ -118,9 +118,10 @@ def main(argv: list[str] | None = None) -> int:
                 f"{record['ticks']} ticks) {record['reason'][:60]}",
                 flush=True,
             )
+    # every record of the folder: runs of one task, then the other, add up (delete the
+    # folder for a fresh evaluation)
     records = [json.loads(line) for line in records_path.read_text().splitlines() if line]
-    wanted = {s.key for s in specs}
-    summary = write_results([r for r in records if r["key"] in wanted], args.out)
+    summary = write_results(records, args.out)
     print(summary)
     return 0
 

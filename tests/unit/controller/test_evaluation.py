@@ -1,0 +1,60 @@
+"""The closed-loop evaluation's episode lists and its summary."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from services.controller.evaluation.__main__ import cell_specs
+from services.controller.evaluation.report import summarise, write_results
+from sim.demos.plans import DEFAULT_EPISODES, EVALUATION_SEED_BASE
+
+
+def test_cells_are_paired_and_their_seeds_disjoint_from_training() -> None:
+    specs = cell_specs("plug_insertion", "unseen", 6, ["flat", "full"])
+    flat = [(s.config, s.seed) for s in specs if s.method == "flat"]
+    full = [(s.config, s.seed) for s in specs if s.method == "full"]
+    assert flat == full and len(flat) == 6  # every method on the same episodes
+    assert (
+        min(seed for _, seed in flat) >= EVALUATION_SEED_BASE > DEFAULT_EPISODES["plug_insertion"]
+    )
+    assert {c for c, _ in flat} == {
+        "unseen-charger-placement",
+        "unseen-strip-colour",
+        "unseen-charger-shape",
+    }
+    seen = cell_specs("plug_insertion", "seen", 6, ["flat"])
+    assert not {s.seed for s in seen} & {seed for _, seed in flat}
+    assert all(not c.config.startswith("unseen") for c in seen)
+
+
+def _record(method: str, success: bool, k: int = 3, split: str = "unseen") -> dict:
+    return {
+        "key": f"{method}{k}{success}{split}",
+        "task": "plug_insertion",
+        "split": split,
+        "method": method,
+        "proposals": k,
+        "success": success,
+        "plan_latency_s": 2.0,
+        "ticks": 100,
+        "replans": 0,
+    }
+
+
+def test_the_summary_counts_successes_per_cell_and_the_k_curve(tmp_path: Path) -> None:
+    records = [
+        _record("full", True),
+        _record("full", False),
+        _record("flat", False),
+        _record("full", True, k=1),
+        _record("chain", True, split="seen"),
+    ]
+    summary = summarise(records)
+    full = summary["table"]["plug_insertion"]["unseen"]["full"]
+    assert (full["successes"], full["episodes"], full["success_rate"]) == (1, 2, 0.5)
+    assert [p["K"] for p in summary["k_curve"]] == [1, 3]
+    out = tmp_path / "eval"
+    out.mkdir()
+    table = write_results(records, out)
+    assert "| full |" in table and (tmp_path / "vine_eval.json").exists()
+    assert (out / "k_curve.png").stat().st_size > 0
