@@ -28,6 +28,11 @@ def _rate(rows: list[dict[str, Any]]) -> dict[str, Any]:
         "mean_plan_latency_s": round(sum(r["plan_latency_s"] for r in rows) / n, 3) if n else None,
         "mean_ticks": round(sum(r["ticks"] for r in rows) / n, 1) if n else None,
         "replans": sum(r.get("replans", 0) for r in rows),
+        # where the chain breaks when nothing succeeds: plans reaching <done>, edges executed
+        "plans_complete": sum(r.get("plan_complete") is True for r in rows),
+        "mean_edges_done": round(sum(len(r.get("edges_done", [])) for r in rows) / n, 2)
+        if n
+        else None,
     }
 
 
@@ -71,11 +76,29 @@ def _markdown(summary: dict[str, Any]) -> str:
                     f"{m['success_rate']:.3f} ({m['successes']}/{m['episodes']})" if m else "-"
                 )
         lines.append(f"| {method} | " + " | ".join(cells) + " |")
-    lines += ["", "| K | success | episodes | mean plan latency (s) |", "|---|---|---|---|"]
+    lines += [
+        "",
+        "| task | split | method | plans complete | mean edges done | mean plan latency (s) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for task, splits in summary["table"].items():
+        for split, methods in splits.items():
+            for method in METHODS:
+                m = methods.get(method)
+                if m:
+                    lines.append(
+                        f"| {task} | {split} | {method} | {m['plans_complete']}/{m['episodes']} "
+                        f"| {m['mean_edges_done']} | {m['mean_plan_latency_s']} |"
+                    )
+    lines += [
+        "",
+        "| K | success | episodes | plans complete | mean plan latency (s) |",
+        "|---|---|---|---|---|",
+    ]
     for point in summary["k_curve"]:
         lines.append(
             f"| {point['K']} | {point['success_rate']:.3f} | {point['episodes']} | "
-            f"{point['mean_plan_latency_s']} |"
+            f"{point['plans_complete']}/{point['episodes']} | {point['mean_plan_latency_s']} |"
         )
     return "\n".join(lines) + "\n"
 
