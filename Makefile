@@ -62,8 +62,10 @@ DATA_DIR ?= .cache/datasets
 train: $(STAMP)
 	@test -s $(DATA_DIR)/plug_insertion/sys2.jsonl -a -s $(DATA_DIR)/drawer_packing/sys2.jsonl \
 		|| $(PY) -m sim.demos.generate --task all
-	$(PY) -m services.planner.train
-	$(PY) -m services.controller.train
+	@# one core each, side by side: the planners take the longer (docs/controller.md)
+	$(PY) -m services.planner.train --threads 1 & planner=$$!; \
+	$(PY) -m services.controller.train --threads 1; controller=$$?; \
+	wait $$planner && exit $$controller
 
 # Closed-loop success (Table 3.1) and the K curve (Fig. 3.8): EPISODES per task, split and
 # method (default 45); writes results/vine_eval.json and results/vine-eval/report.md.

@@ -16,6 +16,9 @@ from services.controller.engine.features import RobotState
 from shared import msgpack_numpy
 
 
+HOLD_TICKS = 3
+
+
 class LinkError(RuntimeError):
     """The simulator session cannot be driven any more (gone, closed, unreachable)."""
 
@@ -109,7 +112,9 @@ class SimStreamLink:
         return self.last
 
     async def hold(self) -> None:
-        """Targets = the measured joints, gripper unchanged: one zero-velocity tick."""
+        """Targets = the measured joints, gripper unchanged, re-measured over a few ticks
+        (a fast arm overshoots one target; three settle it)."""
         last = self.last or await self.observe()
-        row = np.append(last.state.qpos, last.state.gripper)
-        await self.act(row[None])
+        for _ in range(HOLD_TICKS):
+            row = np.append(last.state.qpos, last.state.gripper)
+            last = await self.act(row[None])
