@@ -124,6 +124,11 @@ def _curve_png(points: list[dict[str, Any]], path: Path) -> None:
             (0, 0, 200),
             f"plan latency (0..{latency_max:.1f} s)",
         ),
+        (
+            [xy(p["K"], p["plans_complete"] / max(1, p["episodes"])) for p in points],
+            (0, 150, 0),
+            "plans reaching <done> (0..1)",
+        ),
     ]
     for i, (pts, colour, label) in enumerate(series):
         cv2.polylines(image, [np.array(pts, np.int32)], False, colour, 2, cv2.LINE_AA)
