@@ -15,7 +15,6 @@ from services.controller.engine.executor import LinkObservation
 from services.controller.engine.features import RobotState
 from shared import msgpack_numpy
 
-
 HOLD_TICKS = 3
 
 

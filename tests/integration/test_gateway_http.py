@@ -68,7 +68,10 @@ def test_upstream_errors_pass_through_unchanged(gateway_url: str) -> None:
 def test_unknown_service_is_404_listing_the_known_ones(gateway_url: str) -> None:
     response = httpx.get(f"{gateway_url}/v1/nosuch/x", headers=AUTH)
     assert response.status_code == 404
-    assert "known services: clara, controller, dead, echo, llm, planner, sim" in response.json()["detail"]
+    assert (
+        "known services: clara, controller, dead, echo, llm, planner, sim"
+        in response.json()["detail"]
+    )
 
 
 def test_dead_upstream_is_a_fast_503_with_retry_after(gateway_url: str) -> None:

@@ -78,6 +78,7 @@ def test_a_plan_from_a_live_simulator_session(gateway_url: str) -> None:
         ({"variant": "forest"}, "body.variant"),
         ({"scene_graph": synthetic.START, "session_id": "0" * 32}, "body"),
         ({"session_id": "not-hex"}, "body.session_id"),
+        ({"scene_graph": "the table is red"}, "body.scene_graph"),  # not a scene graph
     ],
 )
 def test_bad_input_names_the_field(gateway_url: str, body: dict, field: str) -> None:

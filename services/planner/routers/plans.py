@@ -9,6 +9,7 @@ import httpx
 from fastapi import APIRouter, Path, Response
 
 from services.planner.dependencies import PlanningDep, SettingsDep, SimDep, StoreDep
+from services.planner.engine.subgoal_grammar import scene_entities
 from services.planner.tree_render import render_tree_svg
 from shared.clients.base import ServiceClient, ServiceError
 from shared.models.planner import PlanPublic, PlanRequest
@@ -53,6 +54,12 @@ async def create_plan(
 ) -> PlanPublic:
     planning.registry.require(body.task, body.variant)  # 404 before asking the simulator
     scene = body.scene_graph
+    if scene is not None and not scene_entities(scene):
+        raise ProblemError.invalid_field(
+            "body.scene_graph",
+            "not a scene graph: no node line of the form `<name> at (<u>, <v>)` "
+            "(GET /v1/sim/sessions/{id}/scene-graph `text` is one)",
+        )
     if scene is None:
         scene = await _scene_of_session(sim, str(body.session_id), settings.scene_graph_boxes)
     plan = await planning.plan(body, scene)
