@@ -15,8 +15,6 @@ from services.controller.engine.executor import LinkObservation
 from services.controller.engine.features import RobotState
 from shared import msgpack_numpy
 
-HOLD_TICKS = 3
-
 
 class LinkError(RuntimeError):
     """The simulator session cannot be driven any more (gone, closed, unreachable)."""
@@ -44,6 +42,7 @@ class SimStreamLink:
         self.http = httpx.AsyncClient(base_url=self.base, timeout=timeout_s, trust_env=False)
         self.ws: Any = None
         self.seq = 0
+        self.watchdog_s = 1.0
         self.last: LinkObservation | None = None
 
     async def _get(self, path: str, **params: Any) -> dict[str, Any]:
@@ -71,6 +70,7 @@ class SimStreamLink:
                 f"cannot open the session's stream ({type(exc).__name__}: {exc})"
             ) from None
         self.seq = int(metadata.get("last_seq", -1)) + 1
+        self.watchdog_s = float(metadata.get("watchdog_s", 1.0))
 
     async def close(self) -> None:
         if self.ws is not None:
@@ -111,9 +111,19 @@ class SimStreamLink:
         return self.last
 
     async def hold(self) -> None:
-        """Targets = the measured joints, gripper unchanged, re-measured over a few ticks
-        (a fast arm overshoots one target; three settle it)."""
+        """The simulator's own safe hold: one command holding the measured joints, then
+        silence until the stream's watchdog sets the targets to the measured joints (past the
+        velocity limit, which a held command could not: an arm pressed against something lags
+        far behind its targets). Bounded: the watchdog's period plus two seconds."""
         last = self.last or await self.observe()
-        for _ in range(HOLD_TICKS):
-            row = np.append(last.state.qpos, last.state.gripper)
-            last = await self.act(row[None])
+        await self.act(np.append(last.state.qpos, last.state.gripper)[None])
+        deadline = self.watchdog_s + 2.0
+        try:
+            while True:
+                reply = msgpack_numpy.unpackb(await asyncio.wait_for(self.ws.recv(), deadline))
+                if reply.get("type") == "hold":
+                    return
+        except TimeoutError:
+            raise LinkError(f"the simulator did not hold the arm within {deadline} s") from None
+        except websockets.ConnectionClosed as exc:
+            raise LinkError(f"the simulator closed the stream ({exc.code}: {exc.reason})") from None
