@@ -23,7 +23,7 @@ from services.controller.engine.executor import (
 )
 from services.controller.engine.replanning import TreeBranches
 from services.controller.policy_registry import PolicyRegistry
-from services.controller.sim_link import SimStreamLink
+from services.controller.sim_link import LinkError, SimStreamLink
 from shared.models.controller import ExecutionCreate, ExecutionPublic
 from shared.problem import ProblemError
 from shared.redis_store import RedisStore
@@ -127,7 +127,11 @@ class ExecutionManager:
         policy = await asyncio.to_thread(self.registry.get, request.task, request.policy)
         frames = MAX_VIDEO_FRAMES if request.options.record_video else 0
         link = SimStreamLink(self.sim_url, request.session_id, self.link_timeout_s, frames)
-        await link.observe()  # 404/503 now, as problem+json, rather than inside the task
+        try:
+            await link.observe()  # 404/503 now, as problem+json, rather than inside the task
+        except LinkError as exc:
+            await link.close()
+            raise ProblemError(404 if "gone" in str(exc) else 503, str(exc)) from None
         o = request.options
         options = ExecutionOptions(
             kappa_done=o.kappa_done,
