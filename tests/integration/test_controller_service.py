@@ -89,8 +89,11 @@ def test_an_execution_streams_its_events_and_ends_reported_with_the_arm_held(
     assert np.allclose(state["arm_target"], state["qpos"], atol=0.05)  # held where it stood
 
 
-def test_stop_aborts_with_a_safe_hold(gateway_url: str, controller_checkpoints: tuple) -> None:
-    session = _session(gateway_url, seed=8)
+def _long_execution(
+    gateway_url: str, controller_checkpoints: tuple, seed: int
+) -> tuple[str, httpx.Response]:
+    """An execution that runs for a long time (one action per query, no edge stalls)."""
+    session = _session(gateway_url, seed=seed)
     response = _execute(
         gateway_url,
         session_id=session,
@@ -98,6 +101,11 @@ def test_stop_aborts_with_a_safe_hold(gateway_url: str, controller_checkpoints: 
         options={"max_edge_ticks": 4000, "execute_steps": 1},
     )
     assert response.status_code == 202, response.text
+    return session, response
+
+
+def test_stop_aborts_with_a_safe_hold(gateway_url: str, controller_checkpoints: tuple) -> None:
+    session, response = _long_execution(gateway_url, controller_checkpoints, seed=8)
     execution_id = response.json()["id"]
     again = _execute(gateway_url, session_id=session, plan=_demo_plan(controller_checkpoints))
     assert again.status_code == 409 and execution_id in again.json()["detail"]
@@ -114,14 +122,7 @@ def test_stop_aborts_with_a_safe_hold(gateway_url: str, controller_checkpoints: 
 def test_a_session_that_disappears_ends_the_execution_in_an_error(
     gateway_url: str, controller_checkpoints: tuple
 ) -> None:
-    session = _session(gateway_url, seed=9)
-    response = _execute(
-        gateway_url,
-        session_id=session,
-        plan=_demo_plan(controller_checkpoints),
-        options={"max_edge_ticks": 4000, "execute_steps": 1},
-    )
-    assert response.status_code == 202, response.text
+    session, response = _long_execution(gateway_url, controller_checkpoints, seed=9)
     time.sleep(0.5)
     assert httpx.delete(f"{gateway_url}/v1/sim/sessions/{session}", headers=AUTH).status_code == 204
     final = _wait(gateway_url, response.json()["id"], timeout_s=60)

@@ -26,6 +26,7 @@ from services.controller.engine.features import (
 )
 from services.controller.engine.policy import ActionNormalizer, FlowMatchingPolicy, PolicyConfig
 from services.controller.engine.uncertainty import chunk_variance
+from shared.atomic_files import write_json_atomic
 
 FORMAT = "vine-controller-checkpoint/1"
 MANIFEST, WEIGHTS = "manifest.json", "model.safetensors"
@@ -91,12 +92,6 @@ class LoadedPolicy:
         return float(torch.sigmoid(self.policy.done_logit(context))[0])
 
 
-def _write_json(path: Path, data: Any) -> None:
-    partial = path.with_suffix(path.suffix + ".partial")
-    partial.write_text(json.dumps(data, indent=2, ensure_ascii=False))
-    os.replace(partial, path)
-
-
 def save_checkpoint(
     directory: Path,
     policy: FlowMatchingPolicy,
@@ -116,7 +111,7 @@ def save_checkpoint(
         "features": spec.to_json(),
         **(extra or {}),
     }
-    _write_json(directory / MANIFEST, manifest)  # last: a folder with a manifest is complete
+    write_json_atomic(directory / MANIFEST, manifest)  # last: a folder with a manifest is complete
     return directory
 
 

@@ -23,6 +23,7 @@ from services.planner.engine.decoding import LearnedSearchModel
 from services.planner.engine.model import BackboneConfig, TinyCausalPlanner
 from services.planner.engine.subgoal_grammar import SubgoalGrammar
 from services.planner.engine.tokenizer import PlannerTokenizer
+from shared.atomic_files import write_json_atomic
 
 FORMAT = "vine-planner-checkpoint/1"
 MANIFEST, WEIGHTS, TOKENIZER, GRAMMAR = (
@@ -49,12 +50,6 @@ class LoadedPlanner:
         return LearnedSearchModel(self.model, self.tokenizer, **options)
 
 
-def _write_json(path: Path, data: Any) -> None:
-    partial = path.with_suffix(path.suffix + ".partial")
-    partial.write_text(json.dumps(data, indent=2, ensure_ascii=False))
-    os.replace(partial, path)
-
-
 def save_checkpoint(
     directory: Path,
     model: TinyCausalPlanner,
@@ -67,10 +62,10 @@ def save_checkpoint(
     directory.mkdir(parents=True, exist_ok=True)
     weights = {k: v.detach().contiguous().cpu() for k, v in model.state_dict().items()}
     save_file(weights, str(directory / WEIGHTS), metadata={"format": FORMAT})
-    _write_json(directory / TOKENIZER, tokenizer.to_json())
-    _write_json(directory / GRAMMAR, grammar.to_json())
+    write_json_atomic(directory / TOKENIZER, tokenizer.to_json())
+    write_json_atomic(directory / GRAMMAR, grammar.to_json())
     manifest = {"format": FORMAT, "variant": variant, "backbone": model.config.to_json()}
-    _write_json(directory / MANIFEST, {**manifest, **(extra or {})})
+    write_json_atomic(directory / MANIFEST, {**manifest, **(extra or {})})
     return directory
 
 
