@@ -140,6 +140,7 @@ class ExecutionManager:
             samples=o.samples,
             replan=o.replan,
             max_edge_ticks=o.max_edge_ticks,
+            min_edge_ticks=o.min_edge_ticks,
         )
         execution = Execution(uuid.uuid4().hex, request, steps, datetime.now(UTC))
         replanner = None

@@ -33,11 +33,24 @@ class ExecutionOptionsIn(BaseModel):
     max_edge_ticks: int = Field(
         default=400, ge=8, le=4000, description="An edge not done after this many ticks stalls."
     )
+    min_edge_ticks: int = Field(
+        default=0,
+        ge=0,
+        le=4000,
+        description="p_done is not accepted before an edge has run this many ticks "
+        "(at most max_edge_ticks).",
+    )
     record_video: bool = Field(
         default=False,
         description="Ask the simulator for a camera frame after every executed chunk "
         "(GET /executions/{id}/video.mp4).",
     )
+
+    @model_validator(mode="after")
+    def _edge_tick_bounds(self) -> ExecutionOptionsIn:
+        if self.min_edge_ticks > self.max_edge_ticks:
+            raise ValueError("min_edge_ticks is larger than max_edge_ticks")
+        return self
 
 
 class ExecutionCreate(BaseModel):

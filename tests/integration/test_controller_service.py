@@ -92,13 +92,15 @@ def test_an_execution_streams_its_events_and_ends_reported_with_the_arm_held(
 def _long_execution(
     gateway_url: str, controller_checkpoints: tuple, seed: int
 ) -> tuple[str, httpx.Response]:
-    """An execution that runs for a long time (one action per query, no edge stalls)."""
+    """An execution that runs for a long time: one action per query, and no edge may end
+    before 4000 ticks (the episode's own 1200-tick timeout comes first), so however early
+    the done head fires it is still running seconds later."""
     session = _session(gateway_url, seed=seed)
     response = _execute(
         gateway_url,
         session_id=session,
         plan=_demo_plan(controller_checkpoints),
-        options={"max_edge_ticks": 4000, "execute_steps": 1},
+        options={"max_edge_ticks": 4000, "min_edge_ticks": 4000, "execute_steps": 1},
     )
     assert response.status_code == 202, response.text
     return session, response
@@ -151,6 +153,7 @@ def test_the_flat_policy_runs_without_a_plan(gateway_url: str) -> None:
         ({"task": "no_such_task", "plan": ["n", "grasp(a)", "n"]}, 404, None),
         ({"plan_id": "0" * 32}, 404, None),
         ({"options": {"kappa_done": 1.5}, "plan": ["n", "e", "n"]}, 422, "body.options.kappa_done"),
+        ({"options": {"min_edge_ticks": 500}, "plan": ["n", "e", "n"]}, 422, "body.options"),
     ],
 )
 def test_bad_executions_are_refused_with_the_field_at_fault(

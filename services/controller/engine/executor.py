@@ -71,6 +71,7 @@ class ExecutionOptions:
     patience: int = 2
     max_replans: int = 2
     max_edge_ticks: int = 400
+    min_edge_ticks: int = 0  # p_done is not accepted before an edge has run this long
     settle_ticks: int = 15  # held after the last edge, so the physics can judge the outcome
     seed: int = 0
 
@@ -182,7 +183,8 @@ class Executor:
                         "variance": round(prediction.variance, 5),
                     }
                 )
-                if p_done >= opts.kappa_done:
+                ran = observation.tick - start_tick
+                if p_done >= opts.kappa_done and ran >= opts.min_edge_ticks:
                     advanced = True
                     break
                 if (

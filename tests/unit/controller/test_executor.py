@@ -104,6 +104,17 @@ def test_edges_advance_on_p_done_and_the_arm_is_held_at_the_end() -> None:
     assert set(link.sent[:4]) == {8}  # execute_steps of each chunk
 
 
+def test_p_done_is_not_accepted_before_min_edge_ticks() -> None:
+    link = ScriptedLink()
+    report, events, _ = _run(ScriptedPolicy(done_after=8), link, STEPS, min_edge_ticks=40)
+    done_ticks = [e["tick"] for e in events if e["type"] == "chunk" and e["p_done"] == 1.0]
+    assert report.edges_done == ["grasp(a)", "place(a, b)"]
+    assert len(done_ticks) > 2  # the head said done, and was not yet believed
+    starts = [e for e in events if e["type"] in {"edge_started", "edge_done"}]
+    assert [e["type"] for e in starts] == ["edge_started", "edge_done"] * 2
+    assert link.tick >= 80  # each edge ran its 40 ticks
+
+
 def test_the_episode_ending_stops_the_execution_with_its_outcome() -> None:
     report, _, _ = _run(ScriptedPolicy(done_after=10_000), ScriptedLink(success_at=24), STEPS)
     assert report.status == "success" and report.outcome == "success"
