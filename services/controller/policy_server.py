@@ -14,6 +14,11 @@ Observation keys (either spelling):
     objects (n, 7) | observation/objects (n * 7,)   xyz + wxyz per object, n <= 3
     prompt: the instruction;  edge, node, next_node: System 1's subgoal (texts, optional)
     edge_ticks: control ticks since the edge began (optional, default 0)
+    eef_pos (3,): the end effector's position (m; optional: computed from the joints by the
+        task's robot model when absent)
+    argument_object: the slot in objects the edge's first argument names (optional: matched
+        in `node` through the scene camera when absent; send the slot matched where the edge
+        started, since the object moves during the edge)
     samples (1..16), flow_steps (1..50): optional
 """
 
@@ -21,6 +26,7 @@ from __future__ import annotations
 
 import asyncio
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -28,6 +34,7 @@ from fastapi import WebSocket, WebSocketDisconnect
 
 from services.controller.engine.checkpoint import LoadedPolicy
 from services.controller.engine.features import ARM_JOINTS, Condition, RobotState
+from services.controller.engine.kinematics import forward_kinematics
 from shared import msgpack_numpy
 
 PROTOCOL = "hri-controller-policy/1 (openpi websocket-compatible)"
@@ -60,6 +67,9 @@ def metadata(policy: LoadedPolicy, task: str, name: str) -> dict[str, Any]:
             "edge",
             "node",
             "next_node",
+            "edge_ticks",
+            "eef_pos",
+            "argument_object",
             "samples",
             "flow_steps",
         ],
@@ -94,7 +104,11 @@ def _int(obs: dict[str, Any], key: str, default: int, low: int, high: int) -> in
     return int(value)
 
 
-def parse_observation(obs: Any, max_objects: int) -> tuple[RobotState, Condition, int, int]:
+def parse_observation(
+    obs: Any, max_objects: int, task: str | None = None
+) -> tuple[RobotState, Condition, int, int]:
+    """The state, condition, samples and flow steps of one observation; with `task`, a
+    missing `eef_pos` is computed from the joints on that task's robot."""
     if not isinstance(obs, dict):
         raise BadObservation("an observation must be a map")
     if "observation/state" in obs:
@@ -113,12 +127,24 @@ def parse_observation(obs: Any, max_objects: int) -> tuple[RobotState, Condition
     objects = objects.reshape(-1, 7)
     if len(objects) > max_objects:
         raise BadObservation(f"{key}: at most {max_objects} objects")
+    if "eef_pos" in obs:
+        eef = _vector(obs, "eef_pos", 3).astype(np.float32)
+    elif task is not None:
+        eef = forward_kinematics(task).eef(qpos)
+    else:
+        eef = None
     robot = RobotState(
         qpos.astype(np.float32),
         float(gripper),
         float(opening),
         list(objects),
         edge_ticks=_int(obs, "edge_ticks", 0, 0, 100_000),
+        eef=eef,
+        argument_object=(
+            _int(obs, "argument_object", 0, 0, max_objects - 1)
+            if "argument_object" in obs
+            else None
+        ),
     )
     condition = Condition(
         _text(obs, "prompt", required=True),
@@ -147,7 +173,12 @@ async def serve_policy(websocket: WebSocket, policy: LoadedPolicy, task: str, na
                     obs = msgpack_numpy.unpackb(raw, max_bytes=MAX_FRAME)
                 except Exception as exc:
                     raise BadObservation(f"bad msgpack frame ({type(exc).__name__})") from None
-                state, condition, samples, steps = parse_observation(obs, policy.spec.max_objects)
+                state, condition, samples, steps = parse_observation(
+                    obs, policy.spec.max_objects, task if policy.spec.eef_relative else None
+                )
+                if state.argument_object is None:
+                    slot = policy.argument_object(condition, state)
+                    state = replace(state, argument_object=slot)
             except BadObservation as exc:
                 await websocket.send_text(f"bad observation: {exc}")
                 await websocket.close(1007, str(exc)[:120])

@@ -54,7 +54,10 @@ def train_one(task: str, policy_name: str, args: argparse.Namespace) -> dict[str
     )
     config = TrainingConfig(steps=args.steps, batch_size=args.batch_size, seed=args.seed)
     policy_config = PolicyConfig(
-        state_dim=spec.state_dim, condition_dim=spec.condition_dim, horizon=args.horizon
+        state_dim=spec.state_dim,
+        condition_dim=spec.condition_dim,
+        horizon=args.horizon,
+        done_blind=(spec.progress_index,),
     )
 
     def progress(step: int, losses: dict[str, float]) -> None:

@@ -40,7 +40,13 @@ def tiny_controller_checkpoints(directory: Path) -> tuple[Path, list[dict[str, A
     for name, conditioning in (("subgoal", "subgoal"), ("flat", "instruction")):
         spec = FeatureSpec(conditioning=conditioning)
         frames = build_frames(episodes, spec, horizon=16)
-        config = PolicyConfig(spec.state_dim, spec.condition_dim, hidden_dim=64, context_dim=32)
+        config = PolicyConfig(
+            spec.state_dim,
+            spec.condition_dim,
+            hidden_dim=64,
+            context_dim=32,
+            done_blind=(spec.progress_index,),
+        )
         training = TrainingConfig(steps=60, batch_size=64, eval_frames=256)
         policy, normalizer, metrics = train_policy(frames, frames, config, training)
         save_checkpoint(

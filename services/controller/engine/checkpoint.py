@@ -17,6 +17,7 @@ import numpy as np
 import torch
 from safetensors.torch import load_file, save_file
 
+from services.controller.engine.camera import argument_object
 from services.controller.engine.features import (
     Condition,
     FeatureSpec,
@@ -50,6 +51,14 @@ class LoadedPolicy:
     @property
     def horizon(self) -> int:
         return self.policy.config.horizon
+
+    def argument_object(self, condition: Condition, state: RobotState) -> int | None:
+        """The slot of the object the edge names, matched in its start node (call it where
+        the edge starts); None for a policy without the feature, or no match."""
+        if not self.spec.eef_relative or not condition.edge:
+            return None
+        task = str(self.manifest.get("task", ""))
+        return argument_object(task, condition.edge, condition.node, list(state.objects))
 
     @property
     def uncertainty_threshold(self) -> float:
@@ -88,8 +97,8 @@ class LoadedPolicy:
         """p_done alone (the done head on the shared context; no flow steps)."""
         s = self.normalizer.encode_state(encode_state(self.spec, state))[None]
         c = encode_condition(self.spec, condition)[None]
-        context = self.policy.encode(torch.from_numpy(s), torch.from_numpy(c))
-        return float(torch.sigmoid(self.policy.done_logit(context))[0])
+        logit = self.policy.done_logit(torch.from_numpy(s), torch.from_numpy(c))
+        return float(torch.sigmoid(logit)[0])
 
 
 def save_checkpoint(

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from services.controller.engine.camera import argument_object
 from services.controller.engine.features import (
     ARM_JOINTS,
     Condition,
@@ -30,6 +31,7 @@ from services.controller.engine.features import (
     encode_condition,
     encode_state,
 )
+from services.controller.engine.kinematics import forward_kinematics
 from shared import msgpack_numpy
 
 
@@ -89,10 +91,16 @@ def tracked_targets(episode: dict[str, Any]) -> np.ndarray:
 
 
 def frame_state(
-    episode: dict[str, Any], t: int, targets: np.ndarray, segment_start: int
+    episode: dict[str, Any],
+    t: int,
+    targets: np.ndarray,
+    segment_start: int,
+    eef: np.ndarray | None = None,
+    argument_object: int | None = None,
 ) -> RobotState:
     """The state before action t: the last command is action t-1 (at t = 0 the arm holds
-    its reset pose, with the gripper open)."""
+    its reset pose, with the gripper open). `eef` (T, 3): the episode's end-effector
+    positions (`episode_eef`)."""
     return RobotState(
         qpos=episode["qpos"][t],
         gripper=float(episode["action"][t - 1][7]) if t > 0 else 0.0,
@@ -100,7 +108,14 @@ def frame_state(
         objects=list(episode["object_poses"][t]),
         arm_target=targets[t],
         edge_ticks=t - segment_start,
+        eef=None if eef is None else eef[t],
+        argument_object=argument_object,
     )
+
+
+def episode_eef(episode: dict[str, Any]) -> np.ndarray:
+    """(T, 3) the end-effector position at every frame, from the recorded joints."""
+    return forward_kinematics(episode["task"]).eef(np.asarray(episode["qpos"]))
 
 
 def _segments(episode: dict[str, Any], spec: FeatureSpec) -> list[tuple[int, int, Condition]]:
@@ -132,10 +147,16 @@ def build_frames(
         used.append(int(episode["index"]))
         actions.append(np.asarray(episode["action"], dtype=np.float32))
         targets = tracked_targets(episode)
+        eef = episode_eef(episode) if spec.eef_relative else None
         for start, end, condition in _segments(episode, spec):
             encoded = encode_condition(spec, condition)
+            slot = None
+            if spec.eef_relative and condition.edge:  # matched where the edge starts, as live
+                poses = list(episode["object_poses"][start])
+                slot = argument_object(episode["task"], condition.edge, condition.node, poses)
             for t in range(start, end):
-                states.append(encode_state(spec, frame_state(episode, t, targets, start)))
+                state = frame_state(episode, t, targets, start, eef, slot)
+                states.append(encode_state(spec, state))
                 conditions.append(encoded)
                 reference.append(targets[t])
                 chunk_rows.append(offset + np.minimum(np.arange(t, t + horizon), length - 1))

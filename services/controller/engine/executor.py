@@ -147,6 +147,7 @@ class Executor:
             await self.events({"type": "edge_started", "index": k, "edge": step.edge})
             monitor = UncertaintyMonitor(threshold, opts.patience)
             start_tick = observation.tick
+            slot = self.policy.argument_object(condition, observation.state)
             advanced = False
             while not advanced:
                 if self.abort_requested.is_set():
@@ -155,7 +156,11 @@ class Executor:
                     report.ticks = observation.tick
                     return
                 began = time.perf_counter()
-                state = replace(observation.state, edge_ticks=observation.tick - start_tick)
+                state = replace(
+                    observation.state,
+                    edge_ticks=observation.tick - start_tick,
+                    argument_object=slot,
+                )
                 prediction = await asyncio.to_thread(
                     self.policy.predict,
                     state,
@@ -172,7 +177,11 @@ class Executor:
                     report.status, report.reason = observation.status, observation.reason
                     await self.link.hold()
                     return
-                state = replace(observation.state, edge_ticks=observation.tick - start_tick)
+                state = replace(
+                    observation.state,
+                    edge_ticks=observation.tick - start_tick,
+                    argument_object=slot,
+                )
                 p_done = await asyncio.to_thread(self.policy.done_probability, state, condition)
                 await self.events(
                     {

@@ -9,6 +9,14 @@ being tracked are not a feature (the lag behind them is a
 shortcut a cloned policy leans on and then drifts with in closed loop); they are the
 reference the chunk's offsets are decoded against.
 
+With `eef_relative` (the default), the state also holds the end effector's position, each
+object's position relative to it, and the position relative to it of the object the edge is
+about (its first argument, matched at the edge's start through the scene camera:
+camera.py), all in cm. A grasp or an insertion must land within millimetres; from joints
+and absolute object poses alone the network has to learn the arm's kinematics and which
+slot a name refers to well enough to see a 5 mm miss, and closed-loop probes without these
+missed grasps by centimetres, at times aiming at the wrong charger (docs/controller.md).
+
 Conditioning: the instruction, plus for System 1 the active edge e_k and the predicted next
 node n_{k+1}, encoded as hashed words of the edge and, from the scene graphs, the pixel
 centres of the edge's arguments now (the node the edge starts from) and of its first
@@ -40,6 +48,7 @@ class FeatureSpec:
     image_width: int = 320  # the scene graph's image, for normalising pixel centres
     image_height: int = 240
     conditioning: str = "subgoal"
+    eef_relative: bool = True
 
     def __post_init__(self) -> None:
         if self.conditioning not in CONDITIONINGS:
@@ -48,7 +57,13 @@ class FeatureSpec:
 
     @property
     def state_dim(self) -> int:
-        return ARM_JOINTS + 3 + self.max_objects * 8
+        relative = 3 + 3 * self.max_objects + 4 if self.eef_relative else 0
+        return ARM_JOINTS + 3 + self.max_objects * 8 + relative
+
+    @property
+    def progress_index(self) -> int:
+        """Where the edge's progress (ticks since it began) sits in the state vector."""
+        return ARM_JOINTS + 2
 
     @property
     def condition_dim(self) -> int:
@@ -59,7 +74,7 @@ class FeatureSpec:
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> FeatureSpec:
-        return cls(**data)
+        return cls(**{"eef_relative": False, **data})  # checkpoints from before it existed
 
 
 @dataclass(frozen=True)
@@ -72,6 +87,8 @@ class RobotState:
     objects: Sequence[np.ndarray]  # each (7,): xyz, wxyz
     arm_target: np.ndarray | None = None  # (7,) the targets being tracked; None: = qpos
     edge_ticks: int = 0  # control ticks since the active edge (flat: the episode) began
+    eef: np.ndarray | None = None  # (3,) end-effector position (m); None: not measured
+    argument_object: int | None = None  # the slot the active edge's first argument names
 
     @property
     def target(self) -> np.ndarray:
@@ -87,12 +104,14 @@ class RobotState:
                 pose = [*pose["position"], *pose["quaternion"]]
             objects.append(np.asarray(pose, dtype=np.float32))
         target = obs.get("arm_target")
+        eef = obs.get("eef_pos")
         return cls(
             qpos=np.asarray(obs["qpos"], dtype=np.float32),
             gripper=float(obs["gripper"]),
             opening=float(obs["gripper_opening"]),
             objects=objects,
             arm_target=None if target is None else np.asarray(target, dtype=np.float32),
+            eef=None if eef is None else np.asarray(eef, dtype=np.float32),
         )
 
 
@@ -115,6 +134,20 @@ def encode_state(spec: FeatureSpec, state: RobotState) -> np.ndarray:
         start = base + 3 + 8 * i
         out[start : start + 7] = pose[:7]
         out[start + 7] = 1.0
+    if spec.eef_relative:
+        if state.eef is None:
+            raise ValueError("this policy needs the end-effector position (eef)")
+        base = ARM_JOINTS + 3 + 8 * spec.max_objects
+        out[base : base + 3] = state.eef
+        for i, pose in enumerate(list(state.objects)[: spec.max_objects]):
+            start = base + 3 + 3 * i
+            out[start : start + 3] = (np.asarray(pose[:3]) - state.eef) * 100.0  # cm
+        slot = state.argument_object
+        objects = list(state.objects)
+        if slot is not None and 0 <= slot < min(len(objects), spec.max_objects):
+            start = base + 3 + 3 * spec.max_objects
+            out[start : start + 3] = (np.asarray(objects[slot][:3]) - state.eef) * 100.0
+            out[start + 3] = 1.0
     return out
 
 

@@ -29,6 +29,7 @@ class LocalLink:
             opening=float(obs["gripper_opening"]),
             objects=[pose.astype(np.float32) for pose in obs["objects"].values()],
             arm_target=self.state.arm_target.astype(np.float32),
+            eef=obs["eef_pos"].astype(np.float32),
         )
         outcome = self.state.outcome
         return LinkObservation(state, self.state.tick, outcome.status, outcome.reason)

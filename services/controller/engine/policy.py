@@ -7,7 +7,8 @@
 
 Actions are predicted in a normalised space: the 7 arm targets as offsets from the targets
 the arm is tracking now (divided by their per-joint spread in the data), the gripper command
-as is (centred). `ActionNormalizer` maps both ways and is stored with the checkpoint.
+centred (and decided open or closed when decoded). `ActionNormalizer` maps both ways and is
+stored with the checkpoint.
 
 The network is CPU-sized: one context MLP over (state, condition) shared by the velocity
 field and the done head, so one query's context is computed once for every flow step and
@@ -37,13 +38,17 @@ class PolicyConfig:
     hidden_dim: int = 512
     depth: int = 3
     time_dim: int = 32
+    # State features the done head does not see (their index in the state vector): the
+    # edge's progress. Given it, the head learns "a grasp is done after ~90 ticks" and, in
+    # closed loop, ends a grasp whose lift has not happened yet (seen in probes).
+    done_blind: tuple[int, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> PolicyConfig:
-        return cls(**data)
+        return cls(**{**data, "done_blind": tuple(data.get("done_blind", ()))})
 
 
 @dataclass
@@ -64,7 +69,10 @@ class ActionNormalizer:
     def decode_actions(self, normalised: np.ndarray, qpos: np.ndarray) -> np.ndarray:
         out = np.empty_like(normalised, dtype=np.float64)
         out[..., :ARM_JOINTS] = normalised[..., :ARM_JOINTS] * self.arm_scale + qpos[..., None, :]
-        out[..., ARM_JOINTS] = np.clip(normalised[..., ARM_JOINTS] + 0.5, 0.0, 1.0)
+        # Every demonstrated gripper command is open (0) or closed (1), and the command is fed
+        # back as state: a sampled 0.3 left as is reads as "closing" on the next query and
+        # drifts the gripper shut (seen in closed loop), so it is decided, not blended.
+        out[..., ARM_JOINTS] = (normalised[..., ARM_JOINTS] + 0.5 >= 0.5).astype(np.float64)
         return out
 
     def encode_state(self, state: np.ndarray) -> np.ndarray:
@@ -128,7 +136,20 @@ class FlowMatchingPolicy(nn.Module):
         out = self.velocity(torch.cat([flat, t, context], dim=-1))
         return out.view_as(noisy)
 
-    def done_logit(self, context: torch.Tensor) -> torch.Tensor:
+    def done_logit(
+        self,
+        state: torch.Tensor,
+        condition: torch.Tensor,
+        context: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """beta_theta's logit. The shared context is reused (`context`) unless the head is
+        blind to some features, which it then reads as their mean (0, normalised)."""
+        if self.config.done_blind:
+            state = state.clone()
+            state[:, list(self.config.done_blind)] = 0.0
+            context = self.encode(state, condition)
+        elif context is None:
+            context = self.encode(state, condition)
         return self.done_head(context).squeeze(-1)
 
     @torch.no_grad()
@@ -153,7 +174,7 @@ class FlowMatchingPolicy(nn.Module):
         for i in range(steps):
             tau = torch.full((shape[0],), i * delta)
             chunk = chunk + delta * self.velocity_at(chunk, tau, rows)
-        p_done = torch.sigmoid(self.done_logit(context))
+        p_done = torch.sigmoid(self.done_logit(state, condition, context))
         return chunk.view(batch, samples, *shape[1:]), p_done
 
 

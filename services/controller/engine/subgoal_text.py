@@ -49,6 +49,13 @@ def node_centers(scene: str) -> dict[str, tuple[int, int]]:
     return centers
 
 
+def boxed_node_centers(scene: str) -> dict[str, tuple[int, int]]:
+    """Like `node_centers`, for the nodes seen with a box (objects, and fixtures such as a
+    drawer; not points such as a socket)."""
+    centers = node_centers("\n".join(line for line in scene.splitlines() if " box [" in line))
+    return {name: uv for name, uv in centers.items()}
+
+
 def stable_hash(word: str) -> int:
     return zlib.crc32(word.encode())
 

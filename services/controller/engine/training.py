@@ -99,7 +99,10 @@ def train_policy(
         context = policy.encode(state, batch["condition"])
         flow = flow_matching_loss(policy, context, batch["chunk"], generator)
         done = focal_loss(
-            policy.done_logit(context), batch["done"], config.focal_alpha, config.focal_gamma
+            policy.done_logit(state, batch["condition"], context),
+            batch["done"],
+            config.focal_alpha,
+            config.focal_gamma,
         )
         loss = config.lambda_flow * flow + config.lambda_done * done
         optimizer.zero_grad(set_to_none=True)

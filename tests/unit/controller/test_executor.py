@@ -63,6 +63,9 @@ class ScriptedPolicy:
         self.edge_start: dict[str, int] = {}
         self.link: ScriptedLink | None = None
 
+    def argument_object(self, condition: Condition, state: RobotState) -> int | None:
+        return None
+
     def predict(self, state: RobotState, condition: Condition, **_: object) -> ChunkPrediction:
         assert self.link is not None
         self.edge_start.setdefault(condition.edge, self.link.tick)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -51,6 +53,7 @@ def _state(objects: int) -> RobotState:
         opening=0.02,
         objects=[np.full(7, i, dtype=np.float32) for i in range(objects)],
         arm_target=np.arange(7, dtype=np.float32) + 0.5,
+        eef=np.array([0.4, 0.0, 0.3], dtype=np.float32),
     )
 
 
@@ -60,8 +63,40 @@ def test_state_carries_joints_gripper_and_present_objects() -> None:
     assert out.shape == (spec.state_dim,)
     assert np.allclose(out[:7], np.arange(7)) and out[7] == 1.0
     assert _state(2).target[0] == 0.5  # chunks are decoded against the tracked targets
-    flags = out[10 + 7 :: 8]
+    flags = out[10 + 7 : 10 + 24 : 8]
     assert flags.tolist() == [1.0, 1.0, 0.0]
+    # the end effector, then each object's offset from it in cm (absent objects: zeros)
+    relative = out[10 + 24 : -4]
+    assert np.allclose(relative[:3], [0.4, 0.0, 0.3])
+    eef = np.array([0.4, 0.0, 0.3])
+    assert np.allclose(relative[3:6], (0.0 - eef) * 100.0, atol=1e-3)  # object 0 at the origin
+    assert np.allclose(relative[6:9], (1.0 - eef) * 100.0, atol=1e-3)
+    assert not relative[9:].any()
+
+
+def test_an_eef_relative_policy_refuses_a_state_without_the_end_effector() -> None:
+    state = RobotState(np.zeros(7, np.float32), 0.0, 0.0, [])
+    with pytest.raises(ValueError, match="end-effector"):
+        encode_state(FeatureSpec(), state)
+    assert encode_state(FeatureSpec(eef_relative=False), state).shape == (34,)
+
+
+def test_checkpoints_from_before_eef_features_load_without_them() -> None:
+    old = {k: v for k, v in FeatureSpec().to_json().items() if k != "eef_relative"}
+    assert FeatureSpec.from_json(old).eef_relative is False
+
+
+def test_forward_kinematics_matches_the_simulator() -> None:
+    from services.controller.engine.kinematics import forward_kinematics
+    from sim.tasks import load_task
+
+    task = load_task("plug_insertion")
+    state = task.reset(3, task.config("strip3-flap-away-left"))
+    obs = task.observe(state)
+    fk = forward_kinematics("plug_insertion")
+    assert np.allclose(fk.eef(obs["qpos"]), obs["eef_pos"], atol=1e-5)
+    rows = fk.eef(np.stack([obs["qpos"]] * 2))
+    assert rows.shape == (2, 3)
 
 
 def test_the_flat_baseline_sees_the_instruction_only() -> None:
@@ -77,3 +112,28 @@ def test_the_flat_baseline_sees_the_instruction_only() -> None:
 def test_unknown_conditioning_is_refused() -> None:
     with pytest.raises(ValueError, match="unknown conditioning"):
         FeatureSpec(conditioning="vision")
+
+
+def test_an_edges_argument_is_matched_to_its_object_through_the_scene_camera() -> None:
+    from services.controller.engine.camera import argument_object
+    from sim.scene_graph import build_scene_graph
+    from sim.tasks import load_task
+
+    task = load_task("plug_insertion")
+    for seed in (1, 2, 3):  # the chargers sit in shuffled dock slots
+        state = task.reset(seed, task.config("strip3-flap-away-left"))
+        scene = build_scene_graph(task, state).to_text()
+        poses = list(task.observe(state)["objects"].values())
+        for slot, body in enumerate(task.objects(state.config)):
+            name = task.charger_name(state.config, body.removeprefix("charger_"))
+            assert argument_object(task.name, f"grasp({name})", scene, poses) == slot
+        assert argument_object(task.name, "grasp(teapot)", scene, poses) is None
+        assert argument_object(task.name, "close", scene, poses) is None
+
+
+def test_the_argument_objects_offset_is_a_feature_only_when_matched() -> None:
+    spec = FeatureSpec()
+    matched = encode_state(spec, replace(_state(2), argument_object=1))
+    unmatched = encode_state(spec, _state(2))
+    assert np.allclose(matched[-4:-1], (1.0 - np.array([0.4, 0.0, 0.3])) * 100.0, atol=1e-3)
+    assert matched[-1] == 1.0 and not unmatched[-4:].any()

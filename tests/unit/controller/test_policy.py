@@ -71,7 +71,9 @@ def test_a_checkpoint_predicts_the_same_chunks_after_loading(tmp_path: Path) -> 
     policy, normalizer, metrics = _trained()
     save_checkpoint(tmp_path, policy, normalizer, SPEC, {"metrics": metrics})  # type: ignore[arg-type]
     loaded = load_checkpoint(tmp_path)
-    state = RobotState(np.zeros(7, np.float32), 0.0, 0.0, [np.zeros(7, np.float32)])
+    state = RobotState(
+        np.zeros(7, np.float32), 0.0, 0.0, [np.zeros(7, np.float32)], eef=np.zeros(3, np.float32)
+    )
     condition = Condition("do it")
     a = loaded.predict(state, condition, generator=torch.Generator().manual_seed(5))
     from services.controller.engine.checkpoint import LoadedPolicy
@@ -81,3 +83,30 @@ def test_a_checkpoint_predicts_the_same_chunks_after_loading(tmp_path: Path) -> 
     )
     assert np.allclose(a.actions, b.actions) and a.actions.shape == (H, 8)
     assert loaded.uncertainty_threshold == metrics["held_out"]["uncertainty_threshold"]
+
+
+def test_the_done_head_is_blind_to_the_features_it_is_told_to_ignore() -> None:
+    torch.manual_seed(0)
+    config = PolicyConfig(
+        SPEC.state_dim,
+        SPEC.condition_dim,
+        horizon=H,
+        hidden_dim=32,
+        context_dim=16,
+        done_blind=(SPEC.progress_index,),
+    )
+    policy = FlowMatchingPolicy(config)
+    state = torch.randn(3, SPEC.state_dim)
+    condition = torch.randn(3, SPEC.condition_dim)
+    later = state.clone()
+    later[:, SPEC.progress_index] += 5.0
+    other = state.clone()
+    other[:, 0] += 5.0
+    assert torch.allclose(policy.done_logit(state, condition), policy.done_logit(later, condition))
+    assert not torch.allclose(
+        policy.done_logit(state, condition), policy.done_logit(other, condition)
+    )
+    # the velocity field still reads the progress
+    context, moved = policy.encode(state, condition), policy.encode(later, condition)
+    assert not torch.allclose(context, moved)
+    assert PolicyConfig.from_json(config.to_json()) == config

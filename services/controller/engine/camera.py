@@ -1,0 +1,93 @@
+"""The scene camera's calibration, for matching a subgoal's argument to an observed object.
+
+System 1 reads a subgoal as text: `grasp(round charger)`, and the scene graph says where the
+round charger is in the image (its pixel centre). The robot state lists object poses by
+slot, not by those names. Projecting each object's position into the scene camera (its
+pose and field of view are part of the task's model, as a real cell's camera calibration
+would be) and taking the one nearest to the argument's pixel centre says which slot the
+edge is about, so the policy can be given that object's offset from the gripper directly.
+Only nodes with a box (things that are seen, not points such as a socket) are paired.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from functools import cache
+
+import mujoco
+import numpy as np
+
+from sim.scene_graph.projection import project
+
+CAMERA, WIDTH, HEIGHT = "scene", 320, 240  # the scene graphs' camera and image size
+MAX_MATCH_PIXELS = 40.0  # a box centre this far from an object's projection is not it
+
+
+class SceneCamera:
+    def __init__(self, task_name: str) -> None:
+        from sim.tasks import load_task
+
+        task = load_task(task_name)
+        self.model = task.model(task.default_config())
+        self.data = mujoco.MjData(self.model)
+        mujoco.mj_forward(self.model, self.data)  # cameras are placed by mj_camlight; fixed
+
+    def project(self, points: np.ndarray) -> np.ndarray:
+        """(N, 3) world points -> (N, 2) pixels of the scene graphs' image."""
+        return project(self.model, self.data, CAMERA, WIDTH, HEIGHT, np.asarray(points))
+
+    def assign(
+        self, centers: dict[str, tuple[int, int]], positions: Sequence[np.ndarray]
+    ) -> dict[str, int]:
+        """Name -> slot: the one-to-one pairing of named image boxes and observed objects
+        with the least total pixel distance (a handful of each, so by enumeration). A pair
+        farther apart than MAX_MATCH_PIXELS is no match. Pairing them all, rather than
+        taking the object nearest one name, keeps a fixture with a box (a drawer, whose body
+        origin projects far from its box centre) from taking the object that sits in it."""
+        names = list(centers)
+        if not names or not len(positions):
+            return {}
+        pixels = self.project(np.stack([np.asarray(p)[:3] for p in positions]))
+        uv = np.asarray([centers[n] for n in names], dtype=np.float64)
+        distance = np.linalg.norm(uv[:, None, :] - pixels[None, :, :], axis=2)  # (names, slots)
+        slots = range(len(positions))
+        best, best_cost = None, np.inf
+        if len(names) >= len(positions):
+            for chosen in itertools.permutations(range(len(names)), len(positions)):
+                cost = sum(distance[n, k] for k, n in zip(slots, chosen, strict=True))
+                if cost < best_cost:
+                    best, best_cost = (
+                        {names[n]: k for k, n in zip(slots, chosen, strict=True)},
+                        cost,
+                    )
+        else:
+            for chosen in itertools.permutations(slots, len(names)):
+                cost = sum(distance[n, k] for n, k in enumerate(chosen))
+                if cost < best_cost:
+                    best, best_cost = {names[n]: k for n, k in enumerate(chosen)}, cost
+        assert best is not None
+        return {
+            name: k
+            for name, k in best.items()
+            if distance[names.index(name), k] <= MAX_MATCH_PIXELS
+        }
+
+
+@cache
+def scene_camera(task_name: str) -> SceneCamera:
+    return SceneCamera(task_name)
+
+
+def argument_object(
+    task_name: str, edge: str, node: str, objects: Sequence[np.ndarray]
+) -> int | None:
+    """Which observed object (slot) the edge's first argument names, matched in the scene
+    graph `node` the edge starts from (call it once, where the edge starts: the object then
+    moves, and its start position is what the node text says)."""
+    from services.controller.engine.subgoal_text import boxed_node_centers, parse_edge
+
+    args = parse_edge(edge).args
+    if not args:
+        return None
+    return scene_camera(task_name).assign(boxed_node_centers(node), objects).get(args[0])
