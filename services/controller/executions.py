@@ -141,6 +141,7 @@ class ExecutionManager:
             replan=o.replan,
             max_edge_ticks=o.max_edge_ticks,
             min_edge_ticks=o.min_edge_ticks,
+            verify_done=o.verify_done,
         )
         execution = Execution(uuid.uuid4().hex, request, steps, datetime.now(UTC))
         replanner = None

@@ -45,11 +45,18 @@ def train_one(task: str, policy_name: str, args: argparse.Namespace) -> dict[str
     spec = FeatureSpec(conditioning=CONDITIONING[policy_name])
     started = time.perf_counter()
     train_eps, held_eps = split_episodes(load_demonstrations(args.data / task))
+    noisy_root = args.data / task / "noisy"
+    noisy = 0
+    if not args.no_noisy and (noisy_root / "episodes").is_dir():
+        # Training only: the held-out metrics stay on clean demonstrations.
+        extra = load_demonstrations(noisy_root)
+        noisy = sum(e["outcome"]["status"] == "success" for e in extra)
+        train_eps = train_eps + extra
     train_frames = build_frames(train_eps, spec, args.horizon)
     held_frames = build_frames(held_eps, spec, args.horizon)
     print(
         f"{task}/{policy_name}: {len(train_frames)} frames of {len(train_frames.episodes)} "
-        f"successful episodes ({len(held_frames.episodes)} held out), "
+        f"successful episodes ({noisy} noise-injected; {len(held_frames.episodes)} held out), "
         f"{time.perf_counter() - started:.0f} s to build"
     )
     config = TrainingConfig(steps=args.steps, batch_size=args.batch_size, seed=args.seed)
@@ -80,6 +87,7 @@ def train_one(task: str, policy_name: str, args: argparse.Namespace) -> dict[str
             "root": str(args.data / task),
             "train_episodes": train_frames.episodes,
             "held_out_episodes": held_frames.episodes,
+            "noise_injected_successes": noisy,  # from <root>/noisy, their own seed range
         },
     }
     save_checkpoint(out, policy, normalizer, spec, extra)
@@ -101,6 +109,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=CHECKPOINT_DIR)
     parser.add_argument("--threads", type=int, default=min(2, os.cpu_count() or 1))
     parser.add_argument("--force", action="store_true", help="retrain finished checkpoints")
+    parser.add_argument(
+        "--no-noisy",
+        action="store_true",
+        help="leave out the noise-injected demonstrations (`make data` writes them to "
+        "<data>/<task>/noisy/)",
+    )
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     tasks = TASKS if args.task == "all" else (args.task,)

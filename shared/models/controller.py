@@ -40,6 +40,11 @@ class ExecutionOptionsIn(BaseModel):
         description="p_done is not accepted before an edge has run this many ticks "
         "(at most max_edge_ticks).",
     )
+    verify_done: bool = Field(
+        default=True,
+        description="Accept p_done only once the scene shows the edge's effects on its object "
+        "as the next node predicts them (e.g. `gripper grasped x`); otherwise the edge goes on.",
+    )
     record_video: bool = Field(
         default=False,
         description="Ask the simulator for a camera frame after every executed chunk "

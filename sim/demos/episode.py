@@ -35,6 +35,7 @@ def record_episode(plan: DemoPlan, boxes: str = "segmentation") -> dict[str, Any
     objects = task.objects(config)
     actions: list[np.ndarray] = []
     qpos: list[np.ndarray] = []
+    targets: list[np.ndarray] = []
     opening: list[float] = []
     poses: list[np.ndarray] = []
     keyframes: list[dict[str, Any]] = []
@@ -43,6 +44,7 @@ def record_episode(plan: DemoPlan, boxes: str = "segmentation") -> dict[str, Any
         obs = task.observe(before)
         actions.append(np.asarray(action, dtype=np.float32))
         qpos.append(obs["qpos"].astype(np.float32))
+        targets.append(before.arm_target.astype(np.float32))
         opening.append(float(obs["gripper_opening"]))
         poses.append(np.stack([obs["objects"][o] for o in objects]).astype(np.float32))
 
@@ -64,6 +66,7 @@ def record_episode(plan: DemoPlan, boxes: str = "segmentation") -> dict[str, Any
         "seed": plan.seed,
         "operator": plan.operator,
         "sigma": plan.style().position_sigma,
+        "action_noise": plan.style().action_noise,
         "outcome": {
             "status": final.outcome.status,
             "reason": final.outcome.reason,
@@ -72,6 +75,7 @@ def record_episode(plan: DemoPlan, boxes: str = "segmentation") -> dict[str, Any
         "objects": objects,
         "action": np.stack(actions),
         "qpos": np.stack(qpos),
+        "arm_target": np.stack(targets),  # tracked before each tick (after the limiter)
         "gripper_opening": np.asarray(opening, dtype=np.float32),
         "object_poses": np.stack(poses),
         "subgoals": [

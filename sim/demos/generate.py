@@ -2,11 +2,17 @@
 
     python -m sim.demos.generate --task plug_insertion [--episodes 450] [--workers 2]
     python -m sim.demos.generate --task all
+    python -m sim.demos.generate --task all --noisy   # System 1's noise-injected extra data
 
 Each episode is recorded to `<out>/<task>/episodes/<index>.msgpack` as it finishes, so an
 interrupted run resumes where it stopped. Then D_sys2 (`sys2.jsonl`), D_sys1 (a
 LeRobotDataset v3.0 under `lerobot/`) and the per-path report (`report.md`, `report.json`,
 `tree_*.png`) are written from all recorded episodes.
+
+`--noisy` records System 1's extra training data instead, under `<out>/<task>/noisy/`:
+the same scripts on their own seeds (from 500,000), with DART noise injected into the
+executed joint targets while the recorded actions stay the operator's intent. System 2
+never reads it (its datasets are the clean, mixed-quality demonstrations above).
 """
 
 from __future__ import annotations
@@ -24,7 +30,14 @@ from tqdm import tqdm
 from shared import msgpack_numpy
 from sim.demos.datasets import write_sys2
 from sim.demos.lerobot_format import export_lerobot
-from sim.demos.plans import DEFAULT_EPISODES, DemoPlan, plan_demos
+from sim.demos.plans import (
+    DEFAULT_EPISODES,
+    NOISY_ACTION_NOISE,
+    NOISY_EPISODES,
+    NOISY_SEED_BASE,
+    DemoPlan,
+    plan_demos,
+)
 from sim.demos.report import write_report
 from sim.tasks import load_task
 
@@ -48,12 +61,19 @@ def load_episodes(staging: Path) -> list[dict[str, Any]]:
 
 
 def generate(
-    task: str, episodes: int, out: Path, workers: int, boxes: str, seed_base: int = 0
+    task: str,
+    episodes: int,
+    out: Path,
+    workers: int,
+    boxes: str,
+    seed_base: int = 0,
+    action_noise: float = 0.0,
 ) -> list[dict[str, Any]]:
-    root = out / task
+    noisy = action_noise > 0
+    root = out / task / "noisy" if noisy else out / task
     staging = root / "episodes"
     staging.mkdir(parents=True, exist_ok=True)
-    plans = plan_demos(task, episodes, seed_base)
+    plans = plan_demos(task, episodes, seed_base, action_noise=action_noise)
     todo = [p for p in plans if not (staging / f"{p.index:05d}.msgpack").exists()]
     bar = tqdm(total=len(plans), initial=len(plans) - len(todo), desc=task, unit="episode")
     if workers <= 1:
@@ -69,8 +89,9 @@ def generate(
                 bar.update()
     bar.close()
     recorded = [e for e in load_episodes(staging) if e["index"] < len(plans)]
-    write_sys2(root / "sys2.jsonl", recorded)
-    export_lerobot(root / "lerobot", recorded, load_task(task).robot.action_names)
+    if not noisy:
+        write_sys2(root / "sys2.jsonl", recorded)
+        export_lerobot(root / "lerobot", recorded, load_task(task).robot.action_names)
     write_report(root, recorded)
     return recorded
 
@@ -94,16 +115,27 @@ def main(argv: list[str] | None = None) -> int:
         default="segmentation",
         help="scene-graph boxes at keyframes",
     )
+    parser.add_argument(
+        "--noisy",
+        action="store_true",
+        help=f"System 1's noise-injected demonstrations ({NOISY_ACTION_NOISE} rad, seeds from "
+        f"{NOISY_SEED_BASE}) under <out>/<task>/noisy/",
+    )
     args = parser.parse_args(argv)
     tasks = list(DEFAULT_EPISODES) if args.task == "all" else [args.task]
     for task in tasks:
+        if args.noisy:
+            count = args.episodes or NOISY_EPISODES[task]
+            noise, seed_base = NOISY_ACTION_NOISE, NOISY_SEED_BASE
+        else:
+            count, noise, seed_base = args.episodes or DEFAULT_EPISODES[task], 0.0, 0
         episodes = generate(
-            task, args.episodes or DEFAULT_EPISODES[task], args.out, args.workers, args.boxes
+            task, count, args.out, args.workers, args.boxes, seed_base, action_noise=noise
         )
         successes = sum(e["outcome"]["status"] == "success" for e in episodes)
         print(
             f"{task}: {len(episodes)} episodes, {successes} successes -> "
-            f"{args.out / task} (report.md, sys2.jsonl, lerobot/)"
+            f"{args.out / task}{'/noisy (report.md)' if args.noisy else ' (report.md, sys2.jsonl, lerobot/)'}"
         )
     return 0
 

@@ -20,6 +20,9 @@ OPERATOR_SIGMAS = {
 }
 DEFAULT_EPISODES = {"plug_insertion": 450, "drawer_packing": 240}
 TRAINING_SEED_BASE = 0  # evaluation episodes use seeds from EVALUATION_SEED_BASE up
+NOISY_SEED_BASE = 500_000  # System 1's noise-injected demonstrations (generate --noisy)
+NOISY_EPISODES = {"plug_insertion": 400, "drawer_packing": 200}
+NOISY_ACTION_NOISE = 0.005  # rad: at 0.01 most plug insertions fail
 EVALUATION_SEED_BASE = 1_000_000
 
 
@@ -31,10 +34,16 @@ class DemoPlan:
     path: tuple[str, ...]  # insertion order, or (strategy,)
     seed: int
     operator: int
+    action_noise: float = 0.0  # rad: DART noise on the executed targets (System 1's extra data)
 
     def style(self) -> OperatorStyle:
         sigma = OPERATOR_SIGMAS[self.task][self.operator]
-        return OperatorStyle(position_sigma=sigma, speed_jitter=0.25, pause_probability=0.1)
+        return OperatorStyle(
+            position_sigma=sigma,
+            speed_jitter=0.25,
+            pause_probability=0.1,
+            action_noise=self.action_noise,
+        )
 
 
 def _paths(task: str) -> Callable[[TaskConfig], list[tuple[str, ...]]]:
@@ -48,7 +57,11 @@ def _paths(task: str) -> Callable[[TaskConfig], list[tuple[str, ...]]]:
 
 
 def plan_demos(
-    task: str, episodes: int | None = None, seed_base: int = TRAINING_SEED_BASE, split: str = "seen"
+    task: str,
+    episodes: int | None = None,
+    seed_base: int = TRAINING_SEED_BASE,
+    split: str = "seen",
+    action_noise: float = 0.0,
 ) -> list[DemoPlan]:
     paths_of = _paths(task)
     configs = [c for c in load_task(task).configs().values() if c.split == split]
@@ -57,5 +70,7 @@ def plan_demos(
     plans = []
     for i in range(total):
         config, path = cells[i % len(cells)]  # round robin: every path gets its share
-        plans.append(DemoPlan(i, task, config, path, seed_base + i, operator=i % 4))
+        plans.append(
+            DemoPlan(i, task, config, path, seed_base + i, i % 4, action_noise=action_noise)
+        )
     return plans

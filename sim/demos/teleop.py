@@ -28,6 +28,12 @@ class OperatorStyle:
     position_sigma: float = 0.0  # m, aim error on each placement waypoint
     speed_jitter: float = 0.0  # relative spread of segment durations
     pause_probability: float = 0.0  # chance of a short hesitation after a waypoint
+    # Noise injected into the executed joint targets (DART): a slowly varying offset with
+    # this stationary std (rad). The recorded action stays the operator's intent, so a
+    # demonstration shows how to come back from being off the path, which a policy cloned
+    # from clean runs never sees. 0: clean.
+    action_noise: float = 0.0
+    noise_correlation: float = 0.9  # per tick (about 10 ticks, half a second)
 
     @classmethod
     def human(cls) -> OperatorStyle:
@@ -65,6 +71,7 @@ class Teleoperator:
         self.ik = ArmIK(self.state.model, self.task.binding(self.state.model))
         self.q = self.state.arm_target.copy()
         self.grip_cmd = self.state.gripper
+        self.noise = np.zeros(len(self.q))
 
     @property
     def done(self) -> bool:
@@ -79,9 +86,16 @@ class Teleoperator:
 
     def _tick(self, action: np.ndarray) -> None:
         before = self.state
-        self.state = self.task.step(self.state, action)
+        executed = action
+        if self.style.action_noise:
+            rho = self.style.noise_correlation
+            kick = self.rng.normal(0.0, self.style.action_noise * np.sqrt(1 - rho**2), len(self.q))
+            self.noise = rho * self.noise + kick
+            executed = action.copy()
+            executed[: len(self.q)] += self.noise
+        self.state = self.task.step(self.state, executed)
         if self.on_tick is not None:
-            self.on_tick(before, action, self.state)
+            self.on_tick(before, action, self.state)  # the intent, not the perturbed command
 
     def begin(self, label: str) -> None:
         """Start a subgoal edge; its start state is a keyframe (a scene-graph node)."""

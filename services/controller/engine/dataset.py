@@ -78,6 +78,8 @@ def tracked_targets(episode: dict[str, Any]) -> np.ndarray:
     is what the simulator reports as `arm_target` at run time, so chunks are learned relative
     to the same reference they are decoded against (a fast wrist turn is rate limited: the
     commanded action leads the tracked target)."""
+    if "arm_target" in episode:  # recorded (noise-injected runs must use what was executed)
+        return np.asarray(episode["arm_target"], dtype=np.float32)
     from sim.tasks import load_task
 
     limiter = load_task(episode["task"]).limiter

@@ -23,6 +23,7 @@ import numpy as np
 
 from services.controller.engine.checkpoint import LoadedPolicy
 from services.controller.engine.features import Condition, RobotState
+from services.controller.engine.subgoal_text import edge_effects
 from services.controller.engine.uncertainty import UncertaintyMonitor
 
 
@@ -72,6 +73,10 @@ class ExecutionOptions:
     max_replans: int = 2
     max_edge_ticks: int = 400
     min_edge_ticks: int = 0  # p_done is not accepted before an edge has run this long
+    # p_done is accepted only once the scene shows the edge's effects on its object as the
+    # next node predicts them (`gripper grasped x`, `x inside strip socket 0`): a head that
+    # fires on a state it never saw would otherwise move on from a grasp that closed on air.
+    verify_done: bool = True
     settle_ticks: int = 15  # held after the last edge, so the physics can judge the outcome
     seed: int = 0
 
@@ -86,6 +91,7 @@ class ExecutionReport:
     replans: int = 0
     query_ms: list[float] = field(default_factory=list)
     outcome: str = "running"  # the episode's outcome at the end
+    unverified_dones: int = 0  # p_done >= kappa while the scene did not show the effects
 
 
 async def _no_events(event: dict[str, Any]) -> None:
@@ -144,6 +150,7 @@ class Executor:
             step = steps[k]
             node = await self.link.scene()
             condition = Condition(instruction, step.edge, node, step.next_node)
+            effects = edge_effects(step.edge, node, step.next_node)
             await self.events({"type": "edge_started", "index": k, "edge": step.edge})
             monitor = UncertaintyMonitor(threshold, opts.patience)
             start_tick = observation.tick
@@ -194,8 +201,10 @@ class Executor:
                 )
                 ran = observation.tick - start_tick
                 if p_done >= opts.kappa_done and ran >= opts.min_edge_ticks:
-                    advanced = True
-                    break
+                    if not opts.verify_done or effects.hold_in(await self.link.scene()):
+                        advanced = True
+                        break
+                    report.unverified_dones += 1
                 if (
                     opts.replan
                     and self.replanner is not None
@@ -252,6 +261,7 @@ def _summary(report: ExecutionReport) -> dict[str, Any]:
         "ticks": report.ticks,
         "queries": report.queries,
         "replans": report.replans,
+        "unverified_dones": report.unverified_dones,
         "query_ms_p50": round(float(np.percentile(q, 50)), 3),
         "query_ms_p99": round(float(np.percentile(q, 99)), 3),
     }

@@ -69,3 +69,43 @@ def hashed_words(text: str, dim: int) -> np.ndarray:
         out[h % dim] += 1.0 if (h >> 16) & 1 else -1.0
     norm = float(np.linalg.norm(out))
     return out / norm if norm > 0 else out
+
+
+def relation_lines(scene: str) -> set[str]:
+    """The relation lines of a scene-graph text (node lines are the ones with ` at (`)."""
+    return {
+        " ".join(line.split()).lower()
+        for line in scene.splitlines()
+        if line.strip() and not _NODE_LINE.match(line.strip())
+    }
+
+
+@dataclass(frozen=True)
+class EdgeEffects:
+    """What an edge changes about the object it acts on, between the node it starts from and
+    the (predicted) next node: relations it makes true and ones it makes false. Spatial order
+    (`left of`) is left out: it shifts with every move and says nothing about the subgoal."""
+
+    added: frozenset[str]
+    removed: frozenset[str]
+
+    def hold_in(self, scene: str) -> bool:
+        now = relation_lines(scene)
+        return self.added <= now and not (self.removed & now)
+
+
+def edge_effects(edge: str, node: str, next_node: str) -> EdgeEffects:
+    args = parse_edge(edge).args
+    if not args or not next_node.strip():
+        return EdgeEffects(frozenset(), frozenset())
+    subject = args[0]
+
+    def about(lines: set[str]) -> frozenset[str]:
+        return frozenset(
+            line
+            for line in lines
+            if " left of " not in line and re.search(rf"(^| ){re.escape(subject)}( |$)", line)
+        )
+
+    before, after = about(relation_lines(node)), about(relation_lines(next_node))
+    return EdgeEffects(after - before, before - after)

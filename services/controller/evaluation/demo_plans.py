@@ -83,13 +83,16 @@ def main() -> None:
     parser.add_argument("--data", type=Path, default=Path(".cache/datasets"))
     parser.add_argument("--limit", type=int, default=11)
     parser.add_argument("--kappa", type=float, default=0.5)
+    parser.add_argument(
+        "--no-verify", action="store_true", help="accept p_done without the scene's say-so"
+    )
     parser.add_argument("--out", type=Path, default=None, help="JSONL of the records")
     args = parser.parse_args()
     checkpoint = args.checkpoint or trained_or_committed("controller") / f"{args.task}-subgoal"
     policy = load_checkpoint(checkpoint)
     _, held_out = split_episodes(load_demonstrations(args.data / args.task))
     held_out = [e for e in held_out if e["outcome"]["status"] == "success"][: args.limit]
-    options = ExecutionOptions(kappa_done=args.kappa)
+    options = ExecutionOptions(kappa_done=args.kappa, verify_done=not args.no_verify)
     successes = 0
     out = args.out.open("w") if args.out else None
     for episode in held_out:

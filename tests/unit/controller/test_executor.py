@@ -118,6 +118,18 @@ def test_p_done_is_not_accepted_before_min_edge_ticks() -> None:
     assert link.tick >= 80  # each edge ran its 40 ticks
 
 
+def test_a_done_the_scene_does_not_bear_out_is_not_accepted() -> None:
+    grasp = [PlanStep("grasp(a)", "gripper closed at (1, 1)\ngripper grasped a")]
+    link = ScriptedLink()  # its scene never shows `gripper grasped a`
+    report, events, _ = _run(ScriptedPolicy(done_after=8), link, grasp, max_edge_ticks=40)
+    assert report.status == "stalled" and report.edges_done == []
+    assert report.unverified_dones >= 3 and events[-1]["unverified_dones"] >= 3
+    unchecked, _, _ = _run(
+        ScriptedPolicy(done_after=8), ScriptedLink(), grasp, max_edge_ticks=40, verify_done=False
+    )
+    assert unchecked.status == "completed" and unchecked.edges_done == ["grasp(a)"]
+
+
 def test_the_episode_ending_stops_the_execution_with_its_outcome() -> None:
     report, _, _ = _run(ScriptedPolicy(done_after=10_000), ScriptedLink(success_at=24), STEPS)
     assert report.status == "success" and report.outcome == "success"

@@ -137,3 +137,20 @@ def test_the_argument_objects_offset_is_a_feature_only_when_matched() -> None:
     unmatched = encode_state(spec, _state(2))
     assert np.allclose(matched[-4:-1], (1.0 - np.array([0.4, 0.0, 0.3])) * 100.0, atol=1e-3)
     assert matched[-1] == 1.0 and not unmatched[-4:].any()
+
+
+def test_an_edges_effects_are_the_relations_it_changes_on_its_object() -> None:
+    from services.controller.engine.subgoal_text import edge_effects
+
+    start = "small charger at (1, 2)\nsmall charger inside dock\nround charger inside dock\n"
+    after = (
+        "gripper closed at (1, 1)\nsmall charger at (1, 9)\ngripper grasped small charger\n"
+        "round charger inside dock\nsmall charger left of round charger"
+    )
+    effects = edge_effects("grasp(small charger)", start, after)
+    assert effects.added == {"gripper grasped small charger"}
+    assert effects.removed == {"small charger inside dock"}
+    assert effects.hold_in("gripper  grasped small charger\nround charger inside dock")
+    assert not effects.hold_in("gripper grasped small charger\nsmall charger inside dock")
+    assert not effects.hold_in("small charger at (1, 2)")
+    assert edge_effects("grasp(small charger)", start, "").hold_in("anything")  # flat: no check
