@@ -133,10 +133,8 @@ def main(argv: list[str] | None = None) -> int:
             task, count, args.out, args.workers, args.boxes, seed_base, action_noise=noise
         )
         successes = sum(e["outcome"]["status"] == "success" for e in episodes)
-        print(
-            f"{task}: {len(episodes)} episodes, {successes} successes -> "
-            f"{args.out / task}{'/noisy (report.md)' if args.noisy else ' (report.md, sys2.jsonl, lerobot/)'}"
-        )
+        written = "noisy/ (report.md)" if args.noisy else "(report.md, sys2.jsonl, lerobot/)"
+        print(f"{task}: {len(episodes)} episodes, {successes} successes -> {args.out / task} {written}")
     return 0
 
 
