@@ -134,7 +134,10 @@ def main(argv: list[str] | None = None) -> int:
         )
         successes = sum(e["outcome"]["status"] == "success" for e in episodes)
         written = "noisy/ (report.md)" if args.noisy else "(report.md, sys2.jsonl, lerobot/)"
-        print(f"{task}: {len(episodes)} episodes, {successes} successes -> {args.out / task} {written}")
+        print(
+            f"{task}: {len(episodes)} episodes, {successes} successes -> "
+            f"{args.out / task} {written}"
+        )
     return 0
 
 
