@@ -52,9 +52,11 @@ bench: $(STAMP)
 	$(PY) bench/clara.py
 
 # Mixed-quality demonstrations for VINE (450 plug insertion, 240 drawer packing episodes),
+# then System 1's noise-injected extra demonstrations (400 / 200, under <task>/noisy/);
 # resumable; written to .cache/datasets/ (HRI_DATA_DIR).
 data: $(STAMP)
 	$(PY) -m sim.demos.generate --task all
+	$(PY) -m sim.demos.generate --task all --noisy
 
 # VINE for every task: System 2 (chain, tree, full) and System 1 (subgoal, flat), the
 # datasets first if missing; finished checkpoints are kept (docs/planner.md, docs/controller.md).
@@ -62,6 +64,8 @@ DATA_DIR ?= .cache/datasets
 train: $(STAMP)
 	@test -s $(DATA_DIR)/plug_insertion/sys2.jsonl -a -s $(DATA_DIR)/drawer_packing/sys2.jsonl \
 		|| $(PY) -m sim.demos.generate --task all
+	@test -s $(DATA_DIR)/plug_insertion/noisy/report.md -a -s $(DATA_DIR)/drawer_packing/noisy/report.md \
+		|| $(PY) -m sim.demos.generate --task all --noisy
 	@# one core each, side by side: the planners take the longer (docs/controller.md)
 	$(PY) -m services.planner.train --threads 1 & planner=$$!; \
 	$(PY) -m services.controller.train --threads 1; controller=$$?; \

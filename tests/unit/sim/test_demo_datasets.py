@@ -97,3 +97,33 @@ def test_export_pads_configs_with_fewer_objects(tmp_path: Path) -> None:
     back = import_lerobot(tmp_path)
     assert back[1]["object_poses"].shape[1:] == (2, 7)
     np.testing.assert_array_equal(back[1]["object_poses"], episodes[1]["object_poses"])
+
+
+def test_noise_injected_demonstrations_record_the_intent_and_what_was_tracked() -> None:
+    from sim.demos.episode import record_episode
+    from sim.demos.plans import NOISY_SEED_BASE, DemoPlan
+    from sim.tasks import load_task
+
+    order = ("small", "round", "rectangular")
+    plan = DemoPlan(0, "plug_insertion", "strip3-flap-away-left", order, NOISY_SEED_BASE, 0)
+    clean = record_episode(plan, "projection")
+    noisy = record_episode(
+        DemoPlan(0, plan.task, plan.config, order, NOISY_SEED_BASE, 0, action_noise=0.005),
+        "projection",
+    )
+    limiter = load_task(plan.task).limiter
+
+    def replay(episode: dict) -> np.ndarray:  # the targets the recorded actions alone give
+        target, out = np.asarray(episode["qpos"][0], dtype=np.float64), []
+        for action in episode["action"]:
+            out.append(target.copy())
+            target = limiter.limit(np.asarray(action, dtype=np.float64), target).arm_target
+        return np.asarray(out)
+
+    # clean: what was tracked is what the recorded actions give; noisy: it is not (the
+    # recorded actions are the operator's intent, the noise went only to the arm)
+    assert np.allclose(replay(clean), clean["arm_target"], atol=1e-5)
+    gap = np.abs(replay(noisy) - noisy["arm_target"]).max()
+    assert 0.003 < gap < 0.05, gap
+    assert noisy["action_noise"] == 0.005 and clean["action_noise"] == 0.0
+    assert plan.seed >= 500_000 > 449  # its own seeds, apart from the training demonstrations
