@@ -176,9 +176,14 @@ async def serve_policy(websocket: WebSocket, policy: LoadedPolicy, task: str, na
                 state, condition, samples, steps = parse_observation(
                     obs, policy.spec.max_objects, task if policy.spec.eef_relative else None
                 )
-                if state.argument_object is None:
-                    slot = policy.argument_object(condition, state)
-                    state = replace(state, argument_object=slot)
+                where = policy.edge_geometry(condition, state)
+                slot = where.argument_object if state.argument_object is None else None
+                state = replace(
+                    state,
+                    argument_object=state.argument_object if slot is None else slot,
+                    second_point=where.second_point,
+                    goal_point=where.goal_point,
+                )
             except BadObservation as exc:
                 await websocket.send_text(f"bad observation: {exc}")
                 await websocket.close(1007, str(exc)[:120])

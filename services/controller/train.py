@@ -49,9 +49,9 @@ def train_one(task: str, policy_name: str, args: argparse.Namespace) -> dict[str
     noisy = 0
     if not args.no_noisy and (noisy_root / "episodes").is_dir():
         # Training only: the held-out metrics stay on clean demonstrations.
-        extra = load_demonstrations(noisy_root)
-        noisy = sum(e["outcome"]["status"] == "success" for e in extra)
-        train_eps = train_eps + extra
+        noisy_episodes = load_demonstrations(noisy_root)
+        noisy = sum(e["outcome"]["status"] == "success" for e in noisy_episodes)
+        train_eps = train_eps + noisy_episodes
     train_frames = build_frames(train_eps, spec, args.horizon)
     held_frames = build_frames(held_eps, spec, args.horizon)
     print(

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
+from dataclasses import dataclass
 from functools import cache
 
 import mujoco
@@ -36,6 +37,22 @@ class SceneCamera:
     def project(self, points: np.ndarray) -> np.ndarray:
         """(N, 3) world points -> (N, 2) pixels of the scene graphs' image."""
         return project(self.model, self.data, CAMERA, WIDTH, HEIGHT, np.asarray(points))
+
+    def backproject(self, center: tuple[int, int], z: float = 0.0) -> np.ndarray:
+        """The world point at height `z` that pixel `center` sees (the inverse of
+        `project` on that plane). A fixture given only by its pixel centre (a socket, the
+        spot an object should end up at) becomes a metric point near the table; for a point
+        above the plane the result is displaced along the ray by a fixed, smooth amount,
+        which a policy absorbs."""
+        cam = self.model.camera(CAMERA).id
+        pos = self.data.cam_xpos[cam]
+        rot = self.data.cam_xmat[cam].reshape(3, 3)
+        focal = 0.5 * HEIGHT / np.tan(np.deg2rad(self.model.cam_fovy[cam]) / 2)
+        ray = rot @ np.array(
+            [(center[0] - WIDTH / 2) / focal, -(center[1] - HEIGHT / 2) / focal, -1.0]
+        )
+        t = (z - pos[2]) / ray[2] if abs(ray[2]) > 1e-9 else 0.0
+        return np.asarray(pos + t * ray, dtype=np.float32)
 
     def assign(
         self, centers: dict[str, tuple[int, int]], positions: Sequence[np.ndarray]
@@ -79,15 +96,46 @@ def scene_camera(task_name: str) -> SceneCamera:
     return SceneCamera(task_name)
 
 
-def argument_object(
-    task_name: str, edge: str, node: str, objects: Sequence[np.ndarray]
-) -> int | None:
-    """Which observed object (slot) the edge's first argument names, matched in the scene
-    graph `node` the edge starts from (call it once, where the edge starts: the object then
-    moves, and its start position is what the node text says)."""
-    from services.controller.engine.subgoal_text import boxed_node_centers, parse_edge
+@dataclass(frozen=True)
+class EdgeGeometry:
+    """Where an edge acts, in the world: the observed object it names (its slot), the
+    point its second argument is at (a socket, the drawer), and the point its object should
+    end up at (its first argument in the next node). Points come from pixel centres
+    through `backproject`; None where the texts do not say."""
+
+    argument_object: int | None = None
+    second_point: np.ndarray | None = None
+    goal_point: np.ndarray | None = None
+
+
+def edge_geometry(
+    task_name: str, edge: str, node: str, next_node: str, objects: Sequence[np.ndarray]
+) -> EdgeGeometry:
+    """The edge's geometry, matched in the scene graph `node` the edge starts from (call it
+    once, where the edge starts: the object then moves, and its start position is what the
+    node text says)."""
+    from services.controller.engine.subgoal_text import (
+        boxed_node_centers,
+        node_centers,
+        parse_edge,
+    )
 
     args = parse_edge(edge).args
     if not args:
-        return None
-    return scene_camera(task_name).assign(boxed_node_centers(node), objects).get(args[0])
+        return EdgeGeometry()
+    camera = scene_camera(task_name)
+    now, after = node_centers(node), node_centers(next_node)
+    second = now.get(args[1]) if len(args) > 1 else None
+    goal = after.get(args[0])
+    return EdgeGeometry(
+        argument_object=camera.assign(boxed_node_centers(node), objects).get(args[0]),
+        second_point=None if second is None else camera.backproject(second),
+        goal_point=None if goal is None else camera.backproject(goal),
+    )
+
+
+def argument_object(
+    task_name: str, edge: str, node: str, objects: Sequence[np.ndarray]
+) -> int | None:
+    """Which observed object (slot) the edge's first argument names (see `edge_geometry`)."""
+    return edge_geometry(task_name, edge, node, "", objects).argument_object

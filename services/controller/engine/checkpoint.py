@@ -17,7 +17,7 @@ import numpy as np
 import torch
 from safetensors.torch import load_file, save_file
 
-from services.controller.engine.camera import argument_object
+from services.controller.engine.camera import EdgeGeometry, edge_geometry
 from services.controller.engine.features import (
     Condition,
     FeatureSpec,
@@ -52,13 +52,15 @@ class LoadedPolicy:
     def horizon(self) -> int:
         return self.policy.config.horizon
 
-    def argument_object(self, condition: Condition, state: RobotState) -> int | None:
-        """The slot of the object the edge names, matched in its start node (call it where
-        the edge starts); None for a policy without the feature, or no match."""
+    def edge_geometry(self, condition: Condition, state: RobotState) -> EdgeGeometry:
+        """Where the edge acts (camera.py), matched in its start node: call it where the edge
+        starts. Empty for a policy without the features, or an edge without arguments."""
         if not self.spec.eef_relative or not condition.edge:
-            return None
+            return EdgeGeometry()
         task = str(self.manifest.get("task", ""))
-        return argument_object(task, condition.edge, condition.node, list(state.objects))
+        return edge_geometry(
+            task, condition.edge, condition.node, condition.next_node, list(state.objects)
+        )
 
     @property
     def uncertainty_threshold(self) -> float:

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from services.controller.engine.camera import argument_object
+from services.controller.engine.camera import EdgeGeometry, edge_geometry
 from services.controller.engine.features import (
     ARM_JOINTS,
     Condition,
@@ -98,7 +98,7 @@ def frame_state(
     targets: np.ndarray,
     segment_start: int,
     eef: np.ndarray | None = None,
-    argument_object: int | None = None,
+    geometry: EdgeGeometry | None = None,
 ) -> RobotState:
     """The state before action t: the last command is action t-1 (at t = 0 the arm holds
     its reset pose, with the gripper open). `eef` (T, 3): the episode's end-effector
@@ -111,7 +111,9 @@ def frame_state(
         arm_target=targets[t],
         edge_ticks=t - segment_start,
         eef=None if eef is None else eef[t],
-        argument_object=argument_object,
+        argument_object=None if geometry is None else geometry.argument_object,
+        second_point=None if geometry is None else geometry.second_point,
+        goal_point=None if geometry is None else geometry.goal_point,
     )
 
 
@@ -152,12 +154,14 @@ def build_frames(
         eef = episode_eef(episode) if spec.eef_relative else None
         for start, end, condition in _segments(episode, spec):
             encoded = encode_condition(spec, condition)
-            slot = None
+            geometry = None
             if spec.eef_relative and condition.edge:  # matched where the edge starts, as live
                 poses = list(episode["object_poses"][start])
-                slot = argument_object(episode["task"], condition.edge, condition.node, poses)
+                geometry = edge_geometry(
+                    episode["task"], condition.edge, condition.node, condition.next_node, poses
+                )
             for t in range(start, end):
-                state = frame_state(episode, t, targets, start, eef, slot)
+                state = frame_state(episode, t, targets, start, eef, geometry)
                 states.append(encode_state(spec, state))
                 conditions.append(encoded)
                 reference.append(targets[t])

@@ -154,7 +154,7 @@ class Executor:
             await self.events({"type": "edge_started", "index": k, "edge": step.edge})
             monitor = UncertaintyMonitor(threshold, opts.patience)
             start_tick = observation.tick
-            slot = self.policy.argument_object(condition, observation.state)
+            where = self.policy.edge_geometry(condition, observation.state)
             advanced = False
             while not advanced:
                 if self.abort_requested.is_set():
@@ -166,7 +166,9 @@ class Executor:
                 state = replace(
                     observation.state,
                     edge_ticks=observation.tick - start_tick,
-                    argument_object=slot,
+                    argument_object=where.argument_object,
+                    second_point=where.second_point,
+                    goal_point=where.goal_point,
                 )
                 prediction = await asyncio.to_thread(
                     self.policy.predict,
@@ -187,7 +189,9 @@ class Executor:
                 state = replace(
                     observation.state,
                     edge_ticks=observation.tick - start_tick,
-                    argument_object=slot,
+                    argument_object=where.argument_object,
+                    second_point=where.second_point,
+                    goal_point=where.goal_point,
                 )
                 p_done = await asyncio.to_thread(self.policy.done_probability, state, condition)
                 await self.events(

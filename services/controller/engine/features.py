@@ -12,8 +12,9 @@ reference the chunk's offsets are decoded against.
 With `eef_relative` (the default), the state also holds the end effector's position, each
 object's position relative to it, and the position relative to it of the object the edge is
 about (its first argument, matched at the edge's start through the scene camera:
-camera.py), all in cm. A grasp or an insertion must land within millimetres; from joints
-and absolute object poses alone the network has to learn the arm's kinematics and which
+camera.py), and of the points its second argument is at and its object should end up at
+(from the scene graphs' pixel centres, back-projected), all in cm. A grasp or an insertion
+must land within millimetres; from joints and absolute object poses alone the network has to learn the arm's kinematics and which
 slot a name refers to well enough to see a 5 mm miss, and closed-loop probes without these
 missed grasps by centimetres, at times aiming at the wrong charger (docs/controller.md).
 
@@ -57,7 +58,7 @@ class FeatureSpec:
 
     @property
     def state_dim(self) -> int:
-        relative = 3 + 3 * self.max_objects + 4 if self.eef_relative else 0
+        relative = 3 + 3 * self.max_objects + 3 * 4 if self.eef_relative else 0
         return ARM_JOINTS + 3 + self.max_objects * 8 + relative
 
     @property
@@ -89,6 +90,9 @@ class RobotState:
     edge_ticks: int = 0  # control ticks since the active edge (flat: the episode) began
     eef: np.ndarray | None = None  # (3,) end-effector position (m); None: not measured
     argument_object: int | None = None  # the slot the active edge's first argument names
+    # The active edge's second argument and its object's goal, as world points (camera.py)
+    second_point: np.ndarray | None = None
+    goal_point: np.ndarray | None = None
 
     @property
     def target(self) -> np.ndarray:
@@ -144,10 +148,15 @@ def encode_state(spec: FeatureSpec, state: RobotState) -> np.ndarray:
             out[start : start + 3] = (np.asarray(pose[:3]) - state.eef) * 100.0  # cm
         slot = state.argument_object
         objects = list(state.objects)
+        start = base + 3 + 3 * spec.max_objects
         if slot is not None and 0 <= slot < min(len(objects), spec.max_objects):
-            start = base + 3 + 3 * spec.max_objects
             out[start : start + 3] = (np.asarray(objects[slot][:3]) - state.eef) * 100.0
             out[start + 3] = 1.0
+        for k, point in enumerate((state.second_point, state.goal_point)):
+            if point is not None:
+                at = start + 4 * (k + 1)
+                out[at : at + 3] = (np.asarray(point[:3]) - state.eef) * 100.0
+                out[at + 3] = 1.0
     return out
 
 

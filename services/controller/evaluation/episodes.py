@@ -122,6 +122,7 @@ def run_episode(spec: EpisodeSpec, checkpoints: Path) -> dict[str, Any]:
         edges_done=report.edges_done,
         ticks=link.state.tick,
         replans=report.replans,
+        unverified_dones=report.unverified_dones,
         execution_s=round(time.perf_counter() - began, 2),
     )
     return record

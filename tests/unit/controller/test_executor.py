@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from services.controller.engine.camera import EdgeGeometry
 from services.controller.engine.checkpoint import ChunkPrediction
 from services.controller.engine.executor import (
     ExecutionOptions,
@@ -63,8 +64,8 @@ class ScriptedPolicy:
         self.edge_start: dict[str, int] = {}
         self.link: ScriptedLink | None = None
 
-    def argument_object(self, condition: Condition, state: RobotState) -> int | None:
-        return None
+    def edge_geometry(self, condition: Condition, state: RobotState) -> EdgeGeometry:
+        return EdgeGeometry()
 
     def predict(self, state: RobotState, condition: Condition, **_: object) -> ChunkPrediction:
         assert self.link is not None

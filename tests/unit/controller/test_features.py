@@ -66,7 +66,7 @@ def test_state_carries_joints_gripper_and_present_objects() -> None:
     flags = out[10 + 7 : 10 + 24 : 8]
     assert flags.tolist() == [1.0, 1.0, 0.0]
     # the end effector, then each object's offset from it in cm (absent objects: zeros)
-    relative = out[10 + 24 : -4]
+    relative = out[10 + 24 : -12]
     assert np.allclose(relative[:3], [0.4, 0.0, 0.3])
     eef = np.array([0.4, 0.0, 0.3])
     assert np.allclose(relative[3:6], (0.0 - eef) * 100.0, atol=1e-3)  # object 0 at the origin
@@ -131,12 +131,43 @@ def test_an_edges_argument_is_matched_to_its_object_through_the_scene_camera() -
         assert argument_object(task.name, "close", scene, poses) is None
 
 
-def test_the_argument_objects_offset_is_a_feature_only_when_matched() -> None:
+def test_the_edges_geometry_is_a_feature_only_where_known() -> None:
     spec = FeatureSpec()
-    matched = encode_state(spec, replace(_state(2), argument_object=1))
+    eef = np.array([0.4, 0.0, 0.3])
+    socket = np.array([0.6, 0.1, 0.0], dtype=np.float32)
+    matched = encode_state(spec, replace(_state(2), argument_object=1, second_point=socket))
     unmatched = encode_state(spec, _state(2))
-    assert np.allclose(matched[-4:-1], (1.0 - np.array([0.4, 0.0, 0.3])) * 100.0, atol=1e-3)
-    assert matched[-1] == 1.0 and not unmatched[-4:].any()
+    assert np.allclose(matched[-12:-9], (1.0 - eef) * 100.0, atol=1e-3) and matched[-9] == 1.0
+    assert np.allclose(matched[-8:-5], (socket - eef) * 100.0, atol=1e-3) and matched[-5] == 1.0
+    assert not matched[-4:].any()  # no goal point given
+    assert not unmatched[-12:].any()
+
+
+def test_backprojection_inverts_the_scene_cameras_projection() -> None:
+    from services.controller.engine.camera import scene_camera
+
+    camera = scene_camera("plug_insertion")
+    for point in ([0.6, 0.075, 0.0], [0.42, -0.11, 0.0], [0.5, 0.2, 0.0]):
+        uv = camera.project(np.asarray([point]))[0]
+        assert np.allclose(camera.backproject((uv[0], uv[1])), point, atol=1e-4)
+
+
+def test_an_insertions_geometry_names_the_held_charger_and_the_socket() -> None:
+    from services.controller.engine.camera import edge_geometry
+    from sim.scene_graph import build_scene_graph
+    from sim.tasks import load_task
+    from sim.tasks.plug_insertion.task import strip_block
+
+    task = load_task("plug_insertion")
+    state = task.reset(4, task.config("strip3-flap-away-left"))
+    scene = build_scene_graph(task, state).to_text()
+    poses = list(task.observe(state)["objects"].values())
+    name = task.charger_name(state.config, "round")
+    geometry = edge_geometry(task.name, f"insert({name}, strip socket 1)", scene, "", poses)
+    assert geometry.argument_object == 1 and geometry.goal_point is None
+    socket = strip_block(state.config).socket_xy(1)
+    assert geometry.second_point is not None
+    assert np.linalg.norm(geometry.second_point[:2] - socket) < 0.08  # through z = 0
 
 
 def test_an_edges_effects_are_the_relations_it_changes_on_its_object() -> None:
