@@ -10,13 +10,14 @@ shortcut a cloned policy leans on and then drifts with in closed loop); they are
 reference the chunk's offsets are decoded against.
 
 With `eef_relative` (the default), the state also holds the end effector's position, each
-object's position relative to it, and the position relative to it of the object the edge is
+object's position relative to it, the position relative to it of the object the edge is
 about (its first argument, matched at the edge's start through the scene camera:
 camera.py), and of the points its second argument is at and its object should end up at
 (from the scene graphs' pixel centres, back-projected), all in cm. A grasp or an insertion
-must land within millimetres; from joints and absolute object poses alone the network has to learn the arm's kinematics and which
-slot a name refers to well enough to see a 5 mm miss, and closed-loop probes without these
-missed grasps by centimetres, at times aiming at the wrong charger (docs/controller.md).
+must land within millimetres; from joints and absolute object poses alone the network has
+to learn the arm's kinematics and which slot a name refers to well enough to see a 5 mm
+miss, and closed-loop probes without these missed grasps by centimetres, at times aiming
+at the wrong charger (docs/controller.md).
 
 Conditioning: the instruction, plus for System 1 the active edge e_k and the predicted next
 node n_{k+1}, encoded as hashed words of the edge and, from the scene graphs, the pixel
