@@ -87,17 +87,24 @@ def plan_latency(args: argparse.Namespace) -> None:
 def chunk_latency(args: argparse.Namespace) -> None:
     """System 1 chunk inference (H x 8, 10 flow steps) on held-out demonstration frames,
     System 1 and the flat policy side by side, one sample and the replanning monitor's four."""
+    from dataclasses import replace
+
     import numpy as np
 
     from services.controller.engine.checkpoint import load_checkpoint as load_policy
-    from services.controller.engine.dataset import frame_state, load_demonstrations, tracked_targets
+    from services.controller.engine.dataset import (
+        episode_eef,
+        frame_state,
+        load_demonstrations,
+        tracked_targets,
+    )
     from services.controller.engine.features import Condition
 
     root = args.checkpoints.parent / "controller"
     episodes = [e for e in load_demonstrations(args.data / args.task) if e["index"] % 10 == 9]
     frames = []
     for episode in episodes[:10]:
-        targets = tracked_targets(episode)
+        targets, eef = tracked_targets(episode), episode_eef(episode)
         for k, subgoal in enumerate(episode["subgoals"]):
             t = subgoal["start"]
             condition = Condition(
@@ -106,7 +113,7 @@ def chunk_latency(args: argparse.Namespace) -> None:
                 episode["keyframes"][k]["text"],
                 episode["keyframes"][k + 1]["text"],
             )
-            frames.append((frame_state(episode, t, targets, t), condition))
+            frames.append((frame_state(episode, t, targets, t, eef), condition))
     print(
         f"\ncontroller {args.task}: chunk inference on {len(frames)} held-out frames, "
         f"{args.threads} threads"
@@ -118,10 +125,24 @@ def chunk_latency(args: argparse.Namespace) -> None:
             print(f"  {name:<10} (no checkpoint: make train)")
             continue
         policy = load_policy(path)
+        located = []  # the edge's geometry is found once where it starts, as the executor does
+        for state, condition in frames:
+            where = policy.edge_geometry(condition, state)
+            located.append(
+                (
+                    replace(
+                        state,
+                        argument_object=where.argument_object,
+                        second_point=where.second_point,
+                        goal_point=where.goal_point,
+                    ),
+                    condition,
+                )
+            )
         for samples in (1, 4):
             times = []
             for _ in range(args.chunk_repeats):
-                for state, condition in frames:
+                for state, condition in located:
                     started = time.perf_counter()
                     policy.predict(state, condition, samples=samples)
                     times.append((time.perf_counter() - started) * 1000)

@@ -28,7 +28,7 @@ from services.controller.engine.uncertainty import chunk_variance
 
 @dataclass(frozen=True)
 class TrainingConfig:
-    steps: int = 10000
+    steps: int = 20000
     batch_size: int = 256
     learning_rate: float = 1e-3
     weight_decay: float = 1e-4
