@@ -16,7 +16,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
 
-import mujoco
 import numpy as np
 
 from sim.scene_graph.projection import project
@@ -28,6 +27,7 @@ MAX_MATCH_PIXELS = 40.0  # a box centre this far from an object's projection is 
 class SceneCamera:
     def __init__(self, task_name: str) -> None:
         from sim.tasks import load_task
+        import mujoco  # after sim, which picks the offscreen GL backend mujoco reads on import
 
         task = load_task(task_name)
         self.model = task.model(task.default_config())

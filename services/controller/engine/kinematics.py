@@ -11,17 +11,18 @@ from __future__ import annotations
 import threading
 from functools import cache
 
-import mujoco
 import numpy as np
 
 
 class ForwardKinematics:
     def __init__(self, task_name: str) -> None:
         from sim.tasks import load_task
+        import mujoco  # after sim, which picks the offscreen GL backend mujoco reads on import
 
         task = load_task(task_name)
         self.model = task.model(task.default_config())
         self.data = mujoco.MjData(self.model)
+        self._kinematics = mujoco.mj_kinematics
         self.binding = task.binding(self.model)
         self._lock = threading.Lock()  # one MjData: callers on several threads take turns
 
@@ -33,7 +34,7 @@ class ForwardKinematics:
         with self._lock:
             for i, row in enumerate(flat):
                 self.data.qpos[self.binding.qpos_adr[: len(row)]] = row
-                mujoco.mj_kinematics(self.model, self.data)
+                self._kinematics(self.model, self.data)
                 out[i] = self.data.site_xpos[self.binding.eef_site]
         return out.reshape(*q.shape[:-1], 3)
 

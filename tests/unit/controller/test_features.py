@@ -185,3 +185,23 @@ def test_an_edges_effects_are_the_relations_it_changes_on_its_object() -> None:
     assert not effects.hold_in("gripper grasped small charger\nsmall charger inside dock")
     assert not effects.hold_in("small charger at (1, 2)")
     assert edge_effects("grasp(small charger)", start, "").hold_in("anything")  # flat: no check
+
+
+def test_importing_the_controller_first_keeps_offscreen_rendering() -> None:
+    """mujoco picks its GL backend when first imported and `sim` sets it (egl): a controller
+    module importing mujoco before sim left the evaluation's planner without segmentation
+    boxes (found in this session), so the order is checked in a fresh interpreter."""
+    import subprocess
+    import sys
+
+    code = (
+        "import services.controller.evaluation.episodes, services.controller.policy_server\n"
+        "import asyncio\n"
+        "from sim.rendering import process_renderer\n"
+        "from sim.tasks import load_task\n"
+        "task = load_task('plug_insertion')\n"
+        "seg = asyncio.run(process_renderer().segmentation(task.reset(0), 'scene', 64, 48))\n"
+        "print(seg.shape)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and "(48, 64, 2)" in out.stdout, out.stderr[-2000:]
