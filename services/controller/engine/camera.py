@@ -26,8 +26,9 @@ MAX_MATCH_PIXELS = 40.0  # a box centre this far from an object's projection is 
 
 class SceneCamera:
     def __init__(self, task_name: str) -> None:
-        from sim.tasks import load_task
         import mujoco  # after sim, which picks the offscreen GL backend mujoco reads on import
+
+        from sim.tasks import load_task
 
         task = load_task(task_name)
         self.model = task.model(task.default_config())

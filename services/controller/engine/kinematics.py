@@ -16,8 +16,9 @@ import numpy as np
 
 class ForwardKinematics:
     def __init__(self, task_name: str) -> None:
-        from sim.tasks import load_task
         import mujoco  # after sim, which picks the offscreen GL backend mujoco reads on import
+
+        from sim.tasks import load_task
 
         task = load_task(task_name)
         self.model = task.model(task.default_config())
