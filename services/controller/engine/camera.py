@@ -26,7 +26,7 @@ MAX_MATCH_PIXELS = 40.0  # a box centre this far from an object's projection is 
 
 class SceneCamera:
     def __init__(self, task_name: str) -> None:
-        import mujoco  # after sim, which picks the offscreen GL backend mujoco reads on import
+        import mujoco  # here, not at the top: `sim` (imported above) must pick the GL backend
 
         from sim.tasks import load_task
 

@@ -13,10 +13,12 @@ from functools import cache
 
 import numpy as np
 
+import sim  # noqa: F401  (it sets MUJOCO_GL, which mujoco reads when first imported)
+
 
 class ForwardKinematics:
     def __init__(self, task_name: str) -> None:
-        import mujoco  # after sim, which picks the offscreen GL backend mujoco reads on import
+        import mujoco  # here, not at the top: `sim` (imported above) must pick the GL backend
 
         from sim.tasks import load_task
 
