@@ -87,7 +87,6 @@ def plan_latency(args: argparse.Namespace) -> None:
 def chunk_latency(args: argparse.Namespace) -> None:
     """System 1 chunk inference (H x 8, 10 flow steps) on held-out demonstration frames,
     System 1 and the flat policy side by side, one sample and the replanning monitor's four."""
-    from dataclasses import replace
 
     import numpy as np
 
@@ -125,20 +124,8 @@ def chunk_latency(args: argparse.Namespace) -> None:
             print(f"  {name:<10} (no checkpoint: make train)")
             continue
         policy = load_policy(path)
-        located = []  # the edge's geometry is found once where it starts, as the executor does
-        for state, condition in frames:
-            where = policy.edge_geometry(condition, state)
-            located.append(
-                (
-                    replace(
-                        state,
-                        argument_object=where.argument_object,
-                        second_point=where.second_point,
-                        goal_point=where.goal_point,
-                    ),
-                    condition,
-                )
-            )
+        # the edge's geometry is found once where it starts, as the executor does
+        located = [(policy.edge_geometry(c, state).on(state), c) for state, c in frames]
         for samples in (1, 4):
             times = []
             for _ in range(args.chunk_repeats):

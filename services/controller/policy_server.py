@@ -177,13 +177,9 @@ async def serve_policy(websocket: WebSocket, policy: LoadedPolicy, task: str, na
                     obs, policy.spec.max_objects, task if policy.spec.eef_relative else None
                 )
                 where = policy.edge_geometry(condition, state)
-                slot = where.argument_object if state.argument_object is None else None
-                state = replace(
-                    state,
-                    argument_object=state.argument_object if slot is None else slot,
-                    second_point=where.second_point,
-                    goal_point=where.goal_point,
-                )
+                if state.argument_object is not None:  # the client's match, from the edge's start
+                    where = replace(where, argument_object=state.argument_object)
+                state = where.on(state)
             except BadObservation as exc:
                 await websocket.send_text(f"bad observation: {exc}")
                 await websocket.close(1007, str(exc)[:120])

@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import cache
 
 import numpy as np
 
+from services.controller.engine.features import RobotState
 from sim.scene_graph.projection import project
 
 CAMERA, WIDTH, HEIGHT = "scene", 320, 240  # the scene graphs' camera and image size
@@ -107,6 +108,16 @@ class EdgeGeometry:
     argument_object: int | None = None
     second_point: np.ndarray | None = None
     goal_point: np.ndarray | None = None
+
+    def on(self, state: RobotState, edge_ticks: int | None = None) -> RobotState:
+        """`state` with this geometry (and, if given, the ticks since the edge began)."""
+        return replace(
+            state,
+            edge_ticks=state.edge_ticks if edge_ticks is None else edge_ticks,
+            argument_object=self.argument_object,
+            second_point=self.second_point,
+            goal_point=self.goal_point,
+        )
 
 
 def edge_geometry(

@@ -16,7 +16,7 @@ from __future__ import annotations
 import asyncio
 import time
 from collections.abc import Awaitable, Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
@@ -163,13 +163,7 @@ class Executor:
                     report.ticks = observation.tick
                     return
                 began = time.perf_counter()
-                state = replace(
-                    observation.state,
-                    edge_ticks=observation.tick - start_tick,
-                    argument_object=where.argument_object,
-                    second_point=where.second_point,
-                    goal_point=where.goal_point,
-                )
+                state = where.on(observation.state, observation.tick - start_tick)
                 prediction = await asyncio.to_thread(
                     self.policy.predict,
                     state,
@@ -186,13 +180,7 @@ class Executor:
                     report.status, report.reason = observation.status, observation.reason
                     await self.link.hold()
                     return
-                state = replace(
-                    observation.state,
-                    edge_ticks=observation.tick - start_tick,
-                    argument_object=where.argument_object,
-                    second_point=where.second_point,
-                    goal_point=where.goal_point,
-                )
+                state = where.on(observation.state, observation.tick - start_tick)
                 p_done = await asyncio.to_thread(self.policy.done_probability, state, condition)
                 await self.events(
                     {
