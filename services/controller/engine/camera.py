@@ -70,27 +70,21 @@ class SceneCamera:
         pixels = self.project(np.stack([np.asarray(p)[:3] for p in positions]))
         uv = np.asarray([centers[n] for n in names], dtype=np.float64)
         distance = np.linalg.norm(uv[:, None, :] - pixels[None, :, :], axis=2)  # (names, slots)
-        slots = range(len(positions))
-        best, best_cost = None, np.inf
-        if len(names) >= len(positions):
-            for chosen in itertools.permutations(range(len(names)), len(positions)):
-                cost = sum(distance[n, k] for k, n in zip(slots, chosen, strict=True))
-                if cost < best_cost:
-                    best, best_cost = (
-                        {names[n]: k for k, n in zip(slots, chosen, strict=True)},
-                        cost,
-                    )
-        else:
-            for chosen in itertools.permutations(slots, len(names)):
-                cost = sum(distance[n, k] for n, k in enumerate(chosen))
-                if cost < best_cost:
-                    best, best_cost = {names[n]: k for n, k in enumerate(chosen)}, cost
-        assert best is not None
-        return {
-            name: k
-            for name, k in best.items()
-            if distance[names.index(name), k] <= MAX_MATCH_PIXELS
-        }
+        best = dict(_least_cost_pairing(distance))
+        return {names[n]: k for n, k in best.items() if distance[n, k] <= MAX_MATCH_PIXELS}
+
+
+def _least_cost_pairing(distance: np.ndarray) -> list[tuple[int, int]]:
+    """(row, column) pairs, one per row or column (whichever are fewer), distinct on both
+    sides, with the least total distance."""
+    rows, cols = distance.shape
+    if rows > cols:
+        return [(r, c) for c, r in _least_cost_pairing(distance.T)]
+    chosen = min(
+        itertools.permutations(range(cols), rows),
+        key=lambda cs: sum(distance[r, c] for r, c in enumerate(cs)),
+    )
+    return list(enumerate(chosen))
 
 
 @cache
@@ -144,10 +138,3 @@ def edge_geometry(
         second_point=None if second is None else camera.backproject(second),
         goal_point=None if goal is None else camera.backproject(goal),
     )
-
-
-def argument_object(
-    task_name: str, edge: str, node: str, objects: Sequence[np.ndarray]
-) -> int | None:
-    """Which observed object (slot) the edge's first argument names (see `edge_geometry`)."""
-    return edge_geometry(task_name, edge, node, "", objects).argument_object

@@ -103,7 +103,7 @@ def frame_state(
     """The state before action t: the last command is action t-1 (at t = 0 the arm holds
     its reset pose, with the gripper open). `eef` (T, 3): the episode's end-effector
     positions (`episode_eef`)."""
-    return RobotState(
+    state = RobotState(
         qpos=episode["qpos"][t],
         gripper=float(episode["action"][t - 1][7]) if t > 0 else 0.0,
         opening=float(episode["gripper_opening"][t]),
@@ -111,10 +111,8 @@ def frame_state(
         arm_target=targets[t],
         edge_ticks=t - segment_start,
         eef=None if eef is None else eef[t],
-        argument_object=None if geometry is None else geometry.argument_object,
-        second_point=None if geometry is None else geometry.second_point,
-        goal_point=None if geometry is None else geometry.goal_point,
     )
+    return state if geometry is None else geometry.on(state)
 
 
 def episode_eef(episode: dict[str, Any]) -> np.ndarray:

@@ -52,8 +52,7 @@ def node_centers(scene: str) -> dict[str, tuple[int, int]]:
 def boxed_node_centers(scene: str) -> dict[str, tuple[int, int]]:
     """Like `node_centers`, for the nodes seen with a box (objects, and fixtures such as a
     drawer; not points such as a socket)."""
-    centers = node_centers("\n".join(line for line in scene.splitlines() if " box [" in line))
-    return {name: uv for name, uv in centers.items()}
+    return node_centers("\n".join(line for line in scene.splitlines() if " box [" in line))
 
 
 def stable_hash(word: str) -> int:

@@ -23,13 +23,9 @@ from services.controller.engine.checkpoint import LoadedPolicy, load_checkpoint
 from services.controller.engine.dataset import load_demonstrations, split_episodes
 from services.controller.engine.executor import ExecutionOptions, Executor, PlanStep
 from services.controller.engine.local_link import LocalLink
+from services.controller.engine.subgoal_text import relation_lines
 from shared.settings.base import trained_or_committed
 from sim.tasks import load_task
-
-
-def relation_lines(scene: str) -> set[str]:
-    """The relation lines of a scene-graph text (node lines carry ' at (')."""
-    return {line.strip() for line in scene.splitlines() if line.strip() and " at (" not in line}
 
 
 def run_demo_plan(

@@ -115,7 +115,11 @@ def test_unknown_conditioning_is_refused() -> None:
 
 
 def test_an_edges_argument_is_matched_to_its_object_through_the_scene_camera() -> None:
-    from services.controller.engine.camera import argument_object
+    from services.controller.engine.camera import edge_geometry
+
+    def argument_object(task: str, edge: str, scene: str, poses: list) -> int | None:
+        return edge_geometry(task, edge, scene, "", poses).argument_object
+
     from sim.scene_graph import build_scene_graph
     from sim.tasks import load_task
 
