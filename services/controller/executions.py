@@ -138,6 +138,8 @@ class ExecutionManager:
             execute_steps=o.execute_steps,
             flow_steps=o.flow_steps,
             samples=o.samples,
+            noise_scale=o.noise_scale,
+            seed=o.seed,
             replan=o.replan,
             max_edge_ticks=o.max_edge_ticks,
             min_edge_ticks=o.min_edge_ticks,

@@ -25,6 +25,19 @@ class ExecutionOptionsIn(BaseModel):
     )
     flow_steps: int = Field(default=10, ge=1, le=50, description="Euler steps (delta = 1/n).")
     samples: int = Field(default=1, ge=1, le=16, description="Chunks sampled per query.")
+    noise_scale: float = Field(
+        default=1.0,
+        ge=0,
+        le=2,
+        description="sigma0 of the flow's Gaussian start: 1 samples the learned distribution, "
+        "lower draws nearer its mode (0: deterministic).",
+    )
+    seed: int = Field(
+        default=0,
+        ge=0,
+        le=2**31 - 1,
+        description="Seed of the flow's start noise (the same seed, scene and plan: the same run).",
+    )
     replan: bool = Field(
         default=False,
         description="Uncertainty-triggered switch to the next best branch of the plan's tree "

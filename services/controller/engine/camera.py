@@ -40,7 +40,7 @@ class SceneCamera:
         """(N, 3) world points -> (N, 2) pixels of the scene graphs' image."""
         return project(self.model, self.data, CAMERA, WIDTH, HEIGHT, np.asarray(points))
 
-    def backproject(self, center: tuple[int, int], z: float = 0.0) -> np.ndarray:
+    def backproject(self, center: tuple[float, float], z: float = 0.0) -> np.ndarray:
         """The world point at height `z` that pixel `center` sees (the inverse of
         `project` on that plane). A fixture given only by its pixel centre (a socket, the
         spot an object should end up at) becomes a metric point near the table; for a point
@@ -135,6 +135,15 @@ def edge_geometry(
     goal = after.get(args[0])
     return EdgeGeometry(
         argument_object=camera.assign(boxed_node_centers(node), objects).get(args[0]),
-        second_point=None if second is None else camera.backproject(second),
-        goal_point=None if goal is None else camera.backproject(goal),
+        second_point=None if second is None else camera.backproject(pixel_middle(second)),
+        goal_point=None if goal is None else camera.backproject(pixel_middle(goal)),
     )
+
+
+def pixel_middle(center: tuple[int, int]) -> tuple[float, float]:
+    """The continuous image point a scene graph's integer centre stands for. The texts
+    truncate a projected point to the pixel it falls in, so the point lies anywhere in that
+    pixel and its middle is the unbiased guess. Taken as the pixel's corner instead, every
+    socket point is off by half a pixel on average and up to a whole one (3 x 5.5 mm here),
+    more than an insertion's 3 mm of slack."""
+    return center[0] + 0.5, center[1] + 0.5

@@ -74,6 +74,7 @@ class LoadedPolicy:
         *,
         samples: int = 1,
         steps: int = 10,
+        noise_scale: float = 1.0,
         generator: torch.Generator | None = None,
     ) -> ChunkPrediction:
         s = self.normalizer.encode_state(encode_state(self.spec, state))[None]
@@ -83,6 +84,7 @@ class LoadedPolicy:
             torch.from_numpy(c),
             samples=samples,
             steps=steps,
+            sigma0=noise_scale,
             generator=generator,
         )
         normalised = chunks[0].numpy()

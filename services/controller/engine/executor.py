@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
+import torch
 
 from services.controller.engine.checkpoint import LoadedPolicy
 from services.controller.engine.features import Condition, RobotState
@@ -66,6 +67,9 @@ class ExecutionOptions:
     kappa_done: float = 0.5
     execute_steps: int = 8  # actions of each chunk executed before the next query
     flow_steps: int = 10
+    # sigma0 of the flow's Gaussian start: 1 samples the learned action distribution; below
+    # 1 draws closer to its mode (less jitter where millimetres matter, less diversity)
+    noise_scale: float = 1.0
     samples: int = 1  # chunks sampled per query (>= 2 for the uncertainty monitor)
     replan: bool = False
     uncertainty_threshold: float | None = None  # default: the checkpoint's
@@ -78,7 +82,7 @@ class ExecutionOptions:
     # fires on a state it never saw would otherwise move on from a grasp that closed on air.
     verify_done: bool = True
     settle_ticks: int = 15  # held after the last edge, so the physics can judge the outcome
-    seed: int = 0
+    seed: int = 0  # of the flow's start noise: the same seed, scene and plan -> the same run
 
 
 @dataclass
@@ -113,7 +117,7 @@ class Executor:
         self.events = events or _no_events
         self.replanner = replanner
         self.abort_requested = asyncio.Event()
-        self.rng = np.random.default_rng(self.options.seed)
+        self.generator = torch.Generator().manual_seed(self.options.seed)
 
     def abort(self) -> None:
         self.abort_requested.set()
@@ -170,6 +174,8 @@ class Executor:
                     condition,
                     samples=samples,
                     steps=opts.flow_steps,
+                    noise_scale=opts.noise_scale,
+                    generator=self.generator,
                 )
                 report.query_ms.append((time.perf_counter() - began) * 1000)
                 report.queries += 1

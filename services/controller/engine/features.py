@@ -17,7 +17,8 @@ camera.py), and of the points its second argument is at and its object should en
 must land within millimetres; from joints and absolute object poses alone the network has
 to learn the arm's kinematics and which slot a name refers to well enough to see a 5 mm
 miss, and closed-loop probes without these missed grasps by centimetres, at times aiming
-at the wrong charger (docs/controller.md).
+at the wrong charger (docs/controller.md). With `fine_offsets` (the default) those three
+offsets come again clipped to +-FINE_CM, a fine scale for the last millimetres.
 
 Conditioning: the instruction, plus for System 1 the active edge e_k and the predicted next
 node n_{k+1}, encoded as hashed words of the edge and, from the scene graphs, the pixel
@@ -40,6 +41,10 @@ from services.controller.engine.subgoal_text import hashed_words, node_centers, 
 
 ARM_JOINTS = 7
 ACTION_DIM = 8  # 7 joint targets + gripper
+# The fine copies of the edge's offsets saturate here (cm). Normalised by their spread over
+# a dataset the raw offsets span tens of cm, so the few millimetres an insertion has to
+# get right are a hundredth of a unit; clipped to +-2 cm, the same millimetres are a tenth.
+FINE_CM = 2.0
 
 
 @dataclass(frozen=True)
@@ -51,6 +56,7 @@ class FeatureSpec:
     image_height: int = 240
     conditioning: str = "subgoal"
     eef_relative: bool = True
+    fine_offsets: bool = True  # with eef_relative: the edge's offsets again, clipped fine
 
     def __post_init__(self) -> None:
         if self.conditioning not in CONDITIONINGS:
@@ -60,7 +66,8 @@ class FeatureSpec:
     @property
     def state_dim(self) -> int:
         relative = 3 + 3 * self.max_objects + 3 * 4 if self.eef_relative else 0
-        return ARM_JOINTS + 3 + self.max_objects * 8 + relative
+        fine = 3 * 3 if self.eef_relative and self.fine_offsets else 0
+        return ARM_JOINTS + 3 + self.max_objects * 8 + relative + fine
 
     @property
     def progress_index(self) -> int:
@@ -76,7 +83,8 @@ class FeatureSpec:
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> FeatureSpec:
-        return cls(**{"eef_relative": False, **data})  # checkpoints from before it existed
+        # checkpoints from before a feature existed were trained without it
+        return cls(**{"eef_relative": False, "fine_offsets": False, **data})
 
 
 @dataclass(frozen=True)
@@ -158,6 +166,11 @@ def encode_state(spec: FeatureSpec, state: RobotState) -> np.ndarray:
                 at = start + 4 * (k + 1)
                 out[at : at + 3] = (np.asarray(point[:3]) - state.eef) * 100.0
                 out[at + 3] = 1.0
+        if spec.fine_offsets:
+            fine = start + 12
+            for k in range(3):  # argument object, second point, goal point (0 if absent)
+                offset = out[start + 4 * k : start + 4 * k + 3]
+                out[fine + 3 * k : fine + 3 * k + 3] = np.clip(offset, -FINE_CM, FINE_CM)
     return out
 
 

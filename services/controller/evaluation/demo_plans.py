@@ -82,13 +82,21 @@ def main() -> None:
     parser.add_argument(
         "--no-verify", action="store_true", help="accept p_done without the scene's say-so"
     )
+    parser.add_argument("--noise-scale", type=float, default=1.0, help="sigma0 of the flow")
+    parser.add_argument("--config", default=None, help="only episodes of this config")
     parser.add_argument("--out", type=Path, default=None, help="JSONL of the records")
     args = parser.parse_args()
     checkpoint = args.checkpoint or trained_or_committed("controller") / f"{args.task}-subgoal"
     policy = load_checkpoint(checkpoint)
     _, held_out = split_episodes(load_demonstrations(args.data / args.task))
-    held_out = [e for e in held_out if e["outcome"]["status"] == "success"][: args.limit]
-    options = ExecutionOptions(kappa_done=args.kappa, verify_done=not args.no_verify)
+    held_out = [
+        e
+        for e in held_out
+        if e["outcome"]["status"] == "success" and args.config in (None, e["config"])
+    ][: args.limit]
+    options = ExecutionOptions(
+        kappa_done=args.kappa, verify_done=not args.no_verify, noise_scale=args.noise_scale
+    )
     successes = 0
     out = args.out.open("w") if args.out else None
     for episode in held_out:

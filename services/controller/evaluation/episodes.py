@@ -2,9 +2,9 @@
 with System 1 in process, and record the outcome and the timings.
 
 Methods (Table 3.1's rows, a registry): `flat` is the flow-matching policy conditioned on the
-instruction only (no System 2); `chain`, `tree` and `full` plan with that planner variant and
-execute with System 1; `full+replan` adds the uncertainty-triggered switch to the next best
-branch (section 3.5.6).
+instruction only (no System 2), run until the episode ends; `chain`, `tree` and `full` plan
+with that planner variant and execute with System 1; `full+replan` adds the
+uncertainty-triggered switch to the next best branch (section 3.5.6).
 """
 
 from __future__ import annotations
@@ -83,7 +83,10 @@ def run_episode(spec: EpisodeSpec, checkpoints: Path) -> dict[str, Any]:
     replanner = None
     if method.planner is None:
         steps = [PlanStep("", "")]
-        options = replace(options, max_edge_ticks=task.max_ticks)
+        # The flat policy runs until the episode itself ends (goal, failure or time out):
+        # its done head, blind to progress, fires within a few hundred ticks on a state
+        # that resembles an end, which would stop it long before it could have succeeded.
+        options = replace(options, max_edge_ticks=task.max_ticks, min_edge_ticks=task.max_ticks)
         record.update(plan=[], plan_latency_s=0.0, plan_complete=None)
     else:
         planner = _planner(str(checkpoints), spec.task, method.planner)

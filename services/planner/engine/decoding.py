@@ -66,6 +66,7 @@ class LearnedSearchModel:
         self.max_node_tokens = max_node_tokens
         self.value_batch_size = value_batch_size
         self.terminators = torch.tensor([tokenizer.node_id, tokenizer.eos_id])
+        self.terminator_ids = frozenset((tokenizer.node_id, tokenizer.eos_id))
         others = sorted(tokenizer.special_ids - {tokenizer.node_id, tokenizer.eos_id})
         self.blocked = torch.tensor(others)
 
@@ -74,45 +75,65 @@ class LearnedSearchModel:
         return self.backbone.context_length
 
     @torch.no_grad()
-    def propose_edges(self, context: PlanContext, node: str, width: int) -> list[EdgeProposal]:
-        prompt = node_query(self.tok, context, node, self.limit)
-        max_tokens = min(self.max_edge_tokens, self.limit - len(prompt) - 1)
-        logp, cache = _step(self.backbone, torch.tensor([prompt]), None)
-        beams: list[list[int]] = [[]]
-        scores = torch.zeros(1)
-        finished: list[tuple[float, list[int]]] = []
-        for step in range(max_tokens + 1):
+    def propose_edges(
+        self, items: Sequence[tuple[PlanContext, str]], width: int
+    ) -> list[list[EdgeProposal]]:
+        """One beam search per (context, node), all run as one batch: the prompts go in
+        left-padded together, and every live beam of every search takes its next token in
+        the same forward pass. Each search keeps its own beams, finished edges and stopping
+        rule, so its proposals are those it would find alone."""
+        if not items:
+            return []
+        prompts = [node_query(self.tok, ctx, node, self.limit) for ctx, node in items]
+        budgets = [min(self.max_edge_tokens, self.limit - len(p) - 1) for p in prompts]
+        logp, cache, key_mask, position = self._prefill(prompts)
+        searches = [_BeamSearch(width, budget) for budget in budgets]
+        rows = [[q] for q in range(len(prompts))]  # each search's rows in the batch
+        for step in range(max(budgets) + 1):
             logp[:, self.blocked] = -torch.inf
             if step == 0:  # an edge has at least one token
                 logp[:, self.terminators] = -torch.inf
-            total = (scores[:, None] + logp).flatten()
-            top = total.topk(min(2 * width, total.numel()))
-            keep_rows: list[int] = []
-            keep_tokens: list[int] = []
-            keep_scores: list[float] = []
-            for score, index in zip(top.values.tolist(), top.indices.tolist(), strict=True):
-                row, token = divmod(index, logp.shape[1])
-                if score == -float("inf"):
-                    break
-                if token in (self.tok.node_id, self.tok.eos_id):
-                    finished.append((score, beams[row]))
-                elif len(keep_rows) < width and step < max_tokens:
-                    keep_rows.append(row)
-                    keep_tokens.append(token)
-                    keep_scores.append(score)
-            finished.sort(key=lambda f: -f[0])
-            del finished[width:]
-            enough = len(finished) >= width and (
-                not keep_scores or keep_scores[0] <= finished[-1][0]
-            )
-            if not keep_rows or enough:
+            index: list[int] = []
+            tokens: list[int] = []
+            for q, search in enumerate(searches):
+                if search.over or not rows[q]:
+                    rows[q] = []
+                    continue
+                kept = search.advance(logp[rows[q]], rows[q], step, self.terminator_ids)
+                rows[q] = list(range(len(index), len(index) + len(kept)))
+                index += [row for row, _ in kept]
+                tokens += [token for _, token in kept]
+            if not index:
                 break
-            index_t = torch.tensor(keep_rows)
-            beams = [[*beams[r], t] for r, t in zip(keep_rows, keep_tokens, strict=True)]
-            scores = torch.tensor(keep_scores)
+            index_t = torch.tensor(index)
             cache = self.backbone.reorder_cache(cache, index_t)
-            logp, cache = _step(self.backbone, torch.tensor(keep_tokens)[:, None], cache)
-        return self._distinct(finished, width)
+            key_mask = torch.cat(
+                [key_mask[index_t], torch.ones(len(index), 1, dtype=torch.bool)], dim=1
+            )
+            position = position[index_t]
+            out = self.backbone.forward_planner(
+                torch.tensor(tokens)[:, None], cache, positions=position[:, None], key_mask=key_mask
+            )
+            logp, cache = torch.log_softmax(out.logits[:, -1].float(), dim=-1), out.cache
+            position = position + 1
+        return [self._distinct(search.finished, width) for search in searches]
+
+    def _prefill(
+        self, prompts: list[list[int]]
+    ) -> tuple[torch.Tensor, Any, torch.Tensor, torch.Tensor]:
+        """Left-padded prompts in one forward: the last position's log-probabilities, the
+        cache, the key mask (False on padding) and each row's next position."""
+        width = max(len(p) for p in prompts)
+        pads = torch.tensor([width - len(p) for p in prompts])
+        ids = torch.full((len(prompts), width), self.tok.pad_id, dtype=torch.long)
+        for i, p in enumerate(prompts):
+            ids[i, width - len(p) :] = torch.tensor(p)
+        steps = torch.arange(width)[None, :]
+        key_mask = steps >= pads[:, None]
+        positions = (steps - pads[:, None]).clamp(min=0)
+        out = self.backbone.forward_planner(ids, None, positions=positions, key_mask=key_mask)
+        logp = torch.log_softmax(out.logits[:, -1].float(), dim=-1)
+        return logp, out.cache, key_mask, torch.tensor([len(p) for p in prompts])
 
     def _distinct(self, finished: list[tuple[float, list[int]]], width: int) -> list[EdgeProposal]:
         """Token sequences that decode to the same text are one edge: their mass adds up."""
@@ -136,21 +157,11 @@ class LearnedSearchModel:
         return out
 
     def _greedy_batch(self, prompts: list[list[int]]) -> list[str]:
-        width = max(len(p) for p in prompts)
-        budget = min(self.max_node_tokens, self.limit - width)
-        pads = torch.tensor([width - len(p) for p in prompts])
-        ids = torch.full((len(prompts), width), self.tok.pad_id, dtype=torch.long)
-        for i, p in enumerate(prompts):
-            ids[i, width - len(p) :] = torch.tensor(p)
-        steps = torch.arange(width)[None, :]
-        key_mask = steps >= pads[:, None]
-        positions = (steps - pads[:, None]).clamp(min=0)
-        out = self.backbone.forward_planner(ids, None, positions=positions, key_mask=key_mask)
-        logp, cache = torch.log_softmax(out.logits[:, -1].float(), dim=-1), out.cache
+        budget = min(self.max_node_tokens, self.limit - max(len(p) for p in prompts))
+        logp, cache, key_mask, next_position = self._prefill(prompts)
         stops = torch.tensor(sorted(self.tok.special_ids))
         finished = torch.zeros(len(prompts), dtype=torch.bool)
         decoded: list[list[int]] = [[] for _ in prompts]
-        next_position = torch.tensor([len(p) for p in prompts])
         for _ in range(budget):
             logp[:, [self.tok.pad_id, self.tok.bos_id]] = -torch.inf
             tokens = logp.argmax(dim=-1)
@@ -173,3 +184,49 @@ class LearnedSearchModel:
     def values(self, items: Sequence[tuple[PlanContext, str]]) -> list[float]:
         queries = [node_query(self.tok, ctx, node, self.limit) for ctx, node in items]
         return batched_values(self.backbone, queries, self.tok.pad_id, self.value_batch_size)
+
+
+class _BeamSearch:
+    """One query's beam search state: live beams with their log-probabilities, and the
+    finished edges (a beam that emitted a terminator). It stops once `width` edges have
+    finished and no live beam can beat the worst of them (scores only fall as a beam grows),
+    or after `budget` tokens."""
+
+    def __init__(self, width: int, budget: int) -> None:
+        self.width = width
+        self.budget = budget
+        self.beams: list[list[int]] = [[]]
+        self.scores = torch.zeros(1)
+        self.finished: list[tuple[float, list[int]]] = []
+        self.over = False
+
+    def advance(
+        self, logp: torch.Tensor, rows: list[int], step: int, terminators: frozenset[int]
+    ) -> list[tuple[int, int]]:
+        """Take this step's log-probabilities (one row per live beam, in `rows` of the
+        batch); return the (batch row, token) of each beam that goes on."""
+        total = (self.scores[:, None] + logp).flatten()
+        top = total.topk(min(2 * self.width, total.numel()))
+        keep: list[tuple[int, int]] = []
+        beams: list[list[int]] = []
+        scores: list[float] = []
+        for score, flat in zip(top.values.tolist(), top.indices.tolist(), strict=True):
+            beam, token = divmod(flat, logp.shape[1])
+            if score == -float("inf"):
+                break
+            if token in terminators:
+                self.finished.append((score, self.beams[beam]))
+            elif len(keep) < self.width and step < self.budget:
+                keep.append((rows[beam], token))
+                beams.append([*self.beams[beam], token])
+                scores.append(score)
+        self.finished.sort(key=lambda f: -f[0])
+        del self.finished[self.width :]
+        enough = len(self.finished) >= self.width and (
+            not scores or scores[0] <= self.finished[-1][0]
+        )
+        if not keep or enough:
+            self.over = True
+            return []
+        self.beams, self.scores = beams, torch.tensor(scores)
+        return keep

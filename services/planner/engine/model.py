@@ -19,7 +19,46 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-KVCache = list[tuple[torch.Tensor, torch.Tensor]]
+
+class LayerCache:
+    """One layer's keys and values for incremental decoding, in buffers preallocated to the
+    context length: a decode step writes its one position in place. Concatenating the past
+    with each new token instead copies the whole cache every step, which profiled at 70% of
+    a beam search's time. A cache is extended in place, so only the one a forward returns
+    may be used again (reorder_cache copies into fresh buffers)."""
+
+    __slots__ = ("keys", "length", "values")
+
+    def __init__(self, keys: torch.Tensor, values: torch.Tensor, length: int) -> None:
+        self.keys, self.values, self.length = keys, values, length
+
+    @classmethod
+    def empty(cls, like: torch.Tensor, capacity: int) -> LayerCache:
+        b, heads, _, dim = like.shape
+        shape = (b, heads, capacity, dim)
+        return cls(like.new_empty(shape), like.new_empty(shape), 0)
+
+    def extend(self, k: torch.Tensor, v: torch.Tensor) -> LayerCache:
+        end = self.length + k.shape[2]
+        self.keys[:, :, self.length : end] = k
+        self.values[:, :, self.length : end] = v
+        return LayerCache(self.keys, self.values, end)
+
+    def filled(self) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.keys[:, :, : self.length], self.values[:, :, : self.length]
+
+    def select(self, index: torch.Tensor) -> LayerCache:
+        """The rows `index` (beams that go on), in fresh buffers."""
+        _, heads, capacity, dim = self.keys.shape
+        out = LayerCache.empty(self.keys.new_empty((len(index), heads, 0, dim)), capacity)
+        n = self.length
+        out.keys[:, :, :n] = self.keys[:, :, :n].index_select(0, index)
+        out.values[:, :, :n] = self.values[:, :, :n].index_select(0, index)
+        out.length = n
+        return out
+
+
+KVCache = list[LayerCache]
 
 
 class BackboneOutput(NamedTuple):
@@ -93,9 +132,11 @@ class CausalSelfAttention(nn.Module):
     def forward(
         self,
         x: torch.Tensor,
-        past: tuple[torch.Tensor, torch.Tensor] | None,
+        past: LayerCache | None,
         key_mask: torch.Tensor | None = None,
-    ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
+        capacity: int = 0,
+    ) -> tuple[torch.Tensor, LayerCache | None]:
+        """`capacity` > 0 with no `past` starts a cache of that many positions."""
         b, length, d = x.shape
         q, k, v = (
             t.view(b, length, self.n_heads, d // self.n_heads).transpose(1, 2)
@@ -103,10 +144,14 @@ class CausalSelfAttention(nn.Module):
         )
         mask = None
         offset = 0
+        present = None
+        if past is None and capacity:
+            past = LayerCache.empty(k, capacity)
         if past is not None:
-            offset = past[0].shape[2]
-            k, v = torch.cat([past[0], k], dim=2), torch.cat([past[1], v], dim=2)
-        if past is not None or key_mask is not None:
+            offset = past.length
+            present = past.extend(k, v)
+            k, v = present.filled()
+        if offset or key_mask is not None:
             # query i sits at offset + i and sees every key up to there
             mask = torch.ones(length, offset + length, dtype=torch.bool, device=x.device)
             mask = mask.tril(diagonal=offset)
@@ -125,7 +170,7 @@ class CausalSelfAttention(nn.Module):
             is_causal=mask is None,
             dropout_p=self.dropout if self.training else 0.0,
         )
-        return self.proj(out.transpose(1, 2).reshape(b, length, d)), (k, v)
+        return self.proj(out.transpose(1, 2).reshape(b, length, d)), present
 
 
 class Block(nn.Module):
@@ -145,10 +190,11 @@ class Block(nn.Module):
     def forward(
         self,
         x: torch.Tensor,
-        past: tuple[torch.Tensor, torch.Tensor] | None,
+        past: LayerCache | None,
         key_mask: torch.Tensor | None = None,
-    ) -> tuple[torch.Tensor, tuple[torch.Tensor, torch.Tensor]]:
-        attended, present = self.attn(self.ln1(x), past, key_mask)
+        capacity: int = 0,
+    ) -> tuple[torch.Tensor, LayerCache | None]:
+        attended, present = self.attn(self.ln1(x), past, key_mask, capacity)
         x = x + attended
         return x + self.mlp(self.ln2(x)), present
 
@@ -194,9 +240,23 @@ class TinyCausalPlanner(nn.Module):
     ) -> BackboneOutput:
         """`positions` (b, length) and `key_mask` (b, cached + length) batch left-padded
         prompts of different lengths: each row's tokens keep the positions they would have
-        alone, and no query attends to padding."""
-        past: KVCache | None = cache
-        offset = past[0][0].shape[2] if past else 0
+        alone, and no query attends to padding. Returns a cache to decode on from."""
+        return self._run(input_ids, cache, positions, key_mask, with_cache=True)
+
+    def forward(self, input_ids: torch.Tensor) -> BackboneOutput:
+        """Training's full-sequence pass: no cache."""
+        return self._run(input_ids, None, None, None, with_cache=False)
+
+    def _run(
+        self,
+        input_ids: torch.Tensor,
+        cache: KVCache | None,
+        positions: torch.Tensor | None,
+        key_mask: torch.Tensor | None,
+        *,
+        with_cache: bool,
+    ) -> BackboneOutput:
+        offset = cache[0].length if cache else 0
         length = input_ids.shape[1]
         if offset + length > self.config.context_length:
             raise ValueError(
@@ -205,19 +265,18 @@ class TinyCausalPlanner(nn.Module):
         if positions is None:
             positions = torch.arange(offset, offset + length, device=input_ids.device)
         x = self.token_embedding(input_ids) + self.position_embedding(positions)
+        capacity = self.config.context_length if with_cache else 0
         present: KVCache = []
         for i, block in enumerate(self.blocks):
-            x, kv = block(x, past[i] if past else None, key_mask)
-            present.append(kv)
+            x, layer = block(x, cache[i] if cache else None, key_mask, capacity)
+            if layer is not None:
+                present.append(layer)
         h = self.ln_f(x)
         values = torch.sigmoid(self.value_head(h).squeeze(-1))
-        return BackboneOutput(self.lm_head(h), values, present)
-
-    def forward(self, input_ids: torch.Tensor) -> BackboneOutput:
-        return self.forward_planner(input_ids)
+        return BackboneOutput(self.lm_head(h), values, present or None)
 
     def reorder_cache(self, cache: Any, index: torch.Tensor) -> KVCache:
-        return [(k.index_select(0, index), v.index_select(0, index)) for k, v in cache]
+        return [layer.select(index) for layer in cache]
 
 
 def parameter_count(model: nn.Module) -> int:

@@ -19,8 +19,11 @@ class EdgeProposal:
 
 
 class SearchModel(Protocol):
-    def propose_edges(self, context: PlanContext, node: str, width: int) -> list[EdgeProposal]:
-        """Up to `width` distinct edges from `node`, most probable first (beam search)."""
+    def propose_edges(
+        self, items: Sequence[tuple[PlanContext, str]], width: int
+    ) -> list[list[EdgeProposal]]:
+        """For each (context, node): up to `width` distinct edges from the node, most
+        probable first (beam search; every frontier node of an iteration in one call)."""
         ...
 
     def predict_nodes(self, items: Sequence[tuple[PlanContext, str, str]]) -> list[str]:

@@ -107,7 +107,7 @@ def search(
         if not selected:
             break
         tree.iterations += 1
-        candidates = [c for n in selected for c in _propose(model, grammar, base, tree, n, p)]
+        candidates = _propose(model, grammar, base, tree, selected, p)
         kept = sorted(candidates, key=lambda c: (-c.score, c.parent.id))[:keep]
         for child in _expand(model, base, tree, kept, spec):
             _backup(tree, child)
@@ -127,23 +127,29 @@ def _propose(
     grammar: SubgoalGrammar,
     base: PlanContext,
     tree: SearchTree,
-    parent: TreeNode,
+    selected: list[TreeNode],
     p: SearchParams,
 ) -> list[_Candidate]:
-    """Line 5: k consistent proposals of n_p with their S."""
-    context = PlanContext(base.instruction, base.scene, tuple(parent.history))
-    out: list[_Candidate] = []
+    """Line 5: k consistent proposals of each selected n_p with their S (one batched call)."""
     width = max(p.proposals * p.overgenerate, p.min_beam)
-    for proposal in model.propose_edges(context, parent.scene, width):
-        reason = grammar.check(proposal.text, parent.scene)
-        if reason is not None:
-            tree.rejected.append(
-                RejectedEdge(parent.id, proposal.text, proposal.probability, reason)
-            )
-        elif len(out) < p.proposals:
-            score = p.alpha * parent.q + (1.0 - p.alpha) * proposal.probability
-            out.append(_Candidate(parent, proposal.text, proposal.probability, score))
-    parent.dead_end = not out
+    contexts = [
+        (PlanContext(base.instruction, base.scene, tuple(parent.history)), parent.scene)
+        for parent in selected
+    ]
+    out: list[_Candidate] = []
+    for parent, proposals in zip(selected, model.propose_edges(contexts, width), strict=True):
+        mine: list[_Candidate] = []
+        for proposal in proposals:
+            reason = grammar.check(proposal.text, parent.scene)
+            if reason is not None:
+                tree.rejected.append(
+                    RejectedEdge(parent.id, proposal.text, proposal.probability, reason)
+                )
+            elif len(mine) < p.proposals:
+                score = p.alpha * parent.q + (1.0 - p.alpha) * proposal.probability
+                mine.append(_Candidate(parent, proposal.text, proposal.probability, score))
+        parent.dead_end = not mine
+        out += mine
     return out
 
 

@@ -167,3 +167,50 @@ def test_abort_holds_the_arm() -> None:
     executor.abort()
     report = asyncio.run(executor.run("do it", STEPS))
     assert report.status == "aborted" and link.holds == 1
+
+
+def _untrained_policy() -> object:
+    import torch
+
+    from services.controller.engine.checkpoint import LoadedPolicy
+    from services.controller.engine.features import FeatureSpec
+    from services.controller.engine.policy import (
+        ActionNormalizer,
+        FlowMatchingPolicy,
+        PolicyConfig,
+    )
+
+    spec = FeatureSpec(eef_relative=False)
+    torch.manual_seed(0)
+    config = PolicyConfig(spec.state_dim, spec.condition_dim, hidden_dim=32, context_dim=16)
+    dim = spec.state_dim
+    normalizer = ActionNormalizer(np.ones(7), np.zeros(dim), np.ones(dim))
+    return LoadedPolicy(FlowMatchingPolicy(config), normalizer, spec, {})
+
+
+class RecordingLink(ScriptedLink):
+    def __init__(self) -> None:
+        super().__init__()
+        self.actions: list[np.ndarray] = []
+
+    async def act(self, actions: np.ndarray) -> LinkObservation:
+        self.actions.append(np.array(actions))
+        return await super().act(actions)
+
+
+def _sent_actions(policy: object, **options: object) -> np.ndarray:
+    link = RecordingLink()
+    opts = ExecutionOptions(max_edge_ticks=24, verify_done=False, settle_ticks=0, **options)  # type: ignore[arg-type]
+    executor = Executor(policy, link, opts)  # type: ignore[arg-type]
+    asyncio.run(executor.run("do it", [PlanStep("grasp(a)", "")]))
+    return np.concatenate(link.actions)
+
+
+def test_the_execution_seed_fixes_the_flows_start_noise() -> None:
+    policy = _untrained_policy()
+    same = _sent_actions(policy, seed=3), _sent_actions(policy, seed=3)
+    assert np.array_equal(*same)
+    assert not np.allclose(same[0][:, :7], _sent_actions(policy, seed=4)[:, :7])
+    # noise_scale 0 starts every flow at the Gaussian's mean: no seed changes the run
+    mode = _sent_actions(policy, seed=3, noise_scale=0.0)
+    assert np.array_equal(mode, _sent_actions(policy, seed=4, noise_scale=0.0))

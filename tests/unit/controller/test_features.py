@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from services.controller.engine.features import (
+    FINE_CM,
     Condition,
     FeatureSpec,
     RobotState,
@@ -58,7 +59,7 @@ def _state(objects: int) -> RobotState:
 
 
 def test_state_carries_joints_gripper_and_present_objects() -> None:
-    spec = FeatureSpec()
+    spec = FeatureSpec(fine_offsets=False)
     out = encode_state(spec, _state(2))
     assert out.shape == (spec.state_dim,)
     assert np.allclose(out[:7], np.arange(7)) and out[7] == 1.0
@@ -136,7 +137,7 @@ def test_an_edges_argument_is_matched_to_its_object_through_the_scene_camera() -
 
 
 def test_the_edges_geometry_is_a_feature_only_where_known() -> None:
-    spec = FeatureSpec()
+    spec = FeatureSpec(fine_offsets=False)
     eef = np.array([0.4, 0.0, 0.3])
     socket = np.array([0.6, 0.1, 0.0], dtype=np.float32)
     matched = encode_state(spec, replace(_state(2), argument_object=1, second_point=socket))
@@ -147,6 +148,25 @@ def test_the_edges_geometry_is_a_feature_only_where_known() -> None:
     assert not unmatched[-12:].any()
 
 
+def test_the_edges_offsets_come_again_on_a_fine_clipped_scale() -> None:
+    coarse, fine = FeatureSpec(fine_offsets=False), FeatureSpec()
+    assert fine.state_dim == coarse.state_dim + 9
+    eef = np.array([0.4, 0.0, 0.3])
+    socket = (eef + np.array([0.003, -0.5, 0.01])).astype(np.float32)  # 3 mm, -50 cm, 1 cm away
+    state = replace(_state(2), argument_object=0, second_point=socket)
+    out = encode_state(fine, state)
+    assert np.allclose(out[: coarse.state_dim], encode_state(coarse, state))
+    argument, second, goal = out[-9:-6], out[-6:-3], out[-3:]
+    assert np.allclose(argument, np.clip((0.0 - eef) * 100.0, -FINE_CM, FINE_CM), atol=1e-3)
+    assert np.allclose(second, [0.3, -FINE_CM, 1.0], atol=1e-3)  # mm kept, far clipped
+    assert not goal.any()  # absent: its flag (in the coarse part) says so
+
+
+def test_checkpoints_from_before_fine_offsets_load_without_them() -> None:
+    old = {k: v for k, v in FeatureSpec().to_json().items() if k != "fine_offsets"}
+    assert FeatureSpec.from_json(old).fine_offsets is False
+
+
 def test_backprojection_inverts_the_scene_cameras_projection() -> None:
     from services.controller.engine.camera import scene_camera
 
@@ -154,6 +174,28 @@ def test_backprojection_inverts_the_scene_cameras_projection() -> None:
     for point in ([0.6, 0.075, 0.0], [0.42, -0.11, 0.0], [0.5, 0.2, 0.0]):
         uv = camera.project(np.asarray([point]))[0]
         assert np.allclose(camera.backproject((uv[0], uv[1])), point, atol=1e-4)
+
+
+def test_a_sockets_text_centre_back_projects_to_within_its_slack() -> None:
+    from services.controller.engine.camera import pixel_middle, scene_camera
+    from services.controller.engine.subgoal_text import node_centers
+    from sim.scene_graph import build_scene_graph
+    from sim.tasks import load_task
+    from sim.tasks.plug_insertion.sockets import TOP_Z
+    from sim.tasks.plug_insertion.task import strip_block
+
+    task, camera = load_task("plug_insertion"), scene_camera("plug_insertion")
+    middle, corner = [], []
+    for config in task.configs().values():
+        centers = node_centers(build_scene_graph(task, task.reset(0, config)).to_text())
+        for i in range(config.params["sockets"]):
+            true = strip_block(config).socket_xy(i)
+            center = centers[f"strip socket {i}"]
+            middle.append(np.abs(camera.backproject(pixel_middle(center), TOP_Z)[:2] - true))
+            corner.append(np.abs(camera.backproject(center, TOP_Z)[:2] - true))
+    # a prong has 3 mm of slack across the strip (x) and 4 mm along it
+    assert np.max(middle, axis=0).tolist() <= [0.003, 0.004]
+    assert np.max(corner, axis=0)[0] > 0.003  # the pixel's corner misses some sockets
 
 
 def test_an_insertions_geometry_names_the_held_charger_and_the_socket() -> None:

@@ -45,3 +45,21 @@ def test_batched_children_equal_children_decoded_one_by_one() -> None:
     together = search.predict_nodes(items)
     alone = [search.predict_nodes([item])[0] for item in items]
     assert together == alone
+
+
+def test_batched_beam_searches_propose_what_each_proposes_alone() -> None:
+    model, tok = _model()
+    search = LearnedSearchModel(model, tok, max_edge_tokens=10)
+    ctx = PlanContext(synthetic.INSTRUCTION, synthetic.START)
+    items = [
+        (ctx, synthetic.START),
+        (ctx.then("grasp(blue block)"), synthetic.holding("blue")),
+        (ctx.then("grasp(red block)"), synthetic.holding("red")),
+    ]
+    together = search.propose_edges(items, 4)
+    alone = [search.propose_edges([item], 4)[0] for item in items]
+    assert [[p.text for p in ps] for ps in together] == [[p.text for p in ps] for ps in alone]
+    for batched, single in zip(together, alone, strict=True):
+        for a, b in zip(batched, single, strict=True):
+            assert abs(a.probability - b.probability) < 1e-5
+    assert all(together)  # an untrained model still proposes

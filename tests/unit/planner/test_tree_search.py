@@ -55,9 +55,11 @@ class ScriptedModel:
         self.calls: list[tuple[str, int]] = []
         self.value_batches: list[int] = []
 
-    def propose_edges(self, context: PlanContext, node: str, width: int) -> list[EdgeProposal]:
-        self.calls.append((node, width))
-        return self.proposals.get(node, [])[:width]
+    def propose_edges(
+        self, items: Sequence[tuple[PlanContext, str]], width: int
+    ) -> list[list[EdgeProposal]]:
+        self.calls += [(node, width) for _, node in items]
+        return [self.proposals.get(node, [])[:width] for _, node in items]
 
     def predict_nodes(self, items: Sequence[tuple[PlanContext, str, str]]) -> list[str]:
         return [self.next.get(edge, node) for _, node, edge in items]
@@ -163,7 +165,7 @@ def test_full_on_a_tiny_trained_model_prefers_the_branch_that_succeeded(tmp_path
     planner = load_checkpoint(tmp_path / "run")
     model = planner.search_model(max_node_tokens=64)
     root = PlanContext(synthetic.INSTRUCTION, START)
-    proposals = model.propose_edges(root, START, 2)
+    (proposals,) = model.propose_edges([(root, START)], 2)
     assert {p.text for p in proposals} == {"grasp(red block)", "grasp(blue block)"}
     assert sum(p.probability for p in proposals) <= 1.0 + 1e-6
     red, blue = model.values(
