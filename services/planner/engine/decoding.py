@@ -12,7 +12,9 @@ live beam can beat the worst of them (scores only fall as a beam grows).
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import torch
@@ -59,6 +61,7 @@ class LearnedSearchModel:
         max_edge_tokens: int = 24,
         max_node_tokens: int = 256,
         value_batch_size: int = 32,
+        prompt_cache_size: int = 128,
     ) -> None:
         self.backbone = backbone
         self.tok = tokenizer
@@ -69,6 +72,13 @@ class LearnedSearchModel:
         self.terminator_ids = frozenset((tokenizer.node_id, tokenizer.eos_id))
         others = sorted(tokenizer.special_ids - {tokenizer.node_id, tokenizer.eos_id})
         self.blocked = torch.tensor(others)
+        # Every call of a search starts from a node query: V(n) of a new child, the edge
+        # proposals from it when it is selected later, and the world model's prompts, which
+        # are that query plus the edge. Each query is run once and kept (least recently used
+        # out first; ~1 MB each for the embedded model), so a search computes a node's
+        # prompt once instead of three times; prefills were most of a search's time.
+        self.prompt_cache_size = prompt_cache_size
+        self._prompts: OrderedDict[tuple[int, ...], _Prompt] = OrderedDict()
 
     @property
     def limit(self) -> int:
@@ -81,32 +91,39 @@ class LearnedSearchModel:
         """One beam search per (context, node), all run as one batch: the prompts go in
         left-padded together, and every live beam of every search takes its next token in
         the same forward pass. Each search keeps its own beams, finished edges and stopping
-        rule, so its proposals are those it would find alone."""
+        rule, so its proposals are those it would find alone. Each search owns `width` rows
+        for the whole search, so the beams of a prompt only ever take one another's rows and
+        a step moves the few edge tokens of the cache, not the prompt."""
         if not items:
             return []
         prompts = [node_query(self.tok, ctx, node, self.limit) for ctx, node in items]
         budgets = [min(self.max_edge_tokens, self.limit - len(p) - 1) for p in prompts]
         logp, cache, key_mask, position = self._prefill(prompts)
+        slots = torch.arange(len(prompts)).repeat_interleave(width)
+        cache = self.backbone.reorder_cache(cache, slots)  # every row starts as its prompt
+        logp, key_mask, position = logp[slots], key_mask[slots], position[slots]
+        prompt_width = key_mask.shape[1]
         searches = [_BeamSearch(width, budget) for budget in budgets]
-        rows = [[q] for q in range(len(prompts))]  # each search's rows in the batch
+        live = [[q * width] for q in range(len(prompts))]  # each search's live rows
         for step in range(max(budgets) + 1):
             logp[:, self.blocked] = -torch.inf
             if step == 0:  # an edge has at least one token
                 logp[:, self.terminators] = -torch.inf
-            index: list[int] = []
-            tokens: list[int] = []
+            index = list(range(len(slots)))  # rows of searches that are over stay put
+            tokens = [self.tok.pad_id] * len(slots)
             for q, search in enumerate(searches):
-                if search.over or not rows[q]:
-                    rows[q] = []
+                if search.over:
                     continue
-                kept = search.advance(logp[rows[q]], rows[q], step, self.terminator_ids)
-                rows[q] = list(range(len(index), len(index) + len(kept)))
-                index += [row for row, _ in kept]
-                tokens += [token for _, token in kept]
-            if not index:
+                kept = search.advance(logp[live[q]], live[q], step, self.terminator_ids)
+                first = q * width
+                for i in range(width):  # spare rows repeat a beam; their output is unread
+                    row, token = kept[i] if i < len(kept) else kept[0] if kept else (first, 0)
+                    index[first + i], tokens[first + i] = row, token
+                live[q] = list(range(first, first + len(kept)))
+            if all(search.over for search in searches):
                 break
             index_t = torch.tensor(index)
-            cache = self.backbone.reorder_cache(cache, index_t)
+            cache = self.backbone.reorder_cache(cache, index_t, from_position=prompt_width)
             key_mask = torch.cat(
                 [key_mask[index_t], torch.ones(len(index), 1, dtype=torch.bool)], dim=1
             )
@@ -119,21 +136,85 @@ class LearnedSearchModel:
         return [self._distinct(search.finished, width) for search in searches]
 
     def _prefill(
-        self, prompts: list[list[int]]
+        self, prompts: list[list[int]], suffixes: list[list[int]] | None = None
     ) -> tuple[torch.Tensor, Any, torch.Tensor, torch.Tensor]:
-        """Left-padded prompts in one forward: the last position's log-probabilities, the
-        cache, the key mask (False on padding) and each row's next position."""
-        width = max(len(p) for p in prompts)
-        pads = torch.tensor([width - len(p) for p in prompts])
-        ids = torch.full((len(prompts), width), self.tok.pad_id, dtype=torch.long)
-        for i, p in enumerate(prompts):
-            ids[i, width - len(p) :] = torch.tensor(p)
-        steps = torch.arange(width)[None, :]
-        key_mask = steps >= pads[:, None]
-        positions = (steps - pads[:, None]).clamp(min=0)
-        out = self.backbone.forward_planner(ids, None, positions=positions, key_mask=key_mask)
+        """The prompts as one left-padded batch, from their kept states (computing the new
+        ones), then, if given, each row's non-empty suffix in one forward: the last
+        position's log-probabilities, the cache, the key mask (False on padding) and each
+        row's next position."""
+        states = self._prompt_states(prompts)
+        if suffixes:
+            logp, _, cache, key_mask, position = self._extend(states, suffixes)
+            return logp, cache, key_mask, position
+        lengths = torch.tensor([len(p) for p in prompts])
+        width = int(lengths.max())
+        cache = self.backbone.join_caches([s.cache for s in states], width)
+        key_mask = torch.arange(width)[None, :] >= (width - lengths)[:, None]
+        return torch.stack([s.logp for s in states]), cache, key_mask, lengths
+
+    def _extend(
+        self, states: list[_Prompt] | None, tails: list[list[int]]
+    ) -> tuple[torch.Tensor, torch.Tensor, Any, torch.Tensor, torch.Tensor]:
+        """Run each row's `tails` tokens after its kept prompt (`states`; None: from the
+        start) in one forward. The rows are left-padded, and a row's padding sits between
+        its prompt and its tail, so kept caches are joined as they are. Returns the last
+        position's log-probabilities and V, the cache, the key mask, the next positions."""
+        lengths = torch.zeros(len(tails), dtype=torch.long)
+        cache, key_mask = None, torch.zeros(len(tails), 0, dtype=torch.bool)
+        if states is not None:
+            lengths = torch.tensor([s.length for s in states])
+            width = int(lengths.max())
+            cache = self.backbone.join_caches([s.cache for s in states], width)
+            key_mask = torch.arange(width)[None, :] >= (width - lengths)[:, None]
+        sizes = torch.tensor([len(t) for t in tails])
+        if int(sizes.min()) < 1:
+            raise ValueError("every tail needs a token (the last one is read)")
+        span = int(sizes.max())
+        ids = torch.full((len(tails), span), self.tok.pad_id, dtype=torch.long)
+        for i, t in enumerate(tails):
+            ids[i, span - len(t) :] = torch.tensor(t)
+        columns = torch.arange(span)[None, :] - (span - sizes)[:, None]
+        key_mask = torch.cat([key_mask, columns >= 0], dim=1)
+        positions = lengths[:, None] + columns.clamp(min=0)
+        out = self.backbone.forward_planner(ids, cache, positions=positions, key_mask=key_mask)
         logp = torch.log_softmax(out.logits[:, -1].float(), dim=-1)
-        return logp, out.cache, key_mask, torch.tensor([len(p) for p in prompts])
+        return logp, out.values[:, -1], out.cache, key_mask, lengths + sizes
+
+    def _prompt_states(self, prompts: list[list[int]]) -> list[_Prompt]:
+        """Each prompt's kept state (cache, next-token log-probabilities, V); the new ones
+        are computed together, in batches of `value_batch_size`, on top of their base (the
+        instruction and s0, shared by every prompt of a search: `_base_length`)."""
+        keys = [tuple(p) for p in prompts]
+        found: dict[tuple[int, ...], _Prompt] = {}
+        for key in keys:
+            if key in self._prompts:
+                self._prompts.move_to_end(key)
+                found[key] = self._prompts[key]
+        missing = [k for k in dict.fromkeys(keys) if k not in found]
+        for start in range(0, len(missing), self.value_batch_size):
+            chunk = missing[start : start + self.value_batch_size]
+            cuts = [self._base_length(k) for k in chunk]
+            if all(0 < cut < len(k) for cut, k in zip(cuts, chunk, strict=True)):
+                bases = self._prompt_states(
+                    [list(k[:cut]) for k, cut in zip(chunk, cuts, strict=True)]
+                )
+                tails = [list(k[cut:]) for k, cut in zip(chunk, cuts, strict=True)]
+            else:
+                bases, tails = None, [list(k) for k in chunk]
+            logp, values, cache, key_mask, _ = self._extend(bases, tails)
+            rows = self.backbone.cache_rows(cache, key_mask)
+            for i, k in enumerate(chunk):
+                found[k] = _Prompt(rows[i], logp[i], float(values[i]), len(k))
+                self._prompts[k] = found[k]
+        while len(self._prompts) > self.prompt_cache_size:
+            self._prompts.popitem(last=False)
+        return [found[k] for k in keys]
+
+    def _base_length(self, prompt: tuple[int, ...]) -> int:
+        """Where a node query's base ends: after the <sep> that closes s0 (sequences.py);
+        0 if it has none."""
+        seps = [i for i, t in enumerate(prompt[:-1]) if t == self.tok.sep_id][:2]
+        return seps[1] + 1 if len(seps) == 2 else 0
 
     def _distinct(self, finished: list[tuple[float, list[int]]], width: int) -> list[EdgeProposal]:
         """Token sequences that decode to the same text are one edge: their mass adds up."""
@@ -147,18 +228,23 @@ class LearnedSearchModel:
     @torch.no_grad()
     def predict_nodes(self, items: Sequence[tuple[PlanContext, str, str]]) -> list[str]:
         """Every child of the batch decoded together (left-padded prompts, greedy), each as a
-        scene delta that is then applied to its parent (scene_delta.py)."""
+        scene delta that is then applied to its parent (scene_delta.py). A child's prompt is
+        its parent's node query (kept from the proposals) and the edge."""
         out: list[str] = []
         for start in range(0, len(items), self.value_batch_size):
             chunk = items[start : start + self.value_batch_size]
-            prompts = [child_query(self.tok, c, n, e, self.limit) for c, n, e in chunk]
-            deltas = self._greedy_batch(prompts)
+            prompts = [node_query(self.tok, c, n, self.limit) for c, n, _ in chunk]
+            children = [child_query(self.tok, c, n, e, self.limit) for c, n, e in chunk]
+            deltas = self._greedy_batch(
+                prompts, [c[len(p) :] for p, c in zip(prompts, children, strict=True)]
+            )
             out += [apply_delta(node, d) for (_, node, _), d in zip(chunk, deltas, strict=True)]
         return out
 
-    def _greedy_batch(self, prompts: list[list[int]]) -> list[str]:
-        budget = min(self.max_node_tokens, self.limit - max(len(p) for p in prompts))
-        logp, cache, key_mask, next_position = self._prefill(prompts)
+    def _greedy_batch(self, prompts: list[list[int]], edges: list[list[int]]) -> list[str]:
+        longest = max(len(p) + len(e) for p, e in zip(prompts, edges, strict=True))
+        budget = min(self.max_node_tokens, self.limit - longest)
+        logp, cache, key_mask, next_position = self._prefill(prompts, edges)
         stops = torch.tensor(sorted(self.tok.special_ids))
         finished = torch.zeros(len(prompts), dtype=torch.bool)
         decoded: list[list[int]] = [[] for _ in prompts]
@@ -183,7 +269,18 @@ class LearnedSearchModel:
     @torch.no_grad()
     def values(self, items: Sequence[tuple[PlanContext, str]]) -> list[float]:
         queries = [node_query(self.tok, ctx, node, self.limit) for ctx, node in items]
-        return batched_values(self.backbone, queries, self.tok.pad_id, self.value_batch_size)
+        return [state.value for state in self._prompt_states(queries)] if queries else []
+
+
+@dataclass(frozen=True)
+class _Prompt:
+    """A node query run once: the backbone's cache of it alone, the log-probabilities of
+    the token after it, and V read at its last token."""
+
+    cache: Any
+    logp: torch.Tensor  # (vocab,)
+    value: float
+    length: int  # tokens
 
 
 class _BeamSearch:

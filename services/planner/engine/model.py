@@ -12,6 +12,7 @@ head ends in a sigmoid: V(n) is a probability of success (Proposition 1, Eq. 3.1
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any, NamedTuple, Protocol
 
@@ -21,11 +22,12 @@ from torch import nn
 
 
 class LayerCache:
-    """One layer's keys and values for incremental decoding, in buffers preallocated to the
-    context length: a decode step writes its one position in place. Concatenating the past
-    with each new token instead copies the whole cache every step, which profiled at 70% of
-    a beam search's time. A cache is extended in place, so only the one a forward returns
-    may be used again (reorder_cache copies into fresh buffers)."""
+    """One layer's keys and values for incremental decoding, in buffers with room to grow:
+    a decode step writes its one position in place (the buffer doubles when full).
+    Concatenating the past with each new token instead copies the whole cache every step,
+    which profiled at 70% of a beam search's time. A cache is extended in place, so only the
+    one a forward returns may be used again (`select` without `from_position` and `join`
+    copy into fresh buffers)."""
 
     __slots__ = ("keys", "length", "values")
 
@@ -36,25 +38,57 @@ class LayerCache:
     def empty(cls, like: torch.Tensor, capacity: int) -> LayerCache:
         b, heads, _, dim = like.shape
         shape = (b, heads, capacity, dim)
-        return cls(like.new_empty(shape), like.new_empty(shape), 0)
+        return cls(like.new_zeros(shape), like.new_zeros(shape), 0)
 
     def extend(self, k: torch.Tensor, v: torch.Tensor) -> LayerCache:
         end = self.length + k.shape[2]
-        self.keys[:, :, self.length : end] = k
-        self.values[:, :, self.length : end] = v
-        return LayerCache(self.keys, self.values, end)
+        keys, values = self.keys, self.values
+        if end > keys.shape[2]:
+            grown = LayerCache.empty(keys, max(2 * keys.shape[2], end + 64))
+            grown.keys[:, :, : self.length] = keys[:, :, : self.length]
+            grown.values[:, :, : self.length] = values[:, :, : self.length]
+            keys, values = grown.keys, grown.values
+        keys[:, :, self.length : end] = k
+        values[:, :, self.length : end] = v
+        return LayerCache(keys, values, end)
 
     def filled(self) -> tuple[torch.Tensor, torch.Tensor]:
         return self.keys[:, :, : self.length], self.values[:, :, : self.length]
 
-    def select(self, index: torch.Tensor) -> LayerCache:
-        """The rows `index` (beams that go on), in fresh buffers."""
+    def select(self, index: torch.Tensor, from_position: int = 0) -> LayerCache:
+        """The rows `index` (beams that go on). With `from_position`, the caller vouches
+        that every row `index` maps to another holds the same keys before that position
+        (beams of one prompt, kept in the same number of rows): only the later positions
+        move, in place, instead of the whole prompt being copied each step."""
+        n = self.length
+        if from_position and len(index) == self.keys.shape[0]:
+            self.keys[:, :, from_position:n] = self.keys[:, :, from_position:n][index]
+            self.values[:, :, from_position:n] = self.values[:, :, from_position:n][index]
+            return LayerCache(self.keys, self.values, n)
         _, heads, capacity, dim = self.keys.shape
         out = LayerCache.empty(self.keys.new_empty((len(index), heads, 0, dim)), capacity)
-        n = self.length
         out.keys[:, :, :n] = self.keys[:, :, :n].index_select(0, index)
         out.values[:, :, :n] = self.values[:, :, :n].index_select(0, index)
         out.length = n
+        return out
+
+    def row(self, i: int, keep: torch.Tensor) -> LayerCache:
+        """Row `i` alone, compact: the positions `keep` (bool, one per filled position)
+        marks, padding dropped."""
+        n = self.length
+        keys = self.keys[i : i + 1, :, :n][:, :, keep]
+        return LayerCache(keys, self.values[i : i + 1, :, :n][:, :, keep], int(keep.sum()))
+
+    @staticmethod
+    def join(rows: Sequence[LayerCache], width: int, spare: int = 64) -> LayerCache:
+        """Single-row caches as one batch, each right-aligned at `width` (left padding,
+        zeros, for the key mask to hide)."""
+        _, heads, _, dim = rows[0].keys.shape
+        shape = (len(rows), heads, width + spare, dim)
+        out = LayerCache(rows[0].keys.new_zeros(shape), rows[0].values.new_zeros(shape), width)
+        for i, r in enumerate(rows):
+            out.keys[i, :, width - r.length : width] = r.keys[0, :, : r.length]
+            out.values[i, :, width - r.length : width] = r.values[0, :, : r.length]
         return out
 
 
@@ -91,7 +125,19 @@ class PlannerBackbone(Protocol):
         key_mask: torch.Tensor | None = None,
     ) -> BackboneOutput: ...
 
-    def reorder_cache(self, cache: Any, index: torch.Tensor) -> Any: ...
+    def reorder_cache(self, cache: Any, index: torch.Tensor, from_position: int = 0) -> Any:
+        """The cache's rows `index`. Rows that `index` maps to one another are equal before
+        `from_position` (a backbone may use that to move less; ignoring it is correct)."""
+        ...
+
+    def cache_rows(self, cache: Any, key_mask: torch.Tensor) -> list[Any]:
+        """Each row's own cache: the positions its `key_mask` row keeps, in order, without
+        the padding (so a prompt computed once in a batch can be reused by later ones)."""
+        ...
+
+    def join_caches(self, rows: Sequence[Any], width: int) -> Any:
+        """`cache_rows`' caches as one left-padded batch, each row ending at `width`."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -258,14 +304,16 @@ class TinyCausalPlanner(nn.Module):
     ) -> BackboneOutput:
         offset = cache[0].length if cache else 0
         length = input_ids.shape[1]
-        if offset + length > self.config.context_length:
-            raise ValueError(
-                f"{offset + length} tokens exceed the context of {self.config.context_length}"
-            )
         if positions is None:
             positions = torch.arange(offset, offset + length, device=input_ids.device)
+        # positions, not columns: a batch's padding may take columns no row's tokens use
+        if int(positions.max()) >= self.config.context_length:
+            raise ValueError(
+                f"{int(positions.max()) + 1} tokens exceed the context of "
+                f"{self.config.context_length}"
+            )
         x = self.token_embedding(input_ids) + self.position_embedding(positions)
-        capacity = self.config.context_length if with_cache else 0
+        capacity = length + 64 if with_cache else 0
         present: KVCache = []
         for i, block in enumerate(self.blocks):
             x, layer = block(x, cache[i] if cache else None, key_mask, capacity)
@@ -275,8 +323,14 @@ class TinyCausalPlanner(nn.Module):
         values = torch.sigmoid(self.value_head(h).squeeze(-1))
         return BackboneOutput(self.lm_head(h), values, present or None)
 
-    def reorder_cache(self, cache: Any, index: torch.Tensor) -> KVCache:
-        return [layer.select(index) for layer in cache]
+    def reorder_cache(self, cache: Any, index: torch.Tensor, from_position: int = 0) -> KVCache:
+        return [layer.select(index, from_position) for layer in cache]
+
+    def cache_rows(self, cache: Any, key_mask: torch.Tensor) -> list[KVCache]:
+        return [[layer.row(i, key_mask[i]) for layer in cache] for i in range(len(key_mask))]
+
+    def join_caches(self, rows: Sequence[Any], width: int) -> KVCache:
+        return [LayerCache.join([r[layer] for r in rows], width) for layer in range(len(rows[0]))]
 
 
 def parameter_count(model: nn.Module) -> int:

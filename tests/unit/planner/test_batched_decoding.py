@@ -7,7 +7,8 @@ import torch
 
 from services.planner.engine.decoding import LearnedSearchModel
 from services.planner.engine.model import BackboneConfig, TinyCausalPlanner
-from services.planner.engine.sequences import PlanContext
+from services.planner.engine.scene_delta import apply_delta
+from services.planner.engine.sequences import PlanContext, child_query, node_query
 from services.planner.engine.tokenizer import PlannerTokenizer
 from tests.unit.planner import synthetic
 
@@ -43,8 +44,51 @@ def test_batched_children_equal_children_decoded_one_by_one() -> None:
         (ctx, synthetic.START, "grasp(blue block)"),
     ]
     together = search.predict_nodes(items)
-    alone = [search.predict_nodes([item])[0] for item in items]
+    alone = [
+        LearnedSearchModel(model, tok, max_node_tokens=12).predict_nodes([i])[0] for i in items
+    ]
     assert together == alone
+    # ... and what decoding without any cache gives: the kept prompts, the joined caches
+    # with padding between prompt and edge, and the grown buffers change nothing
+    assert together == [_greedy_without_cache(model, tok, item, 12) for item in items]
+    assert search.predict_nodes(items) == together  # again, from the kept prompts
+
+
+def _greedy_without_cache(
+    model: TinyCausalPlanner, tok: PlannerTokenizer, item: tuple, budget: int
+) -> str:
+    ctx, node, edge = item
+    ids = child_query(tok, ctx, node, edge, model.context_length)
+    decoded: list[int] = []
+    for _ in range(budget):
+        logits = model(torch.tensor([ids + decoded])).logits[0, -1].detach()
+        logits[[tok.pad_id, tok.bos_id]] = -torch.inf
+        token = int(logits.argmax())
+        if token in tok.special_ids:
+            break
+        decoded.append(token)
+    return apply_delta(node, tok.decode(decoded))
+
+
+def test_values_from_kept_prompts_equal_a_plain_forward() -> None:
+    model, tok = _model()
+    search = LearnedSearchModel(model, tok)
+    ctx = PlanContext(synthetic.INSTRUCTION, synthetic.START)
+    items = [
+        (ctx, synthetic.START),
+        (ctx.then("grasp(blue block)"), synthetic.holding("blue")),
+        (ctx.then("grasp(red block)"), synthetic.holding("red")),
+    ]
+    plain = [
+        float(
+            model(torch.tensor([node_query(tok, c, n, model.context_length)]))
+            .values[0, -1]
+            .detach()
+        )
+        for c, n in items
+    ]
+    for got in (search.values(items), search.values(items[::-1])[::-1]):
+        assert all(abs(a - b) < 1e-5 for a, b in zip(got, plain, strict=True))
 
 
 def test_batched_beam_searches_propose_what_each_proposes_alone() -> None:
@@ -56,8 +100,11 @@ def test_batched_beam_searches_propose_what_each_proposes_alone() -> None:
         (ctx.then("grasp(blue block)"), synthetic.holding("blue")),
         (ctx.then("grasp(red block)"), synthetic.holding("red")),
     ]
+    search.values(items[1:2])  # one prompt kept already, the others new
     together = search.propose_edges(items, 4)
-    alone = [search.propose_edges([item], 4)[0] for item in items]
+    alone = [
+        LearnedSearchModel(model, tok, max_edge_tokens=10).propose_edges([i], 4)[0] for i in items
+    ]
     assert [[p.text for p in ps] for ps in together] == [[p.text for p in ps] for ps in alone]
     for batched, single in zip(together, alone, strict=True):
         for a, b in zip(batched, single, strict=True):
