@@ -20,6 +20,8 @@ Observation keys (either spelling):
         in `node` through the scene camera when absent; send the slot matched where the edge
         started, since the object moves during the edge)
     samples (1..16), flow_steps (1..50): optional
+The executed chunk ("actions") starts from noise of std checkpoint.NOISE_SCALE (0.3), as
+in the executions; the `samples` behind "variance" from std 1.
 """
 
 from __future__ import annotations

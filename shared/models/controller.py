@@ -26,11 +26,12 @@ class ExecutionOptionsIn(BaseModel):
     flow_steps: int = Field(default=10, ge=1, le=50, description="Euler steps (delta = 1/n).")
     samples: int = Field(default=1, ge=1, le=16, description="Chunks sampled per query.")
     noise_scale: float = Field(
-        default=1.0,
+        default=0.3,
         ge=0,
         le=2,
-        description="sigma0 of the flow's Gaussian start: 1 samples the learned distribution, "
-        "lower draws nearer its mode (0: deterministic).",
+        description="sigma0 of the executed chunk's Gaussian start: 1 samples the learned "
+        "distribution, lower draws nearer its mode (0: deterministic). The replanning "
+        "monitor's samples keep std 1.",
     )
     seed: int = Field(
         default=0,

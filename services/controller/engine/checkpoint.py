@@ -30,6 +30,9 @@ from services.controller.engine.uncertainty import chunk_variance
 from shared.atomic_files import write_json_atomic
 
 FORMAT = "vine-controller-checkpoint/1"
+# sigma0 of an executed chunk's start noise unless a caller says otherwise (executor.py says
+# why it is below 1); the openpi stream and the executions share it
+NOISE_SCALE = 0.3
 MANIFEST, WEIGHTS = "manifest.json", "model.safetensors"
 
 
@@ -74,24 +77,27 @@ class LoadedPolicy:
         *,
         samples: int = 1,
         steps: int = 10,
-        noise_scale: float = 1.0,
+        noise_scale: float = NOISE_SCALE,
         generator: torch.Generator | None = None,
     ) -> ChunkPrediction:
-        s = self.normalizer.encode_state(encode_state(self.spec, state))[None]
-        c = encode_condition(self.spec, condition)[None]
-        chunks, p_done = self.policy.sample(
-            torch.from_numpy(s),
-            torch.from_numpy(c),
-            samples=samples,
-            steps=steps,
-            sigma0=noise_scale,
-            generator=generator,
+        """The chunk to execute, drawn from a start noise of std `noise_scale`, and, with
+        `samples` > 1, that many chunks from the learned distribution itself (std 1) whose
+        spread is the uncertainty monitor's variance: a lower noise for the executed chunk
+        must not hide the spread the monitor's threshold was calibrated on."""
+        s = torch.from_numpy(self.normalizer.encode_state(encode_state(self.spec, state))[None])
+        c = torch.from_numpy(encode_condition(self.spec, condition)[None])
+        reference = np.asarray(state.target)[None]
+        chunk, p_done = self.policy.sample(
+            s, c, samples=1, steps=steps, sigma0=noise_scale, generator=generator
         )
-        normalised = chunks[0].numpy()
-        absolute = self.normalizer.decode_actions(normalised, np.asarray(state.target)[None])
+        actions = self.normalizer.decode_actions(chunk[0].numpy(), reference)[0]
+        if samples == 1:
+            return ChunkPrediction(actions, actions[None], float(p_done[0]), 0.0)
+        spread, _ = self.policy.sample(s, c, samples=samples, steps=steps, generator=generator)
+        normalised = spread[0].numpy()
         return ChunkPrediction(
-            actions=absolute[0],
-            samples=absolute,
+            actions=actions,
+            samples=self.normalizer.decode_actions(normalised, reference),
             p_done=float(p_done[0]),
             variance=float(chunk_variance(normalised[None])[0]),
         )

@@ -22,7 +22,7 @@ from typing import Any, Protocol
 import numpy as np
 import torch
 
-from services.controller.engine.checkpoint import LoadedPolicy
+from services.controller.engine.checkpoint import NOISE_SCALE, LoadedPolicy
 from services.controller.engine.features import Condition, RobotState
 from services.controller.engine.subgoal_text import edge_effects
 from services.controller.engine.uncertainty import UncertaintyMonitor
@@ -67,9 +67,11 @@ class ExecutionOptions:
     kappa_done: float = 0.5
     execute_steps: int = 8  # actions of each chunk executed before the next query
     flow_steps: int = 10
-    # sigma0 of the flow's Gaussian start: 1 samples the learned action distribution; below
-    # 1 draws closer to its mode (less jitter where millimetres matter, less diversity)
-    noise_scale: float = 1.0
+    # sigma0 of the executed chunk's Gaussian start: 1 samples the learned distribution;
+    # below 1 draws nearer its mode. Held-out plug demonstration plans (demo_plans.py):
+    # 5/17 succeeded at 1.0, 8/17 at 0.3, 9/17 at 0 (a gripper that opens on one unlucky
+    # sample drops its charger). The uncertainty monitor's samples keep std 1.
+    noise_scale: float = NOISE_SCALE
     samples: int = 1  # chunks sampled per query (>= 2 for the uncertainty monitor)
     replan: bool = False
     uncertainty_threshold: float | None = None  # default: the checkpoint's

@@ -82,7 +82,8 @@ def main() -> None:
     parser.add_argument(
         "--no-verify", action="store_true", help="accept p_done without the scene's say-so"
     )
-    parser.add_argument("--noise-scale", type=float, default=1.0, help="sigma0 of the flow")
+    parser.add_argument("--noise-scale", type=float, default=0.3, help="sigma0 of the flow")
+    parser.add_argument("--execute-steps", type=int, default=8, help="actions run per chunk")
     parser.add_argument("--config", default=None, help="only episodes of this config")
     parser.add_argument("--out", type=Path, default=None, help="JSONL of the records")
     args = parser.parse_args()
@@ -95,7 +96,10 @@ def main() -> None:
         if e["outcome"]["status"] == "success" and args.config in (None, e["config"])
     ][: args.limit]
     options = ExecutionOptions(
-        kappa_done=args.kappa, verify_done=not args.no_verify, noise_scale=args.noise_scale
+        kappa_done=args.kappa,
+        verify_done=not args.no_verify,
+        noise_scale=args.noise_scale,
+        execute_steps=args.execute_steps,
     )
     successes = 0
     out = args.out.open("w") if args.out else None

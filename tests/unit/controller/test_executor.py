@@ -214,3 +214,10 @@ def test_the_execution_seed_fixes_the_flows_start_noise() -> None:
     # noise_scale 0 starts every flow at the Gaussian's mean: no seed changes the run
     mode = _sent_actions(policy, seed=3, noise_scale=0.0)
     assert np.array_equal(mode, _sent_actions(policy, seed=4, noise_scale=0.0))
+
+
+def test_the_api_and_the_executor_default_to_the_same_start_noise() -> None:
+    from services.controller.engine.checkpoint import NOISE_SCALE
+    from shared.models.controller import ExecutionOptionsIn
+
+    assert ExecutionOptionsIn().noise_scale == ExecutionOptions().noise_scale == NOISE_SCALE
