@@ -14,6 +14,7 @@ import hashlib
 import json
 import os
 import shlex
+import shutil
 import sys
 from pathlib import Path
 from typing import Any
@@ -22,6 +23,7 @@ import torch
 
 from services.planner.engine.training import TrainingConfig, train_planner
 from services.planner.engine.variants import VARIANTS
+from shared.atomic_files import write_json_atomic
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DATA_DIR = Path(os.environ.get("HRI_DATA_DIR", REPO_ROOT / ".cache" / "datasets"))
@@ -76,6 +78,43 @@ def refresh_grammar(data: Path, out: Path) -> None:
     print(f"{out}: grammar rebuilt ({sum(map(len, grammar.requires.values()))} preconditions)")
 
 
+def _trained_twin(task: str, variant: str, root: Path) -> Path | None:
+    """A finished checkpoint of an earlier variant with the same training recipe (data and
+    losses). Chain and Tree both learn from the success traces with the LM loss alone and
+    differ only in how they search; trained on the same seed their weights are byte for byte
+    the same (checked), so the second is a copy, not another twelve minutes of training."""
+    from services.planner.engine.variants import get_variant
+
+    recipe = get_variant(variant)
+    for name, other in VARIANTS.items():
+        if name == variant:
+            return None
+        same = (other.train_on_failures, other.value_loss) == (
+            recipe.train_on_failures,
+            recipe.value_loss,
+        )
+        source = root / f"{task}-{name}"
+        manifest = source / "manifest.json"
+        if same and manifest.exists() and "provenance" in json.loads(manifest.read_text()):
+            return source
+    return None
+
+
+def _share_weights(source: Path, out: Path, variant: str) -> dict[str, Any]:
+    from services.planner.engine.checkpoint import GRAMMAR, MANIFEST, TOKENIZER, WEIGHTS
+
+    out.mkdir(parents=True, exist_ok=True)
+    for name in (WEIGHTS, TOKENIZER, GRAMMAR):
+        shutil.copyfile(source / name, out / name)
+    manifest = json.loads((source / MANIFEST).read_text())
+    manifest["variant"] = variant
+    manifest["training"] = {**manifest.get("training", {}), "variant": variant}
+    manifest["weights_of"] = source.name  # the same recipe, trained once
+    write_json_atomic(out / MANIFEST, manifest)
+    print(f"{out.name}: the weights of {source.name} (the same training recipe)")
+    return dict(manifest.get("metrics", {}))
+
+
 def train_one(task: str, variant: str, args: argparse.Namespace) -> dict[str, Any]:
     data = args.data / task / "sys2.jsonl"
     if not data.exists():
@@ -87,6 +126,9 @@ def train_one(task: str, variant: str, args: argparse.Namespace) -> dict[str, An
             refresh_grammar(data, out)
         print(f"{task}/{variant}: kept {out} (delete it to retrain)")
         return dict(json.loads(manifest_path.read_text()).get("metrics", {}))
+    twin = _trained_twin(task, variant, args.out)
+    if twin is not None:
+        return _share_weights(twin, out, variant)
     config = TrainingConfig(variant=variant, steps=args.steps, seed=args.seed)
     print(f"{task}/{variant}: training into {out}", flush=True)
     result = train_planner(data, out, config)
