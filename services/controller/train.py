@@ -42,7 +42,9 @@ def train_one(task: str, policy_name: str, args: argparse.Namespace) -> dict[str
         manifest: dict[str, Any] = json.loads((out / "manifest.json").read_text())
         print(f"{out}: already trained (delete it or pass --force to retrain)")
         return manifest
-    spec = FeatureSpec(conditioning=CONDITIONING[policy_name])
+    spec = FeatureSpec(
+        conditioning=CONDITIONING[policy_name], fine_offsets=not args.no_fine_offsets
+    )
     started = time.perf_counter()
     train_eps, held_eps = split_episodes(load_demonstrations(args.data / task))
     noisy_root = args.data / task / "noisy"
@@ -109,6 +111,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=CHECKPOINT_DIR)
     parser.add_argument("--threads", type=int, default=min(2, os.cpu_count() or 1))
     parser.add_argument("--force", action="store_true", help="retrain finished checkpoints")
+    parser.add_argument(
+        "--no-fine-offsets", action="store_true", help="ablation: without the clipped offsets"
+    )
     parser.add_argument(
         "--no-noisy",
         action="store_true",
