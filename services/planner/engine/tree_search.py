@@ -20,8 +20,13 @@ Choices where the seed is silent, all in SearchParams:
   proposal passed the filter) and above `max_depth` are expanded; the final argmax runs
   over all leaves, ties going to complete plans, then deeper ones, then the earlier node.
 - A <done> child keeps its parent's scene and is terminal; under the learned V it gets the
-  parent's V (V is trained to 1 on goal nodes, App. B's boundary condition), under LM
-  confidence the confidence of its path.
+  parent's V scaled by how the LM rates <done> there against its best proposal,
+  min(1, P(<done> | n) / max_e P(e | n)): the LM learns <done> only on goal nodes, where it
+  is the best edge and the scale is 1 (and V is trained to 1, App. B's boundary condition),
+  while elsewhere a <done> that only made the top k is worth little. With the parent's V
+  alone, stopping ties with going on wherever V is flat along a successful path (gamma near
+  1), and a retrained plug planner ended 2-socket plans after one charger. Under LM
+  confidence a <done> child gets the confidence of its path.
 Variants (variants.py): chain forces B = k = keep = 1 (a greedy chain); tree scores leaves by
 LM confidence; full by the learned V.
 """
@@ -206,9 +211,18 @@ def _leaf_values(
         )
     )
     return [
-        tree.nodes[n.parent].value if n.terminal and n.parent is not None else values[n.id]
+        tree.nodes[n.parent].value * _done_scale(tree, n)
+        if n.terminal and n.parent is not None
+        else values[n.id]
         for n in children
     ]
+
+
+def _done_scale(tree: SearchTree, done: TreeNode) -> float:
+    """P(<done> | n) against the most probable edge proposed from n (1 where <done> leads)."""
+    siblings = [e.probability for e in tree.edges if e.parent == done.parent]
+    best = max(siblings, default=0.0)
+    return min(1.0, tree.edge_into(done.id).probability / best) if best > 0 else 0.0
 
 
 def _values(
