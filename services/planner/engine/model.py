@@ -179,35 +179,22 @@ class CausalSelfAttention(nn.Module):
         self,
         x: torch.Tensor,
         past: LayerCache | None,
-        key_mask: torch.Tensor | None = None,
+        mask: torch.Tensor | None = None,
         capacity: int = 0,
     ) -> tuple[torch.Tensor, LayerCache | None]:
-        """`capacity` > 0 with no `past` starts a cache of that many positions."""
+        """`mask` (attention_mask's): None for a plain causal pass. `capacity` > 0 with no
+        `past` starts a cache of that many positions."""
         b, length, d = x.shape
         q, k, v = (
             t.view(b, length, self.n_heads, d // self.n_heads).transpose(1, 2)
             for t in self.qkv(x).split(d, dim=2)
         )
-        mask = None
-        offset = 0
         present = None
         if past is None and capacity:
             past = LayerCache.empty(k, capacity)
         if past is not None:
-            offset = past.length
             present = past.extend(k, v)
             k, v = present.filled()
-        if offset or key_mask is not None:
-            # query i sits at offset + i and sees every key up to there
-            mask = torch.ones(length, offset + length, dtype=torch.bool, device=x.device)
-            mask = mask.tril(diagonal=offset)
-            if key_mask is not None:  # (b, offset + length): False on left padding
-                mask = mask[None, None] & key_mask[:, None, None, :]
-                # a padding query would see no key at all: let it see itself (its output
-                # is never read) so softmax stays finite
-                own = torch.zeros_like(mask)
-                own[..., torch.arange(length), offset + torch.arange(length)] = True
-                mask = mask | own
         out = F.scaled_dot_product_attention(
             q,
             k,
@@ -217,6 +204,26 @@ class CausalSelfAttention(nn.Module):
             dropout_p=self.dropout if self.training else 0.0,
         )
         return self.proj(out.transpose(1, 2).reshape(b, length, d)), present
+
+
+def attention_mask(
+    length: int, offset: int, key_mask: torch.Tensor | None, device: torch.device
+) -> torch.Tensor | None:
+    """Which keys each of `length` queries after `offset` cached positions sees: every key
+    up to its own position, none that `key_mask` (b, offset + length) marks as padding.
+    Built once per forward, shared by every layer. None: a plain causal pass."""
+    if not offset and key_mask is None:
+        return None
+    mask = torch.ones(length, offset + length, dtype=torch.bool, device=device)
+    mask = mask.tril(diagonal=offset)
+    if key_mask is None:
+        return mask
+    mask = mask[None, None] & key_mask[:, None, None, :]
+    # a padding query would see no key at all: let it see itself (its output is never
+    # read) so softmax stays finite
+    own = torch.zeros_like(mask)
+    own[..., torch.arange(length), offset + torch.arange(length)] = True
+    return mask | own
 
 
 class Block(nn.Module):
@@ -237,10 +244,10 @@ class Block(nn.Module):
         self,
         x: torch.Tensor,
         past: LayerCache | None,
-        key_mask: torch.Tensor | None = None,
+        mask: torch.Tensor | None = None,
         capacity: int = 0,
     ) -> tuple[torch.Tensor, LayerCache | None]:
-        attended, present = self.attn(self.ln1(x), past, key_mask, capacity)
+        attended, present = self.attn(self.ln1(x), past, mask, capacity)
         x = x + attended
         return x + self.mlp(self.ln2(x)), present
 
@@ -315,8 +322,9 @@ class TinyCausalPlanner(nn.Module):
         x = self.token_embedding(input_ids) + self.position_embedding(positions)
         capacity = length + 64 if with_cache else 0
         present: KVCache = []
+        mask = attention_mask(length, offset, key_mask, input_ids.device)
         for i, block in enumerate(self.blocks):
-            x, layer = block(x, cache[i] if cache else None, key_mask, capacity)
+            x, layer = block(x, cache[i] if cache else None, mask, capacity)
             if layer is not None:
                 present.append(layer)
         h = self.ln_f(x)
