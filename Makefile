@@ -67,11 +67,11 @@ train: $(STAMP)
 	@test -s $(DATA_DIR)/plug_insertion/noisy/report.md -a -s $(DATA_DIR)/drawer_packing/noisy/report.md \
 		|| $(PY) -m sim.demos.generate --task all --noisy
 	@# two streams of about equal length, one core each (docs/controller.md): the planners
-	@# then drawer packing's flat policy; System 1 for both tasks then plug insertion's flat
+	@# then plug insertion's flat policy; System 1 for both tasks then drawer packing's flat
 	($(PY) -m services.planner.train --threads 1 && \
-	 $(PY) -m services.controller.train --threads 1 --task drawer_packing --policy flat) & first=$$!; \
+	 $(PY) -m services.controller.train --threads 1 --task plug_insertion --policy flat) & first=$$!; \
 	$(PY) -m services.controller.train --threads 1 --policy subgoal && \
-	$(PY) -m services.controller.train --threads 1 --task plug_insertion --policy flat; second=$$?; \
+	$(PY) -m services.controller.train --threads 1 --task drawer_packing --policy flat; second=$$?; \
 	wait $$first && exit $$second
 
 # Closed-loop success (Table 3.1) and the K curve (Fig. 3.8): EPISODES per task, split and
