@@ -14,9 +14,11 @@ relations such as "spam can on table").
 Preconditions are learned the same way, as relation templates over a verb's arguments
 (`gripper grasped {0}`, `{0} inside dock`): a template true in at least `REQUIRED_SHARE` of
 the scenes a verb was taken from is required, and one that the verb makes true (in at least
-`EFFECT_SHARE` of the scenes it led to) but that never held before it is forbidden. So the
-search does not propose inserting a charger the gripper does not hold, or grasping one
-already held, without a line of task-specific code.
+`EFFECT_SHARE` of the scenes it led to) but that never held before it is forbidden. A
+forbidden template may also stand for any other entity (`{*} inside {1}`: the socket
+already holds something; no charger was ever inserted into a full one). So the search does
+not propose inserting a charger the gripper does not hold, into a socket already taken, or
+grasping one already held, without a line of task-specific code.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ _NODE_STATES = ("open", "closed")  # the gripper's state word, written after its
 REQUIRED_SHARE = 0.95
 EFFECT_SHARE = 0.5
 MIN_EXAMPLES = 10  # no precondition is learned for a verb seen fewer times
+WILDCARD = "{*}"  # any other entity, in a forbidden template
 
 
 def parse_edge(edge: str) -> tuple[str, tuple[str, ...]] | None:
@@ -67,16 +70,30 @@ def relation_lines(scene: str) -> set[str]:
     return {ln.strip() for ln in scene.splitlines() if ln.strip() and not _NODE_LINE.match(ln)}
 
 
-def _templates(scene: str, args: tuple[str, ...]) -> set[str]:
-    """The scene's relation lines that mention an argument, with the arguments as {i}."""
+def _templates(scene: str, args: tuple[str, ...], anyone: bool = False) -> set[str]:
+    """The scene's relation lines that mention an argument, with the arguments as {i}; with
+    `anyone`, also each such line with the other entities as {*} (`{*} inside {1}`: something
+    is already in the socket)."""
     out = set()
     order = sorted(range(len(args)), key=lambda i: -len(args[i]))  # longest name first
+    others = sorted(scene_entities(scene) - set(args), key=len, reverse=True) if anyone else []
     for line in relation_lines(scene):
         template = line
         for i in order:
             template = re.sub(rf"(?<![\w]){re.escape(args[i])}(?![\w])", f"{{{i}}}", template)
-        if template != line:
-            out.add(template)
+        if template == line:
+            continue
+        out.add(template)
+        if not anyone:
+            continue
+        wild = template
+        for name in others:
+            wild = re.sub(rf"(?<![\w{{]){re.escape(name)}(?![\w}}])", WILDCARD, wild)
+        out.add(wild)
+        slots = [f"{{{i}}}" for i in range(len(args)) if f"{{{i}}}" in wild]
+        if len(slots) > 1:  # `{0} inside {1}` also says `{*} inside {1}` and `{0} inside {*}`
+            out.update(wild.replace(slot, WILDCARD) for slot in slots)
+    out.discard(WILDCARD)
     return out
 
 
@@ -120,17 +137,19 @@ class SubgoalGrammar:
             for slot, arg in zip(slots, args, strict=True):
                 if arg not in present:
                     slot.add(arg)
-            before.setdefault(verb, []).append(_templates(scene, args))
+            before.setdefault(verb, []).append(_templates(scene, args, anyone=True))
             if len(example) > 2:
-                after.setdefault(verb, []).append(_templates(example[2], args))
+                after.setdefault(verb, []).append(_templates(example[2], args, anyone=True))
         requires: dict[str, list[str]] = {}
         forbids: dict[str, list[str]] = {}
         for verb, scenes in before.items():
             if len(scenes) < MIN_EXAMPLES:
                 continue
             seen = set().union(*scenes)
-            requires[verb] = sorted(
-                t for t in seen if sum(t in s for s in scenes) >= REQUIRED_SHARE * len(scenes)
+            requires[verb] = sorted(  # about the arguments themselves, never "anyone"
+                t
+                for t in seen
+                if WILDCARD not in t and sum(t in s for s in scenes) >= REQUIRED_SHARE * len(scenes)
             )
             results = after.get(verb, [])
             effects = set().union(*results) if results else set()
@@ -166,9 +185,11 @@ class SubgoalGrammar:
         for template in self.requires.get(verb, []):
             if _fill(template, args) not in relations:
                 return f"scene: {verb} needs {_fill(template, args)!r}"
+        holding = _templates(scene, args, anyone=True)
         for template in self.forbids.get(verb, []):
-            if _fill(template, args) in relations:
-                return f"scene: {verb} is pointless while {_fill(template, args)!r}"
+            if template in holding:
+                what = _fill(template, args).replace(WILDCARD, "something")
+                return f"scene: {verb} is pointless while {what!r}"
         return None
 
     def to_json(self) -> dict[str, Any]:

@@ -76,7 +76,7 @@ def test_preconditions_are_learned_from_the_scenes_around_each_verb() -> None:
         ]
     grammar = SubgoalGrammar.from_examples(examples)
     assert grammar.requires == {"grasp": ["{0} on table"], "place": ["gripper grasped {0}"]}
-    assert grammar.forbids["grasp"] == ["gripper grasped {0}"]
+    assert grammar.forbids["grasp"] == ["gripper grasped {0}", "{*} grasped {0}"]
     scene = "gripper open at (1, 1)\nred block at (2, 2)\nblue block at (5, 5)\nred block on table"
     assert grammar.check("grasp(red block)", scene) is None
     assert "needs 'gripper grasped red block'" in str(
@@ -84,3 +84,31 @@ def test_preconditions_are_learned_from_the_scenes_around_each_verb() -> None:
     )
     assert "needs 'blue block on table'" in str(grammar.check("grasp(blue block)", scene))
     assert SubgoalGrammar.from_json(grammar.to_json()) == grammar
+
+
+def test_a_forbidden_template_can_stand_for_any_other_entity() -> None:
+    """Sockets filled one by one, never one that holds a charger already: the grammar
+    learns `{*} inside {1}` and refuses a second charger for a full socket."""
+    examples = []
+    for first, second in (("small", "round"), ("round", "small")) * 6:
+        held = (
+            f"gripper closed at (1, 1)\n{first} charger at (1, 1)\ngripper grasped {first} charger"
+        )
+        done = f"gripper open at (2, 2)\n{first} charger at (2, 2)\n{first} charger inside socket 0"
+        examples.append((f"insert({first} charger, socket 0)", held, done))
+        held2 = done.replace("gripper open at (2, 2)", "gripper closed at (3, 3)")
+        held2 += f"\n{second} charger at (3, 3)\ngripper grasped {second} charger"
+        done2 = held2.replace(
+            f"gripper grasped {second} charger", f"{second} charger inside socket 1"
+        )
+        examples.append((f"insert({second} charger, socket 1)", held2, done2))
+    grammar = SubgoalGrammar.from_examples(examples)
+    assert "{*} inside {1}" in grammar.forbids["insert"]
+    full = (
+        "gripper closed at (3, 3)\nsmall charger at (2, 2)\nround charger at (3, 3)\n"
+        "small charger inside socket 0\ngripper grasped round charger"
+    )
+    assert "while 'something inside socket 0'" in str(
+        grammar.check("insert(round charger, socket 0)", full)
+    )
+    assert grammar.check("insert(round charger, socket 1)", full) is None
