@@ -73,6 +73,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--k-values", nargs="+", type=int, default=[1, 2, 3, 4, 5])
     parser.add_argument("--out", type=Path, default=REPO_ROOT / "results" / "vine-eval")
     parser.add_argument("--checkpoints", type=Path, default=CHECKPOINTS)
+    parser.add_argument(
+        "--summary",
+        type=Path,
+        default=None,
+        help="where the summary JSON goes (default: <out>/../vine_eval.json)",
+    )
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
     args = parser.parse_args(argv)
     for task in args.tasks:
@@ -121,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     # every record of the folder: runs of one task, then the other, add up (delete the
     # folder for a fresh evaluation)
     records = [json.loads(line) for line in records_path.read_text().splitlines() if line]
-    summary = write_results(records, args.out)
+    summary = write_results(records, args.out, args.summary)
     print(summary)
     return 0
 

@@ -140,9 +140,13 @@ def _curve_png(points: list[dict[str, Any]], path: Path) -> None:
     cv2.imwrite(str(path), image)
 
 
-def write_results(records: list[dict[str, Any]], out: Path) -> str:
+def write_results(
+    records: list[dict[str, Any]], out: Path, summary_path: Path | None = None
+) -> str:
+    """The summary JSON (default `<out>/../vine_eval.json`), `<out>/report.md`, the K curve."""
     summary = summarise(records)
-    (out.parent / "vine_eval.json").write_text(json.dumps(summary, indent=2) + "\n")
+    summary_path = summary_path or out.parent / "vine_eval.json"
+    summary_path.write_text(json.dumps(summary, indent=2) + "\n")
     markdown = _markdown(summary)
     (out / "report.md").write_text(markdown)
     _curve_png(summary["k_curve"], out / "k_curve.png")
