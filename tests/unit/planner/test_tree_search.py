@@ -189,3 +189,30 @@ def test_full_on_a_tiny_trained_model_prefers_the_branch_that_succeeded(tmp_path
         assert 0.0 <= node.value <= 1.0
     for edge in result.tree.edges:
         assert planner.grammar.check(edge.text, result.tree.nodes[edge.parent].scene) is None
+
+
+def test_a_done_the_lm_barely_proposes_does_not_end_a_plan_where_v_is_flat() -> None:
+    """V is 1 all along the red path: with a <done> leaf worth its parent's V, stopping
+    while holding the red block would be worth as much as placing it. Scaled by P(<done>)
+    against the best proposal there (0.05 vs 0.8), it is worth a sixteenth."""
+    model = ScriptedModel()
+    model.proposals[holding("red")] = [
+        EdgeProposal("place(red block, bowl)", 0.8),
+        EdgeProposal(DONE_EDGE, 0.05),
+    ]
+    model.value[holding("red")] = 1.0
+    result = search(
+        model,
+        GRAMMAR,
+        synthetic.INSTRUCTION,
+        START,
+        variant="full",
+        params=SearchParams(beam=2, proposals=2, iterations=4),
+    )
+    assert result.edges == ["grasp(red block)", "place(red block, bowl)"]
+    done_leaves = [
+        n
+        for n in result.tree.nodes
+        if n.terminal and result.tree.nodes[n.parent].scene == holding("red")  # type: ignore[index]
+    ]
+    assert done_leaves and done_leaves[0].value == pytest.approx(1.0 * 0.05 / 0.8)
