@@ -26,11 +26,6 @@ from services.planner.engine.sequences import PlanContext, child_query, node_que
 from services.planner.engine.tokenizer import TokenCodec
 
 
-def _step(backbone: PlannerBackbone, ids: torch.Tensor, cache: Any) -> tuple[torch.Tensor, Any]:
-    out = backbone.forward_planner(ids, cache)
-    return torch.log_softmax(out.logits[:, -1].float(), dim=-1), out.cache
-
-
 @torch.no_grad()
 def batched_values(
     backbone: PlannerBackbone, queries: Sequence[list[int]], pad_id: int, batch_size: int = 32
@@ -146,11 +141,15 @@ class LearnedSearchModel:
         if suffixes:
             logp, _, cache, key_mask, position = self._extend(states, suffixes)
             return logp, cache, key_mask, position
-        lengths = torch.tensor([len(p) for p in prompts])
+        cache, key_mask, lengths = self._joined(states)
+        return torch.stack([s.logp for s in states]), cache, key_mask, lengths
+
+    def _joined(self, states: list[_Prompt]) -> tuple[Any, torch.Tensor, torch.Tensor]:
+        """Kept prompts as one left-padded batch: the cache, the key mask, their lengths."""
+        lengths = torch.tensor([s.length for s in states])
         width = int(lengths.max())
         cache = self.backbone.join_caches([s.cache for s in states], width)
-        key_mask = torch.arange(width)[None, :] >= (width - lengths)[:, None]
-        return torch.stack([s.logp for s in states]), cache, key_mask, lengths
+        return cache, torch.arange(width)[None, :] >= (width - lengths)[:, None], lengths
 
     def _extend(
         self, states: list[_Prompt] | None, tails: list[list[int]]
@@ -162,10 +161,7 @@ class LearnedSearchModel:
         lengths = torch.zeros(len(tails), dtype=torch.long)
         cache, key_mask = None, torch.zeros(len(tails), 0, dtype=torch.bool)
         if states is not None:
-            lengths = torch.tensor([s.length for s in states])
-            width = int(lengths.max())
-            cache = self.backbone.join_caches([s.cache for s in states], width)
-            key_mask = torch.arange(width)[None, :] >= (width - lengths)[:, None]
+            cache, key_mask, lengths = self._joined(states)
         sizes = torch.tensor([len(t) for t in tails])
         if int(sizes.min()) < 1:
             raise ValueError("every tail needs a token (the last one is read)")

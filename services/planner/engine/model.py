@@ -35,16 +35,18 @@ class LayerCache:
         self.keys, self.values, self.length = keys, values, length
 
     @classmethod
-    def empty(cls, like: torch.Tensor, capacity: int) -> LayerCache:
-        b, heads, _, dim = like.shape
-        shape = (b, heads, capacity, dim)
-        return cls(like.new_zeros(shape), like.new_zeros(shape), 0)
+    def zeros(cls, rows: int, like: torch.Tensor, capacity: int, length: int = 0) -> LayerCache:
+        """`rows` rows of `capacity` positions with the heads and head size of `like`, zeros
+        (what the key mask hides must still be finite)."""
+        _, heads, _, dim = like.shape
+        shape = (rows, heads, capacity, dim)
+        return cls(like.new_zeros(shape), like.new_zeros(shape), length)
 
     def extend(self, k: torch.Tensor, v: torch.Tensor) -> LayerCache:
         end = self.length + k.shape[2]
         keys, values = self.keys, self.values
         if end > keys.shape[2]:
-            grown = LayerCache.empty(keys, max(2 * keys.shape[2], end + 64))
+            grown = LayerCache.zeros(keys.shape[0], keys, max(2 * keys.shape[2], end + 64))
             grown.keys[:, :, : self.length] = keys[:, :, : self.length]
             grown.values[:, :, : self.length] = values[:, :, : self.length]
             keys, values = grown.keys, grown.values
@@ -65,11 +67,9 @@ class LayerCache:
             self.keys[:, :, from_position:n] = self.keys[:, :, from_position:n][index]
             self.values[:, :, from_position:n] = self.values[:, :, from_position:n][index]
             return LayerCache(self.keys, self.values, n)
-        _, heads, capacity, dim = self.keys.shape
-        out = LayerCache.empty(self.keys.new_empty((len(index), heads, 0, dim)), capacity)
+        out = LayerCache.zeros(len(index), self.keys, self.keys.shape[2], n)
         out.keys[:, :, :n] = self.keys[:, :, :n].index_select(0, index)
         out.values[:, :, :n] = self.values[:, :, :n].index_select(0, index)
-        out.length = n
         return out
 
     def row(self, i: int, keep: torch.Tensor) -> LayerCache:
@@ -83,9 +83,7 @@ class LayerCache:
     def join(rows: Sequence[LayerCache], width: int, spare: int = 64) -> LayerCache:
         """Single-row caches as one batch, each right-aligned at `width` (left padding,
         zeros, for the key mask to hide)."""
-        _, heads, _, dim = rows[0].keys.shape
-        shape = (len(rows), heads, width + spare, dim)
-        out = LayerCache(rows[0].keys.new_zeros(shape), rows[0].values.new_zeros(shape), width)
+        out = LayerCache.zeros(len(rows), rows[0].keys, width + spare, width)
         for i, r in enumerate(rows):
             out.keys[i, :, width - r.length : width] = r.keys[0, :, : r.length]
             out.values[i, :, width - r.length : width] = r.values[0, :, : r.length]
@@ -191,7 +189,7 @@ class CausalSelfAttention(nn.Module):
         )
         present = None
         if past is None and capacity:
-            past = LayerCache.empty(k, capacity)
+            past = LayerCache.zeros(k.shape[0], k, capacity)
         if past is not None:
             present = past.extend(k, v)
             k, v = present.filled()
