@@ -78,6 +78,12 @@ def refresh_grammar(data: Path, out: Path) -> None:
     print(f"{out}: grammar rebuilt ({sum(map(len, grammar.requires.values()))} preconditions)")
 
 
+def _finished(checkpoint: Path) -> bool:
+    """A checkpoint whose training ran to the end (its manifest carries the provenance)."""
+    manifest = checkpoint / "manifest.json"
+    return manifest.exists() and "provenance" in json.loads(manifest.read_text())
+
+
 def _trained_twin(task: str, variant: str, root: Path) -> Path | None:
     """A finished checkpoint of an earlier variant with the same training recipe (data and
     losses). Chain and Tree both learn from the success traces with the LM loss alone and
@@ -94,8 +100,7 @@ def _trained_twin(task: str, variant: str, root: Path) -> Path | None:
             recipe.value_loss,
         )
         source = root / f"{task}-{name}"
-        manifest = source / "manifest.json"
-        if same and manifest.exists() and "provenance" in json.loads(manifest.read_text()):
+        if same and _finished(source):
             return source
     return None
 
@@ -121,7 +126,7 @@ def train_one(task: str, variant: str, args: argparse.Namespace) -> dict[str, An
         raise SystemExit(f"no {data}: run `make data` first")
     out = args.out / f"{task}-{variant}"
     manifest_path = out / "manifest.json"
-    if manifest_path.exists() and "provenance" in json.loads(manifest_path.read_text()):
+    if _finished(out):
         if args.refresh_grammar:
             refresh_grammar(data, out)
         print(f"{task}/{variant}: kept {out} (delete it to retrain)")
