@@ -5,6 +5,12 @@ to retrain); an interrupted run resumes where it stopped.
 
     .venv/bin/python -m services.planner.train                    # all tasks, all variants
     .venv/bin/python -m services.planner.train --task plug_insertion --variant full --steps 400
+
+The pretrained backbone (a causal LM with LoRA adapters, services/planner/engine/pretrained.py)
+is for a machine with the compute; give it its own folder:
+
+    .venv/bin/python -m services.planner.train --backbone pretrained-lora --pretrained smollm2 \
+        --device cuda --out .cache/checkpoints-lora/planner
 """
 
 from __future__ import annotations
@@ -21,6 +27,7 @@ from typing import Any
 
 import torch
 
+from services.planner.engine.backbones import BACKBONES, TINY
 from services.planner.engine.training import TrainingConfig, train_planner
 from services.planner.engine.variants import VARIANTS
 from shared.atomic_files import write_json_atomic
@@ -84,7 +91,12 @@ def _finished(checkpoint: Path) -> bool:
     return manifest.exists() and "provenance" in json.loads(manifest.read_text())
 
 
-def _trained_twin(task: str, variant: str, root: Path) -> Path | None:
+def _kind(checkpoint: Path) -> str:
+    backbone = json.loads((checkpoint / "manifest.json").read_text()).get("backbone", {})
+    return str(backbone.get("kind", TINY))
+
+
+def _trained_twin(task: str, variant: str, root: Path, kind: str = "tiny") -> Path | None:
     """A finished checkpoint of an earlier variant with the same training recipe (data and
     losses). Chain and Tree both learn from the success traces with the LM loss alone and
     differ only in how they search; trained on the same seed their weights are byte for byte
@@ -100,7 +112,7 @@ def _trained_twin(task: str, variant: str, root: Path) -> Path | None:
             recipe.value_loss,
         )
         source = root / f"{task}-{name}"
-        if same and _finished(source):
+        if same and _finished(source) and _kind(source) == kind:
             return source
     return None
 
@@ -126,15 +138,28 @@ def train_one(task: str, variant: str, args: argparse.Namespace) -> dict[str, An
         raise SystemExit(f"no {data}: run `make data` first")
     out = args.out / f"{task}-{variant}"
     manifest_path = out / "manifest.json"
+    if _finished(out) and _kind(out) != args.backbone:
+        raise SystemExit(
+            f"{out} holds a {_kind(out)} planner, not {args.backbone}: pass another --out"
+        )
     if _finished(out):
         if args.refresh_grammar:
             refresh_grammar(data, out)
         print(f"{task}/{variant}: kept {out} (delete it to retrain)")
         return dict(json.loads(manifest_path.read_text()).get("metrics", {}))
-    twin = _trained_twin(task, variant, args.out)
+    twin = _trained_twin(task, variant, args.out, args.backbone)
     if twin is not None:
         return _share_weights(twin, out, variant)
-    config = TrainingConfig(variant=variant, steps=args.steps, seed=args.seed)
+    config = TrainingConfig(
+        variant=variant,
+        steps=args.steps,
+        seed=args.seed,
+        backbone_kind=args.backbone,
+        pretrained=args.pretrained,
+        lora_rank=args.lora_rank,
+        device=args.device,
+        **({"batch_size": args.batch_size} if args.batch_size else {}),
+    )
     print(f"{task}/{variant}: training into {out}", flush=True)
     result = train_planner(data, out, config)
     manifest = json.loads(manifest_path.read_text())
@@ -154,6 +179,15 @@ def main() -> None:
     parser.add_argument("--data", type=Path, default=DATA_DIR)
     parser.add_argument("--out", type=Path, default=CHECKPOINT_DIR)
     parser.add_argument("--threads", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--backbone", choices=list(BACKBONES), default=TINY)
+    parser.add_argument(
+        "--pretrained",
+        default="smollm2",
+        help="pretrained-lora: 'smollm2' (packaged) or a local transformers checkpoint folder",
+    )
+    parser.add_argument("--lora-rank", type=int, default=8)
+    parser.add_argument("--batch-size", type=int, default=None)
+    parser.add_argument("--device", default="cpu", help="where training runs (cpu, cuda, ...)")
     parser.add_argument(
         "--refresh-grammar",
         action="store_true",

@@ -1,7 +1,9 @@
 """Planner checkpoints: safe formats only, no pickled objects.
 
 <dir>/manifest.json      format, backbone config, variant, training config, metrics
-<dir>/model.safetensors  the online network's weights (LM and value heads)
+<dir>/model.safetensors  the online network's weights (LM and value heads); for the
+                         pretrained-lora backbone only the trained tensors (adapters,
+                         embeddings, heads), the manifest naming the frozen base
 <dir>/tokenizer.json     the vocabulary
 <dir>/grammar.json       the subgoal forms the consistency filter knows
 <dir>/training_state.pt  resumption only: step, optimizer, EMA target, RNG (tensors and
@@ -19,8 +21,8 @@ from typing import Any
 import torch
 from safetensors.torch import load_file, save_file
 
+from services.planner.engine.backbones import PlannerNetwork, backbone_entry, load_network
 from services.planner.engine.decoding import LearnedSearchModel
-from services.planner.engine.model import BackboneConfig, TinyCausalPlanner
 from services.planner.engine.subgoal_grammar import SubgoalGrammar
 from services.planner.engine.tokenizer import PlannerTokenizer
 from shared.atomic_files import write_json_atomic
@@ -37,7 +39,7 @@ TRAINING_STATE = "training_state.pt"
 
 @dataclass
 class LoadedPlanner:
-    model: TinyCausalPlanner
+    model: PlannerNetwork
     tokenizer: PlannerTokenizer
     grammar: SubgoalGrammar
     manifest: dict[str, Any]
@@ -52,7 +54,7 @@ class LoadedPlanner:
 
 def save_checkpoint(
     directory: Path,
-    model: TinyCausalPlanner,
+    model: PlannerNetwork,
     tokenizer: PlannerTokenizer,
     grammar: SubgoalGrammar,
     *,
@@ -64,7 +66,7 @@ def save_checkpoint(
     save_file(weights, str(directory / WEIGHTS), metadata={"format": FORMAT})
     write_json_atomic(directory / TOKENIZER, tokenizer.to_json())
     write_json_atomic(directory / GRAMMAR, grammar.to_json())
-    manifest = {"format": FORMAT, "variant": variant, "backbone": model.config.to_json()}
+    manifest = {"format": FORMAT, "variant": variant, "backbone": backbone_entry(model)}
     write_json_atomic(directory / MANIFEST, {**manifest, **(extra or {})})
     return directory
 
@@ -73,8 +75,7 @@ def load_checkpoint(directory: Path, device: str = "cpu") -> LoadedPlanner:
     manifest = json.loads((directory / MANIFEST).read_text())
     if manifest.get("format") != FORMAT:
         raise ValueError(f"{directory} is not a planner checkpoint ({manifest.get('format')!r})")
-    model = TinyCausalPlanner(BackboneConfig.from_json(manifest["backbone"]))
-    model.load_state_dict(load_file(str(directory / WEIGHTS), device=device))
+    model = load_network(manifest["backbone"], load_file(str(directory / WEIGHTS)))
     model.to(device).eval()
     return LoadedPlanner(
         model,

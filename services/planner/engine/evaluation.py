@@ -16,9 +16,9 @@ from typing import Any
 
 import torch
 
+from services.planner.engine.backbones import PlannerNetwork
 from services.planner.engine.dataset import Transition, successful_only
 from services.planner.engine.decoding import batched_values
-from services.planner.engine.model import TinyCausalPlanner
 from services.planner.engine.objective import lm_loss
 from services.planner.engine.sequences import node_query
 from services.planner.engine.tokenizer import PlannerTokenizer
@@ -28,7 +28,7 @@ from services.planner.engine.variants import Variant
 
 @torch.no_grad()
 def heldout_lm_loss(
-    model: TinyCausalPlanner,
+    model: PlannerNetwork,
     tok: PlannerTokenizer,
     transitions: Sequence[Transition],
     batch_size: int = 16,
@@ -49,7 +49,7 @@ def heldout_lm_loss(
 
 @torch.no_grad()
 def value_metrics(
-    model: TinyCausalPlanner, tok: PlannerTokenizer, transitions: Sequence[Transition]
+    model: PlannerNetwork, tok: PlannerTokenizer, transitions: Sequence[Transition]
 ) -> dict[str, float | None]:
     if not transitions:
         return {"value_accuracy": None, "value_brier": None}
@@ -66,7 +66,7 @@ def value_metrics(
 
 
 def heldout_metrics(
-    model: TinyCausalPlanner,
+    model: PlannerNetwork,
     tok: PlannerTokenizer,
     transitions: Sequence[Transition],
     variant: Variant,

@@ -5,7 +5,8 @@ head to predict leaf value based on the last layer feature of the language backb
 The seed's backbone is π0 merged with PaliGemma plus LoRA adapters; the embedded default
 here is a small pre-LN transformer trained from scratch on D_sys2 (CPU-sized: the default
 ~1M parameters train in minutes on 2 cores). `PlannerBackbone` is the port the decoders and
-the tree search use, so a pretrained causal LM can stand in (see its docstring). The value
+the tree search use; pretrained.py puts a pretrained causal LM with LoRA adapters behind it
+(backbones.py names both). The value
 head ends in a sigmoid: V(n) is a probability of success (Proposition 1, Eq. 3.1).
 """
 
@@ -100,15 +101,9 @@ class BackboneOutput(NamedTuple):
 
 
 class PlannerBackbone(Protocol):
-    """The planner's view of a backbone.
-
-    A pretrained causal LM from `transformers` with `peft` LoRA adapters fits by wrapping:
-    `forward_planner` calls `model(input_ids, past_key_values=cache, use_cache=True,
-    output_hidden_states=True)` and returns its logits, `sigmoid(value_head(hidden_states[-1]))`
-    (a `nn.Linear(hidden, 1)` trained with the adapters) and its `past_key_values`
-    (`positions` and `key_mask` map to `position_ids` and `attention_mask`);
-    `reorder_cache` is `cache.reorder_cache(index)` (or index_select on each tensor), and
-    its tokenizer, with the seven special tokens added, is wrapped as a `TokenCodec`.
+    """The planner's view of a backbone: `TinyCausalPlanner` here and, for users with the
+    compute, `pretrained.PretrainedLoraPlanner` (a pretrained causal LM from transformers with
+    LoRA adapters). Both keep their cache as a list of `LayerCache`, one per layer.
     """
 
     @property

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import torch
 import torch.nn.functional as F
 
+from services.planner.engine.backbones import PlannerNetwork
 from services.planner.engine.expectile_loss import expectile_loss, first_exit_targets
-from services.planner.engine.model import TinyCausalPlanner
 from services.planner.engine.training_data import Batch
 
 
@@ -40,7 +40,7 @@ def lm_loss(logits: torch.Tensor, ids: torch.Tensor, mask: torch.Tensor) -> torc
     return F.cross_entropy(logits[:, :-1][targets], ids[:, 1:][targets])
 
 
-def value_targets(target_model: TinyCausalPlanner, batch: Batch, gamma: float) -> torch.Tensor:
+def value_targets(target_model: PlannerNetwork, batch: Batch, gamma: float) -> torch.Tensor:
     """y_k of section 3.4.3: r_k + gamma (1 - term_k) V_theta'(n_{k+1}); boundary items keep
     their fixed target."""
     next_values = torch.zeros_like(batch.rewards)
@@ -55,8 +55,8 @@ def value_targets(target_model: TinyCausalPlanner, batch: Batch, gamma: float) -
 
 
 def planner_losses(
-    model: TinyCausalPlanner,
-    target_model: TinyCausalPlanner | None,
+    model: PlannerNetwork,
+    target_model: PlannerNetwork | None,
     batch: Batch,
     weights: LossWeights,
 ) -> Losses:

@@ -118,7 +118,7 @@ def train_planner(
     run.model.train()
     while run.step < total:
         chosen = _batch_indices(len(items), config.batch_size, config.seed, run.step)
-        batch = collate([items[i] for i in chosen], run.tok.pad_id)
+        batch = collate([items[i] for i in chosen], run.tok.pad_id).to(config.device)
         _train_step(run, batch, config, weights, total)
         lm, value = run.history["lm"][-1], run.history["value"][-1]
         if bar is not None:
@@ -130,6 +130,7 @@ def train_planner(
             save_run(out_dir, run)
     if bar is not None:
         bar.close()
+    run.model.to("cpu")  # held-out metrics and the checkpoint are computed on the CPU
     return _finish(
         out_dir,
         config,

@@ -1,7 +1,10 @@
 """The configuration of a System 2 training run (training.py): optimisation, the value
 objective's gamma / tau_e / EMA decay (section 3.4.3, App. B), the held-out split and the
-backbone size. The defaults fit 2 CPU cores: ~1M parameters, a 512-token context (the
-longest D_sys2 trace of plug insertion is ~470 tokens).
+backbone. The defaults fit 2 CPU cores: the tiny backbone, ~1M parameters, a 512-token
+context (the longest D_sys2 trace of plug insertion is ~470 tokens).
+`backbone_kind="pretrained-lora"` takes a pretrained causal LM instead (`pretrained`:
+"smollm2", the packaged one, or a local transformers folder) with LoRA adapters of rank
+`lora_rank` (pretrained.py); `device` ("cuda" where there is one) is where the run trains.
 """
 
 from __future__ import annotations
@@ -12,9 +15,12 @@ from typing import Any
 
 from services.planner.engine.expectile_loss import DEFAULT_EMA_DECAY, DEFAULT_GAMMA, DEFAULT_TAU_E
 from services.planner.engine.model import BackboneConfig
+from services.planner.engine.pretrained import LoraConfig
 from services.planner.engine.variants import get_variant
 
-_BOOKKEEPING = ("checkpoint_every", "log_every")  # may change between a run and its resumption
+# may change between a run and its resumption
+_BOOKKEEPING = ("checkpoint_every", "log_every", "device")
+_PRETRAINED_ONLY = ("backbone_kind", "pretrained", "lora_rank", "lora_alpha")
 
 
 @dataclass(frozen=True)
@@ -38,11 +44,19 @@ class TrainingConfig:
     n_heads: int = 4
     context_length: int = 512
     dropout: float = 0.0
+    backbone_kind: str = "tiny"  # a name in backbones.BACKBONES
+    pretrained: str = "smollm2"  # pretrained-lora only: the base LM
+    lora_rank: int = 8
+    lora_alpha: float = 16.0
+    device: str = "cpu"
     checkpoint_every: int = 100
     log_every: int = 10
 
     def __post_init__(self) -> None:
         get_variant(self.variant)
+        from services.planner.engine.backbones import get_backbone
+
+        get_backbone(self.backbone_kind)
         for name in ("batch_size", "checkpoint_every", "log_every"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
@@ -61,8 +75,22 @@ class TrainingConfig:
             dropout=self.dropout,
         )
 
+    def lora(self) -> LoraConfig:
+        return LoraConfig(
+            base=self.pretrained,
+            rank=self.lora_rank,
+            alpha=self.lora_alpha,
+            dropout=self.dropout,
+            context_length=self.context_length,
+        )
+
     def total_steps(self, items: int) -> int:
         return self.steps or max(1, math.ceil(self.epochs * math.ceil(items / self.batch_size)))
 
     def identity(self) -> dict[str, Any]:
-        return {k: v for k, v in asdict(self).items() if k not in _BOOKKEEPING}
+        """What a resumed run must share with the saved one. The pretrained backbone's fields
+        count only when it is used, so a tiny run resumes across their introduction."""
+        skipped = set(_BOOKKEEPING)
+        if self.backbone_kind == "tiny":
+            skipped |= set(_PRETRAINED_ONLY)
+        return {k: v for k, v in asdict(self).items() if k not in skipped}

@@ -14,7 +14,7 @@ predicts during search.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import torch
 
@@ -65,6 +65,9 @@ class Batch:
     next_ids: torch.Tensor  # (m, length'), the node queries of the continuing items
     next_rows: torch.Tensor  # (m,) their rows in the batch
     next_positions: torch.Tensor  # (m,) their last tokens
+
+    def to(self, device: str | torch.device) -> Batch:
+        return replace(self, **{f.name: getattr(self, f.name).to(device) for f in fields(self)})
 
 
 def _padded(seqs: Sequence[list[int]], pad: int) -> torch.Tensor:

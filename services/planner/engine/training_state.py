@@ -17,8 +17,8 @@ from pathlib import Path
 import torch
 
 from services.planner.engine import checkpoint as ckpt
+from services.planner.engine.backbones import PlannerNetwork, get_backbone
 from services.planner.engine.dataset import Transition, grammar_examples, text_rows
-from services.planner.engine.model import TinyCausalPlanner
 from services.planner.engine.subgoal_grammar import SubgoalGrammar
 from services.planner.engine.tokenizer import PlannerTokenizer
 from services.planner.engine.training_config import TrainingConfig
@@ -34,8 +34,8 @@ def fingerprint(transitions: Sequence[Transition]) -> str:
 class TrainingRun:
     tok: PlannerTokenizer
     grammar: SubgoalGrammar
-    model: TinyCausalPlanner
-    target: TinyCausalPlanner | None
+    model: PlannerNetwork
+    target: PlannerNetwork | None
     optimizer: torch.optim.Optimizer
     identity: str
     step: int = 0
@@ -61,7 +61,7 @@ def start_run(out: Path, config: TrainingConfig, train: Sequence[Transition]) ->
         tok = PlannerTokenizer.load(out / ckpt.TOKENIZER)
         grammar = SubgoalGrammar.from_json(json.loads((out / ckpt.GRAMMAR).read_text()))
     torch.manual_seed(config.seed)
-    model = TinyCausalPlanner(config.backbone(len(tok)))
+    model = get_backbone(config.backbone_kind).build(config, tok).to(config.device)
     target = (
         copy.deepcopy(model).requires_grad_(False)
         if get_variant(config.variant).value_loss
