@@ -37,14 +37,17 @@ from pathlib import Path
 from typing import Any
 
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 from services.planner.engine.model import (
     BackboneOutput,
     KVCache,
     LayerCache,
+    SharedPrefixCache,
     attention_mask,
+    cached_attention,
+    join_layer_caches,
+    share_layer_prefixes,
 )
 from services.planner.engine.tokenizer import PlannerTokenizer
 
@@ -250,7 +253,10 @@ class PretrainedLoraPlanner(nn.Module):
         return [[layer.row(i, key_mask[i]) for layer in cache] for i in range(len(key_mask))]
 
     def join_caches(self, rows: Sequence[Any], width: int) -> KVCache:
-        return [LayerCache.join([r[layer] for r in rows], width) for layer in range(len(rows[0]))]
+        return join_layer_caches(rows, width)
+
+    def share_prefix(self, rows: Sequence[Any], width: int, group: int) -> KVCache:
+        return share_layer_prefixes(rows, width, group)
 
     def hidden_states(
         self,
@@ -329,10 +335,10 @@ class PretrainedLoraPlanner(nn.Module):
         layer: Any,
         x: torch.Tensor,
         rotary: tuple[torch.Tensor, torch.Tensor],
-        past: LayerCache | None,
+        past: LayerCache | SharedPrefixCache | None,
         mask: torch.Tensor | None,
         capacity: int,
-    ) -> tuple[torch.Tensor, LayerCache | None]:
+    ) -> tuple[torch.Tensor, LayerCache | SharedPrefixCache | None]:
         b, length, _ = x.shape
         cos, sin = rotary
 
@@ -343,19 +349,8 @@ class PretrainedLoraPlanner(nn.Module):
         q = heads("q_proj", self.n_heads)
         k, v = heads("k_proj", self.n_kv_heads), heads("v_proj", self.n_kv_heads)
         q, k = q * cos + _rotate_half(q) * sin, k * cos + _rotate_half(k) * sin
-        present = None
-        if past is None and capacity:
-            past = LayerCache.zeros(b, k, capacity)
-        if past is not None:
-            present = past.extend(k, v)
-            k, v = present.filled()
-        out = F.scaled_dot_product_attention(
-            q,
-            k,
-            v,
-            attn_mask=mask,
-            is_causal=mask is None,
-            enable_gqa=self.n_kv_heads != self.n_heads,
+        out, present = cached_attention(
+            q, k, v, past, mask, capacity, gqa=self.n_kv_heads != self.n_heads
         )
         out = out.transpose(1, 2).reshape(b, length, self.n_heads * self.head_dim)
         return self._project(i, layer, "o_proj", out), present
