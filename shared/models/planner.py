@@ -109,7 +109,14 @@ class PlanPublic(BaseModel):
 class PlannerPublic(BaseModel):
     task: str = Field(description="Task the planner was trained on.")
     variant: Variant = Field(description="Training variant.")
-    parameters: int | None = Field(description="Model parameters.")
+    backbone: str = Field(
+        default="tiny",
+        description="tiny (trained from scratch) or pretrained-lora (a pretrained causal LM "
+        "with LoRA adapters).",
+    )
+    parameters: int | None = Field(
+        description="Trained parameters (pretrained-lora: adapters, embeddings and heads)."
+    )
     metrics: dict[str, object] = Field(description="Training and held-out metrics (manifest).")
 
 

@@ -50,6 +50,7 @@ def test_trained_planners_are_listed(gateway_url: str) -> None:
         ("blocks", "full"),
     }
     assert body["count"] == 2 and all(p["parameters"] for p in body["data"])
+    assert {p["backbone"] for p in body["data"]} == {"tiny"}
 
 
 def test_a_plan_from_a_live_simulator_session(gateway_url: str) -> None:

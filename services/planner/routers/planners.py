@@ -16,6 +16,7 @@ async def list_planners(registry: RegistryDep) -> PlannersPublic:
         PlannerPublic(
             task=task,
             variant=variant,  # type: ignore[arg-type]
+            backbone=str(manifest.get("backbone", {}).get("kind", "tiny")),
             parameters=manifest.get("metrics", {}).get("parameters"),
             metrics=manifest.get("metrics", {}),
         )
