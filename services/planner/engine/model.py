@@ -334,7 +334,62 @@ class Block(nn.Module):
         return x + self.mlp(self.ln2(x)), present
 
 
-class TinyCausalPlanner(nn.Module):
+class CachedBackbone:
+    """What both backbones share on top of their own `_run`: the `PlannerBackbone` calls
+    and the handling of a cache that is a list of `LayerCache` (or `SharedPrefixCache`),
+    one per layer. `config.context_length` bounds the positions."""
+
+    config: Any
+
+    def _run(
+        self,
+        input_ids: torch.Tensor,
+        cache: KVCache | None,
+        positions: torch.Tensor | None,
+        key_mask: torch.Tensor | None,
+        *,
+        with_cache: bool,
+    ) -> BackboneOutput:
+        raise NotImplementedError
+
+    @property
+    def context_length(self) -> int:
+        return int(self.config.context_length)
+
+    def forward_planner(
+        self,
+        input_ids: torch.Tensor,
+        cache: Any = None,
+        *,
+        positions: torch.Tensor | None = None,
+        key_mask: torch.Tensor | None = None,
+    ) -> BackboneOutput:
+        """`positions` (b, length) and `key_mask` (b, cached + length) batch left-padded
+        prompts of different lengths: each row's tokens keep the positions they would have
+        alone, and no query attends to padding. Returns a cache to decode on from."""
+        return self._run(input_ids, cache, positions, key_mask, with_cache=True)
+
+    def forward(self, input_ids: torch.Tensor) -> BackboneOutput:
+        """Training's full-sequence pass: no cache."""
+        return self._run(input_ids, None, None, None, with_cache=False)
+
+    def reorder_cache(self, cache: Any, index: torch.Tensor, from_position: int = 0) -> KVCache:
+        return [layer.select(index, from_position) for layer in cache]
+
+    def cache_rows(self, cache: Any, key_mask: torch.Tensor) -> list[KVCache]:
+        return [[layer.row(i, key_mask[i]) for layer in cache] for i in range(len(key_mask))]
+
+    def join_caches(self, rows: Sequence[Any], width: int) -> KVCache:
+        return [LayerCache.join([r[layer] for r in rows], width) for layer in range(len(rows[0]))]
+
+    def share_prefix(self, rows: Sequence[Any], width: int, group: int) -> KVCache:
+        return [
+            SharedPrefixCache.of(LayerCache.join([r[layer] for r in rows], width, spare=0), group)
+            for layer in range(len(rows[0]))
+        ]
+
+
+class TinyCausalPlanner(CachedBackbone, nn.Module):
     """The embedded backbone: token + learned position embeddings, pre-LN blocks, an LM head
     and a value head (two layers, then a sigmoid) on the final layer norm's features."""
 
@@ -360,27 +415,6 @@ class TinyCausalPlanner(nn.Module):
             nn.init.normal_(module.weight, std=0.02)
         if isinstance(module, nn.Linear) and module.bias is not None:
             nn.init.zeros_(module.bias)
-
-    @property
-    def context_length(self) -> int:
-        return self.config.context_length
-
-    def forward_planner(
-        self,
-        input_ids: torch.Tensor,
-        cache: Any = None,
-        *,
-        positions: torch.Tensor | None = None,
-        key_mask: torch.Tensor | None = None,
-    ) -> BackboneOutput:
-        """`positions` (b, length) and `key_mask` (b, cached + length) batch left-padded
-        prompts of different lengths: each row's tokens keep the positions they would have
-        alone, and no query attends to padding. Returns a cache to decode on from."""
-        return self._run(input_ids, cache, positions, key_mask, with_cache=True)
-
-    def forward(self, input_ids: torch.Tensor) -> BackboneOutput:
-        """Training's full-sequence pass: no cache."""
-        return self._run(input_ids, None, None, None, with_cache=False)
 
     def _run(
         self,
@@ -412,29 +446,6 @@ class TinyCausalPlanner(nn.Module):
         h = self.ln_f(x)
         values = torch.sigmoid(self.value_head(h).squeeze(-1))
         return BackboneOutput(self.lm_head(h), values, present or None)
-
-    def reorder_cache(self, cache: Any, index: torch.Tensor, from_position: int = 0) -> KVCache:
-        return [layer.select(index, from_position) for layer in cache]
-
-    def cache_rows(self, cache: Any, key_mask: torch.Tensor) -> list[KVCache]:
-        return [[layer.row(i, key_mask[i]) for layer in cache] for i in range(len(key_mask))]
-
-    def join_caches(self, rows: Sequence[Any], width: int) -> KVCache:
-        return join_layer_caches(rows, width)
-
-    def share_prefix(self, rows: Sequence[Any], width: int, group: int) -> KVCache:
-        return share_layer_prefixes(rows, width, group)
-
-
-def join_layer_caches(rows: Sequence[Any], width: int) -> KVCache:
-    return [LayerCache.join([r[layer] for r in rows], width) for layer in range(len(rows[0]))]
-
-
-def share_layer_prefixes(rows: Sequence[Any], width: int, group: int) -> KVCache:
-    return [
-        SharedPrefixCache.of(LayerCache.join([r[layer] for r in rows], width, spare=0), group)
-        for layer in range(len(rows[0]))
-    ]
 
 
 def parameter_count(model: nn.Module) -> int:

@@ -41,13 +41,12 @@ from torch import nn
 
 from services.planner.engine.model import (
     BackboneOutput,
+    CachedBackbone,
     KVCache,
     LayerCache,
     SharedPrefixCache,
     attention_mask,
     cached_attention,
-    join_layer_caches,
-    share_layer_prefixes,
 )
 from services.planner.engine.tokenizer import PlannerTokenizer
 
@@ -136,7 +135,7 @@ def _rotate_half(x: torch.Tensor) -> torch.Tensor:
     return torch.cat((-second, first), dim=-1)
 
 
-class PretrainedLoraPlanner(nn.Module):
+class PretrainedLoraPlanner(CachedBackbone, nn.Module):
     """A `PlannerBackbone` on a frozen Llama-family LM. The LM is held outside the module
     tree (`parameters()`, `state_dict()` and a `deepcopy` for the EMA target cover the trained
     tensors only; the copies share the one frozen body)."""
@@ -226,37 +225,6 @@ class PretrainedLoraPlanner(nn.Module):
             pieces = lm_tokenizer.encode(text, add_special_tokens=False)
             self.token_embedding.weight[i] = table[pieces].mean(0) if pieces else mean
         self.lm_head.weight.copy_(self.token_embedding.weight)
-
-    # -- PlannerBackbone --------------------------------------------------------------------
-
-    @property
-    def context_length(self) -> int:
-        return self.config.context_length
-
-    def forward_planner(
-        self,
-        input_ids: torch.Tensor,
-        cache: Any = None,
-        *,
-        positions: torch.Tensor | None = None,
-        key_mask: torch.Tensor | None = None,
-    ) -> BackboneOutput:
-        return self._run(input_ids, cache, positions, key_mask, with_cache=True)
-
-    def forward(self, input_ids: torch.Tensor) -> BackboneOutput:
-        return self._run(input_ids, None, None, None, with_cache=False)
-
-    def reorder_cache(self, cache: Any, index: torch.Tensor, from_position: int = 0) -> KVCache:
-        return [layer.select(index, from_position) for layer in cache]
-
-    def cache_rows(self, cache: Any, key_mask: torch.Tensor) -> list[KVCache]:
-        return [[layer.row(i, key_mask[i]) for layer in cache] for i in range(len(key_mask))]
-
-    def join_caches(self, rows: Sequence[Any], width: int) -> KVCache:
-        return join_layer_caches(rows, width)
-
-    def share_prefix(self, rows: Sequence[Any], width: int, group: int) -> KVCache:
-        return share_layer_prefixes(rows, width, group)
 
     def hidden_states(
         self,
