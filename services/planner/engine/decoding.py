@@ -57,8 +57,12 @@ class LearnedSearchModel:
         max_node_tokens: int = 256,
         value_batch_size: int = 32,
         prompt_cache_size: int = 128,
+        shared_prompts: bool = True,
     ) -> None:
         self.backbone = backbone
+        # False: each row gets its own copy of its prompt (the layout before
+        # SharedPrefixCache; bench/vine.py times both)
+        self.shared_prompts = shared_prompts
         self.tok = tokenizer
         self.max_edge_tokens = max_edge_tokens
         self.max_node_tokens = max_node_tokens
@@ -135,7 +139,12 @@ class LearnedSearchModel:
         the rows' key mask and their next positions."""
         lengths = torch.tensor([s.length for s in states])
         width = int(lengths.max())
-        cache = self.backbone.share_prefix([s.cache for s in states], width, group)
+        if self.shared_prompts:
+            cache = self.backbone.share_prefix([s.cache for s in states], width, group)
+        else:
+            slots = torch.arange(len(states)).repeat_interleave(group)
+            joined = self.backbone.join_caches([s.cache for s in states], width)
+            cache = self.backbone.reorder_cache(joined, slots)
         key_mask = torch.arange(width)[None, :] >= (width - lengths)[:, None]
         return cache, key_mask.repeat_interleave(group, 0), lengths.repeat_interleave(group)
 

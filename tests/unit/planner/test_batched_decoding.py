@@ -55,6 +55,8 @@ def test_batched_children_equal_children_decoded_one_by_one() -> None:
     # with padding between prompt and edge, and the grown buffers change nothing
     assert together == [_greedy_without_cache(model, tok, item, 12) for item in items]
     assert search.predict_nodes(items) == together  # again, from the kept prompts
+    copied = LearnedSearchModel(model, tok, max_node_tokens=12, shared_prompts=False)
+    assert copied.predict_nodes(items) == together  # each row with its own prompt copy
 
 
 def _greedy_without_cache(
@@ -113,6 +115,10 @@ def test_batched_beam_searches_propose_what_each_proposes_alone() -> None:
         for a, b in zip(batched, single, strict=True):
             assert abs(a.probability - b.probability) < 1e-5
     assert all(together)  # an untrained model still proposes
+    copied = LearnedSearchModel(model, tok, max_edge_tokens=10, shared_prompts=False)
+    assert [[p.text for p in ps] for ps in copied.propose_edges(items, 4)] == [
+        [p.text for p in ps] for ps in together
+    ]
 
 
 def shared_prefix_matches_repeated_rows(model: Any, vocab: int) -> None:
