@@ -56,33 +56,31 @@ def plan_latency(args: argparse.Namespace) -> None:
     roots = [t for t in heldout if t.step == 0][: args.scenes]
     print(
         f"planner {args.task}/{args.variant}: {len(roots)} held-out root scenes, B={args.beam}, "
-        f"T={args.iterations}, {args.threads} threads; prompts shared by the rows that continue "
-        "them (SharedPrefixCache) and, side by side, copied into every row (before)"
+        f"T={args.iterations}, {args.threads} threads, a fresh prompt store per search"
     )
-    print(f"  {'K':>2}{'prompts':>9}{'p50 (s)':>10}{'p90 (s)':>10}{'complete':>10}{'edges':>8}")
+    print(f"  {'K':>2}{'p50 (s)':>10}{'p90 (s)':>10}{'complete':>10}{'edges':>8}")
     for k in range(1, 6):
         params = SearchParams(beam=args.beam, proposals=k, iterations=args.iterations)
-        for shared in (True, False):
-            times, complete, edges = [], 0, 0
-            for root in roots:
-                model = planner.search_model(shared_prompts=shared)  # a fresh prompt store
-                started = time.perf_counter()
-                result = search(
-                    model,
-                    planner.grammar,
-                    root.instruction,
-                    root.node,
-                    variant=args.variant,
-                    params=params,
-                )
-                times.append(time.perf_counter() - started)
-                complete += result.complete
-                edges += len(result.edges)
-            p90 = sorted(times)[max(0, int(0.9 * len(times)) - 1)]
-            print(
-                f"  {k:>2}{'shared' if shared else 'copied':>9}{statistics.median(times):>10.2f}"
-                f"{p90:>10.2f}{complete / len(roots):>10.2f}{edges / len(roots):>8.1f}"
+        times, complete, edges = [], 0, 0
+        for root in roots:
+            model = planner.search_model()  # as the service does for each request
+            started = time.perf_counter()
+            result = search(
+                model,
+                planner.grammar,
+                root.instruction,
+                root.node,
+                variant=args.variant,
+                params=params,
             )
+            times.append(time.perf_counter() - started)
+            complete += result.complete
+            edges += len(result.edges)
+        p90 = sorted(times)[max(0, int(0.9 * len(times)) - 1)]
+        print(
+            f"  {k:>2}{statistics.median(times):>10.2f}{p90:>10.2f}"
+            f"{complete / len(roots):>10.2f}{edges / len(roots):>8.1f}"
+        )
     print("  (target: K=4 p50 <= 1 s on 2 CPU cores)")
 
 

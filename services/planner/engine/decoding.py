@@ -57,12 +57,8 @@ class LearnedSearchModel:
         max_node_tokens: int = 256,
         value_batch_size: int = 32,
         prompt_cache_size: int = 128,
-        shared_prompts: bool = True,
     ) -> None:
         self.backbone = backbone
-        # False: each row gets its own copy of its prompt (the layout before
-        # SharedPrefixCache; bench/vine.py times both)
-        self.shared_prompts = shared_prompts
         self.tok = tokenizer
         self.max_edge_tokens = max_edge_tokens
         self.max_node_tokens = max_node_tokens
@@ -97,10 +93,10 @@ class LearnedSearchModel:
             return []
         prompts = [node_query(self.tok, ctx, node, self.limit) for ctx, node in items]
         budgets = [min(self.max_edge_tokens, self.limit - len(p) - 1) for p in prompts]
-        states = self._prompt_states(prompts)
+        logp, cache, key_mask, position = self._prefill(prompts)
         slots = torch.arange(len(prompts)).repeat_interleave(width)
-        cache, key_mask, position = self._shared(states, width)  # every row starts as its prompt
-        logp = torch.stack([s.logp for s in states])[slots]
+        cache = self.backbone.reorder_cache(cache, slots)  # every row starts as its prompt
+        logp, key_mask, position = logp[slots], key_mask[slots], position[slots]
         prompt_width = key_mask.shape[1]
         searches = [_BeamSearch(width, budget) for budget in budgets]
         live = [[q * width] for q in range(len(prompts))]  # each search's live rows
@@ -134,19 +130,19 @@ class LearnedSearchModel:
             position = position + 1
         return [self._distinct(search.finished, width) for search in searches]
 
-    def _shared(self, states: list[_Prompt], group: int) -> tuple[Any, torch.Tensor, torch.Tensor]:
-        """`group` rows per kept prompt, each prompt held once (`share_prefix`): the cache,
-        the rows' key mask and their next positions."""
-        lengths = torch.tensor([s.length for s in states])
-        width = int(lengths.max())
-        if self.shared_prompts:
-            cache = self.backbone.share_prefix([s.cache for s in states], width, group)
-        else:
-            slots = torch.arange(len(states)).repeat_interleave(group)
-            joined = self.backbone.join_caches([s.cache for s in states], width)
-            cache = self.backbone.reorder_cache(joined, slots)
-        key_mask = torch.arange(width)[None, :] >= (width - lengths)[:, None]
-        return cache, key_mask.repeat_interleave(group, 0), lengths.repeat_interleave(group)
+    def _prefill(
+        self, prompts: list[list[int]], suffixes: list[list[int]] | None = None
+    ) -> tuple[torch.Tensor, Any, torch.Tensor, torch.Tensor]:
+        """The prompts as one left-padded batch, from their kept states (computing the new
+        ones), then, if given, each row's non-empty suffix in one forward: the last
+        position's log-probabilities, the cache, the key mask (False on padding) and each
+        row's next position."""
+        states = self._prompt_states(prompts)
+        if suffixes:
+            logp, _, cache, key_mask, position = self._extend(states, suffixes)
+            return logp, cache, key_mask, position
+        cache, key_mask, lengths = self._joined(states)
+        return torch.stack([s.logp for s in states]), cache, key_mask, lengths
 
     def _joined(self, states: list[_Prompt]) -> tuple[Any, torch.Tensor, torch.Tensor]:
         """Kept prompts as one left-padded batch: the cache, the key mask, their lengths."""
@@ -166,12 +162,6 @@ class LearnedSearchModel:
         cache, key_mask = None, torch.zeros(len(tails), 0, dtype=torch.bool)
         if states is not None:
             cache, key_mask, lengths = self._joined(states)
-        return self._extend_from(cache, key_mask, lengths, tails)
-
-    def _extend_from(
-        self, cache: Any, key_mask: torch.Tensor, lengths: torch.Tensor, tails: list[list[int]]
-    ) -> tuple[torch.Tensor, torch.Tensor, Any, torch.Tensor, torch.Tensor]:
-        """`_extend` from a cache of the rows' prompts (`key_mask` and `lengths` theirs)."""
         sizes = torch.tensor([len(t) for t in tails])
         if int(sizes.min()) < 1:
             raise ValueError("every tail needs a token (the last one is read)")
@@ -250,10 +240,10 @@ class LearnedSearchModel:
     def _greedy_batch(self, prompts: list[list[int]], edges: list[list[int]]) -> list[str]:
         longest = max(len(p) + len(e) for p, e in zip(prompts, edges, strict=True))
         budget = min(self.max_node_tokens, self.limit - longest)
-        logp, cache, key_mask, next_position, rows = self._start_children(prompts, edges)
+        logp, cache, key_mask, next_position = self._prefill(prompts, edges)
         stops = torch.tensor(sorted(self.tok.special_ids))
-        finished = torch.zeros(len(logp), dtype=torch.bool)
-        decoded: list[list[int]] = [[] for _ in range(len(logp))]
+        finished = torch.zeros(len(prompts), dtype=torch.bool)
+        decoded: list[list[int]] = [[] for _ in prompts]
         for _ in range(budget):
             logp[:, [self.tok.pad_id, self.tok.bos_id]] = -torch.inf
             tokens = logp.argmax(dim=-1)
@@ -264,38 +254,13 @@ class LearnedSearchModel:
                 decoded[i].append(int(tokens[i]))
             if int(next_position.max()) >= self.limit:
                 break
-            key_mask = torch.cat([key_mask, torch.ones(len(logp), 1, dtype=torch.bool)], 1)
+            key_mask = torch.cat([key_mask, torch.ones(len(prompts), 1, dtype=torch.bool)], 1)
             out = self.backbone.forward_planner(
                 tokens[:, None], cache, positions=next_position[:, None], key_mask=key_mask
             )
             logp, cache = torch.log_softmax(out.logits[:, -1].float(), dim=-1), out.cache
             next_position = next_position + 1
-        return [self.tok.decode(decoded[row]) for row in rows]
-
-    def _start_children(
-        self, prompts: list[list[int]], edges: list[list[int]]
-    ) -> tuple[torch.Tensor, Any, torch.Tensor, torch.Tensor, list[int]]:
-        """The children's prompts (their parents' kept queries) and edges in one forward,
-        the children of a parent in consecutive rows sharing its query (`share_prefix`);
-        a parent with fewer children than the most fills its rows with copies of its first
-        (decoded alongside, never read). Returns what `_extend` does, less V, and each
-        child's row."""
-        states = self._prompt_states(prompts)
-        parents: dict[int, list[int]] = {}
-        for i, state in enumerate(states):
-            parents.setdefault(id(state), []).append(i)
-        groups = list(parents.values())
-        group = max(len(g) for g in groups)
-        cache, key_mask, lengths = self._shared([states[g[0]] for g in groups], group)
-        members = [g[j] if j < len(g) else g[0] for g in groups for j in range(group)]
-        rows = [0] * len(prompts)
-        for row, i in enumerate(members):
-            if row % group < len(groups[row // group]):
-                rows[i] = row
-        logp, _, cache, key_mask, position = self._extend_from(
-            cache, key_mask, lengths, [edges[i] for i in members]
-        )
-        return logp, cache, key_mask, position, rows
+        return [self.tok.decode(d) for d in decoded]
 
     @torch.no_grad()
     def values(self, items: Sequence[tuple[PlanContext, str]]) -> list[float]:

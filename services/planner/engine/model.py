@@ -91,95 +91,28 @@ class LayerCache:
         return out
 
 
-class SharedPrefixCache:
-    """One layer's cache for rows in groups of `group` consecutive rows that continue the
-    same prompt (the beams of one edge search, the children of one parent): each group's
-    prompt keys once (`prefix`, one row per group, left-padded), each row's later keys on
-    their own (`suffix`). Decoding from kept prompts is bound by reading the cache from
-    memory, and the prompts are most of it: four layers of 12 rows x 460 keys took 5.2-6.0
-    ms to attend read row by row and 2.9-3.2 ms with the prompt read once per group of 4
-    (caches flushed between steps, one thread). Rows only ever take rows of their own group
-    (`select` checks), so the prefix never moves."""
-
-    __slots__ = ("group", "prefix", "suffix")
-
-    def __init__(self, prefix: LayerCache, suffix: LayerCache, group: int) -> None:
-        self.prefix, self.suffix, self.group = prefix, suffix, group
-
-    @classmethod
-    def of(cls, prefix: LayerCache, group: int) -> SharedPrefixCache:
-        rows = prefix.keys.shape[0] * group
-        return cls(prefix, LayerCache.zeros(rows, prefix.keys, 64), group)
-
-    @property
-    def length(self) -> int:
-        return self.prefix.length + self.suffix.length
-
-    def extend(self, k: torch.Tensor, v: torch.Tensor) -> SharedPrefixCache:
-        return SharedPrefixCache(self.prefix, self.suffix.extend(k, v), self.group)
-
-    def select(self, index: torch.Tensor, from_position: int = 0) -> SharedPrefixCache:
-        own = torch.arange(len(index)) // self.group
-        if len(index) != self.suffix.keys.shape[0] or bool((index // self.group != own).any()):
-            raise ValueError("rows of a shared-prefix cache may only take rows of their group")
-        start = max(0, from_position - self.prefix.length)
-        return SharedPrefixCache(self.prefix, self.suffix.select(index, start), self.group)
-
-    def attend(self, q: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-        """Attention of `q` (rows, heads, length, dim) over prefix and suffix, `mask` (rows,
-        1, length, all keys) as `attention_mask` builds it; the query heads that share a
-        key head (grouped-query attention) are folded into the query axis."""
-        b, heads, length, dim = q.shape
-        kp, vp = self.prefix.filled()
-        ks, vs = self.suffix.filled()
-        groups, kv_heads, width = kp.shape[0], kp.shape[1], kp.shape[2]
-        rep, r = heads // kv_heads, self.group
-        rows = rep * length  # query rows per (row, key head)
-        qf = q.reshape(b, kv_heads, rows, dim) * dim**-0.5
-        qg = qf.view(groups, r, kv_heads, rows, dim).transpose(1, 2)
-        prefix_scores = qg.reshape(groups, kv_heads, r * rows, dim) @ kp.transpose(-1, -2)
-        prefix_scores = (
-            prefix_scores.view(groups, kv_heads, r, rows, width)
-            .transpose(1, 2)
-            .reshape(b, kv_heads, rows, width)
-        )
-        scores = torch.cat([prefix_scores, qf @ ks.transpose(-1, -2)], dim=-1)
-        keep = mask.repeat(1, 1, rep, 1) if rep > 1 else mask
-        weights = scores.masked_fill(~keep, -torch.inf).softmax(dim=-1)
-        wp = weights[..., :width].reshape(groups, r, kv_heads, rows, width).transpose(1, 2)
-        out = wp.reshape(groups, kv_heads, r * rows, width) @ vp
-        out = (
-            out.view(groups, kv_heads, r, rows, dim).transpose(1, 2).reshape(b, kv_heads, rows, dim)
-        )
-        out = out + weights[..., width:] @ vs
-        return out.reshape(b, heads, length, dim)
-
-
-KVCache = list[LayerCache | SharedPrefixCache]
+KVCache = list[LayerCache]
 
 
 def cached_attention(
     q: torch.Tensor,
     k: torch.Tensor,
     v: torch.Tensor,
-    past: LayerCache | SharedPrefixCache | None,
+    past: LayerCache | None,
     mask: torch.Tensor | None,
     capacity: int,
     *,
     dropout: float = 0.0,
     gqa: bool = False,
-) -> tuple[torch.Tensor, LayerCache | SharedPrefixCache | None]:
+) -> tuple[torch.Tensor, LayerCache | None]:
     """One layer's attention with its cache: `k`, `v` join `past` (a new cache of
     `capacity` positions when there is none and `capacity` > 0); `mask` is
     `attention_mask`'s. Returns the output (rows, heads, length, dim) and the cache."""
-    present: LayerCache | SharedPrefixCache | None = None
+    present: LayerCache | None = None
     if past is None and capacity:
         past = LayerCache.zeros(k.shape[0], k, capacity)
     if past is not None:
         present = past.extend(k, v)
-        if isinstance(present, SharedPrefixCache):
-            assert mask is not None  # a cached pass always has one
-            return present.attend(q, mask), present
         k, v = present.filled()
     out = F.scaled_dot_product_attention(
         q, k, v, attn_mask=mask, is_causal=mask is None, dropout_p=dropout, enable_gqa=gqa
@@ -225,13 +158,6 @@ class PlannerBackbone(Protocol):
         """`cache_rows`' caches as one left-padded batch, each row ending at `width`."""
         ...
 
-    def share_prefix(self, rows: Sequence[Any], width: int, group: int) -> Any:
-        """A cache for `group` rows per one of `cache_rows`' caches (rows i * group ...
-        (i + 1) * group - 1 continue `rows[i]`, left-padded to `width`), holding each of
-        those prompts once; a forward on it equals one on `join_caches` of the rows
-        repeated, and `reorder_cache` on it keeps rows within their group."""
-        ...
-
 
 @dataclass(frozen=True)
 class BackboneConfig:
@@ -271,10 +197,10 @@ class CausalSelfAttention(nn.Module):
     def forward(
         self,
         x: torch.Tensor,
-        past: LayerCache | SharedPrefixCache | None,
+        past: LayerCache | None,
         mask: torch.Tensor | None = None,
         capacity: int = 0,
-    ) -> tuple[torch.Tensor, LayerCache | SharedPrefixCache | None]:
+    ) -> tuple[torch.Tensor, LayerCache | None]:
         """`mask` (attention_mask's): None for a plain causal pass. `capacity` > 0 with no
         `past` starts a cache of that many positions."""
         b, length, d = x.shape
@@ -325,10 +251,10 @@ class Block(nn.Module):
     def forward(
         self,
         x: torch.Tensor,
-        past: LayerCache | SharedPrefixCache | None,
+        past: LayerCache | None,
         mask: torch.Tensor | None = None,
         capacity: int = 0,
-    ) -> tuple[torch.Tensor, LayerCache | SharedPrefixCache | None]:
+    ) -> tuple[torch.Tensor, LayerCache | None]:
         attended, present = self.attn(self.ln1(x), past, mask, capacity)
         x = x + attended
         return x + self.mlp(self.ln2(x)), present
@@ -336,8 +262,8 @@ class Block(nn.Module):
 
 class CachedBackbone:
     """What both backbones share on top of their own `_run`: the `PlannerBackbone` calls
-    and the handling of a cache that is a list of `LayerCache` (or `SharedPrefixCache`),
-    one per layer. `config.context_length` bounds the positions."""
+    and the handling of a cache that is a list of `LayerCache`, one per layer
+    (`config.context_length` bounds the positions)."""
 
     config: Any
 
@@ -381,12 +307,6 @@ class CachedBackbone:
 
     def join_caches(self, rows: Sequence[Any], width: int) -> KVCache:
         return [LayerCache.join([r[layer] for r in rows], width) for layer in range(len(rows[0]))]
-
-    def share_prefix(self, rows: Sequence[Any], width: int, group: int) -> KVCache:
-        return [
-            SharedPrefixCache.of(LayerCache.join([r[layer] for r in rows], width, spare=0), group)
-            for layer in range(len(rows[0]))
-        ]
 
 
 class TinyCausalPlanner(CachedBackbone, nn.Module):

@@ -44,7 +44,6 @@ from services.planner.engine.model import (
     CachedBackbone,
     KVCache,
     LayerCache,
-    SharedPrefixCache,
     attention_mask,
     cached_attention,
 )
@@ -303,10 +302,10 @@ class PretrainedLoraPlanner(CachedBackbone, nn.Module):
         layer: Any,
         x: torch.Tensor,
         rotary: tuple[torch.Tensor, torch.Tensor],
-        past: LayerCache | SharedPrefixCache | None,
+        past: LayerCache | None,
         mask: torch.Tensor | None,
         capacity: int,
-    ) -> tuple[torch.Tensor, LayerCache | SharedPrefixCache | None]:
+    ) -> tuple[torch.Tensor, LayerCache | None]:
         b, length, _ = x.shape
         cos, sin = rotary
 

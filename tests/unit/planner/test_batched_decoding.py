@@ -3,9 +3,6 @@ decoding each prompt alone."""
 
 from __future__ import annotations
 
-from typing import Any
-
-import pytest
 import torch
 
 from services.planner.engine.decoding import LearnedSearchModel
@@ -55,8 +52,6 @@ def test_batched_children_equal_children_decoded_one_by_one() -> None:
     # with padding between prompt and edge, and the grown buffers change nothing
     assert together == [_greedy_without_cache(model, tok, item, 12) for item in items]
     assert search.predict_nodes(items) == together  # again, from the kept prompts
-    copied = LearnedSearchModel(model, tok, max_node_tokens=12, shared_prompts=False)
-    assert copied.predict_nodes(items) == together  # each row with its own prompt copy
 
 
 def _greedy_without_cache(
@@ -115,51 +110,3 @@ def test_batched_beam_searches_propose_what_each_proposes_alone() -> None:
         for a, b in zip(batched, single, strict=True):
             assert abs(a.probability - b.probability) < 1e-5
     assert all(together)  # an untrained model still proposes
-    copied = LearnedSearchModel(model, tok, max_edge_tokens=10, shared_prompts=False)
-    assert [[p.text for p in ps] for ps in copied.propose_edges(items, 4)] == [
-        [p.text for p in ps] for ps in together
-    ]
-
-
-def shared_prefix_matches_repeated_rows(model: Any, vocab: int) -> None:
-    """A forward on `share_prefix` of two prompts, three rows each, equals one on the joined
-    prompts with each row repeated, before and after the rows take one another's places
-    within their groups (as beams do)."""
-    first, second = torch.randint(0, vocab, (1, 5)), torch.randint(0, vocab, (1, 8))
-    kept = []
-    for prompt in (first, second):
-        cache = model.forward_planner(prompt).cache
-        kept.append(model.cache_rows(cache, torch.ones(1, prompt.shape[1], dtype=torch.bool))[0])
-    width, group, lengths = 8, 3, torch.tensor([5, 8])
-    slots = torch.arange(2).repeat_interleave(group)
-    prompt_mask = torch.arange(width)[None] >= (width - lengths)[:, None]
-    key_mask = torch.cat([prompt_mask[slots], torch.ones(6, 2, dtype=torch.bool)], 1)
-    positions = lengths[slots][:, None] + torch.arange(2)
-    tails = torch.randint(0, vocab, (6, 2))
-    shared = model.forward_planner(
-        tails, model.share_prefix(kept, width, group), positions=positions, key_mask=key_mask
-    )
-    repeated = model.reorder_cache(model.join_caches(kept, width), slots)
-    plain = model.forward_planner(tails, repeated, positions=positions, key_mask=key_mask)
-    assert torch.allclose(shared.logits, plain.logits, atol=1e-5)
-    index = torch.tensor([1, 1, 0, 5, 3, 4])
-    key_mask = torch.cat([key_mask[index], torch.ones(6, 1, dtype=torch.bool)], 1)
-    step = torch.randint(0, vocab, (6, 1))
-    after = [
-        model.forward_planner(
-            step,
-            model.reorder_cache(out.cache, index, from_position=width),
-            positions=(positions[:, -1:] + 1)[index],
-            key_mask=key_mask,
-        ).logits
-        for out in (shared, plain)
-    ]
-    assert torch.allclose(after[0], after[1], atol=1e-5)
-    with pytest.raises(ValueError, match="their group"):
-        model.reorder_cache(shared.cache, torch.tensor([3, 1, 2, 0, 4, 5]))
-
-
-def test_a_shared_prefix_cache_is_the_prompt_repeated_per_row() -> None:
-    model, tok = _model()
-    with torch.no_grad():
-        shared_prefix_matches_repeated_rows(model, len(tok))

@@ -30,7 +30,6 @@ from services.planner.engine.tokenizer import PlannerTokenizer
 from services.planner.engine.training import train_planner
 from services.planner.engine.tree_search import SearchParams, search
 from tests.unit.planner import synthetic
-from tests.unit.planner.test_batched_decoding import shared_prefix_matches_repeated_rows
 
 SMALL = {
     "hidden_size": 64,
@@ -107,11 +106,6 @@ def test_incremental_and_padded_decoding_match_a_full_pass() -> None:
     )
     alone = net(torch.cat([short, ids[:1, 6:7]], 1)).logits[0, -1]
     assert torch.allclose(again.logits[0, -1], alone, atol=1e-4)
-
-
-def test_a_shared_prefix_cache_works_with_grouped_query_attention() -> None:
-    with torch.no_grad():
-        shared_prefix_matches_repeated_rows(_net(), 40)
 
 
 def test_only_the_trained_tensors_are_parameters_and_copies_share_the_body() -> None:
