@@ -12,6 +12,7 @@ head ends in a sigmoid: V(n) is a probability of success (Proposition 1, Eq. 3.1
 
 from __future__ import annotations
 
+import abc
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
@@ -260,12 +261,50 @@ class Block(nn.Module):
         return x + self.mlp(self.ln2(x)), present
 
 
-class CachedBackbone:
-    """What both backbones share on top of their own `_run`: the `PlannerBackbone` calls
-    and the handling of a cache that is a list of `LayerCache`, one per layer
-    (`config.context_length` bounds the positions)."""
+class CachedBackbone(abc.ABC):
+    """What both backbones share: the `PlannerBackbone` calls, positions and the attention
+    mask, the two heads on the last layer's features, and the handling of a cache that is a
+    list of `LayerCache`, one per layer. A backbone supplies `_layers` (embedding, its
+    layers, the final norm) and has `config.context_length`, `lm_head` and `value_head`."""
 
     config: Any
+    lm_head: nn.Linear
+    value_head: nn.Module
+
+    @abc.abstractmethod
+    def _layers(
+        self,
+        input_ids: torch.Tensor,
+        positions: torch.Tensor,
+        cache: KVCache | None,
+        mask: torch.Tensor | None,
+        capacity: int,
+    ) -> tuple[torch.Tensor, KVCache]:
+        """The final norm's features of `input_ids` at `positions` and the layers' caches
+        (a new cache of `capacity` positions where `cache` is None and `capacity` > 0)."""
+
+    def hidden_states(
+        self,
+        input_ids: torch.Tensor,
+        cache: KVCache | None = None,
+        positions: torch.Tensor | None = None,
+        key_mask: torch.Tensor | None = None,
+        *,
+        with_cache: bool = False,
+    ) -> tuple[torch.Tensor, KVCache]:
+        """The features both heads read, and the cache."""
+        offset = cache[0].length if cache else 0
+        length = input_ids.shape[1]
+        if positions is None:
+            positions = torch.arange(offset, offset + length, device=input_ids.device)
+        # positions, not columns: a batch's padding may take columns no row's tokens use
+        if int(positions.max()) >= self.context_length:
+            raise ValueError(
+                f"{int(positions.max()) + 1} tokens exceed the context of {self.context_length}"
+            )
+        mask = attention_mask(length, offset, key_mask, input_ids.device)
+        capacity = length + 64 if with_cache else 0
+        return self._layers(input_ids, positions, cache, mask, capacity)
 
     def _run(
         self,
@@ -276,7 +315,11 @@ class CachedBackbone:
         *,
         with_cache: bool,
     ) -> BackboneOutput:
-        raise NotImplementedError
+        h, present = self.hidden_states(
+            input_ids, cache, positions, key_mask, with_cache=with_cache
+        )
+        values = torch.sigmoid(self.value_head(h).squeeze(-1))
+        return BackboneOutput(self.lm_head(h), values, present or None)
 
     @property
     def context_length(self) -> int:
@@ -336,36 +379,21 @@ class TinyCausalPlanner(CachedBackbone, nn.Module):
         if isinstance(module, nn.Linear) and module.bias is not None:
             nn.init.zeros_(module.bias)
 
-    def _run(
+    def _layers(
         self,
         input_ids: torch.Tensor,
+        positions: torch.Tensor,
         cache: KVCache | None,
-        positions: torch.Tensor | None,
-        key_mask: torch.Tensor | None,
-        *,
-        with_cache: bool,
-    ) -> BackboneOutput:
-        offset = cache[0].length if cache else 0
-        length = input_ids.shape[1]
-        if positions is None:
-            positions = torch.arange(offset, offset + length, device=input_ids.device)
-        # positions, not columns: a batch's padding may take columns no row's tokens use
-        if int(positions.max()) >= self.config.context_length:
-            raise ValueError(
-                f"{int(positions.max()) + 1} tokens exceed the context of "
-                f"{self.config.context_length}"
-            )
+        mask: torch.Tensor | None,
+        capacity: int,
+    ) -> tuple[torch.Tensor, KVCache]:
         x = self.token_embedding(input_ids) + self.position_embedding(positions)
-        capacity = length + 64 if with_cache else 0
         present: KVCache = []
-        mask = attention_mask(length, offset, key_mask, input_ids.device)
         for i, block in enumerate(self.blocks):
             x, layer = block(x, cache[i] if cache else None, mask, capacity)
             if layer is not None:
                 present.append(layer)
-        h = self.ln_f(x)
-        values = torch.sigmoid(self.value_head(h).squeeze(-1))
-        return BackboneOutput(self.lm_head(h), values, present or None)
+        return self.ln_f(x), present
 
 
 def parameter_count(model: nn.Module) -> int:

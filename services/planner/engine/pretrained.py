@@ -40,11 +40,9 @@ import torch
 from torch import nn
 
 from services.planner.engine.model import (
-    BackboneOutput,
     CachedBackbone,
     KVCache,
     LayerCache,
-    attention_mask,
     cached_attention,
 )
 from services.planner.engine.tokenizer import PlannerTokenizer
@@ -225,55 +223,19 @@ class PretrainedLoraPlanner(CachedBackbone, nn.Module):
             self.token_embedding.weight[i] = table[pieces].mean(0) if pieces else mean
         self.lm_head.weight.copy_(self.token_embedding.weight)
 
-    def hidden_states(
+    def _layers(
         self,
         input_ids: torch.Tensor,
-        cache: KVCache | None = None,
-        positions: torch.Tensor | None = None,
-        key_mask: torch.Tensor | None = None,
-        *,
-        with_cache: bool = False,
-    ) -> tuple[torch.Tensor, KVCache]:
-        """The final norm's features of `input_ids` (what both heads read) and the cache."""
-        return self._body(self.token_embedding(input_ids), cache, positions, key_mask, with_cache)
-
-    def _run(
-        self,
-        input_ids: torch.Tensor,
+        positions: torch.Tensor,
         cache: KVCache | None,
-        positions: torch.Tensor | None,
-        key_mask: torch.Tensor | None,
-        *,
-        with_cache: bool,
-    ) -> BackboneOutput:
-        h, present = self.hidden_states(
-            input_ids, cache, positions, key_mask, with_cache=with_cache
-        )
-        values = torch.sigmoid(self.value_head(h).squeeze(-1))
-        return BackboneOutput(self.lm_head(h), values, present or None)
-
-    def _body(
-        self,
-        x: torch.Tensor,
-        cache: KVCache | None,
-        positions: torch.Tensor | None,
-        key_mask: torch.Tensor | None,
-        with_cache: bool,
+        mask: torch.Tensor | None,
+        capacity: int,
     ) -> tuple[torch.Tensor, KVCache]:
+        x = self.token_embedding(input_ids)
         b, length, _ = x.shape
-        offset = cache[0].length if cache else 0
-        if positions is None:
-            positions = torch.arange(offset, offset + length, device=x.device)
-        if int(positions.max()) >= self.config.context_length:
-            raise ValueError(
-                f"{int(positions.max()) + 1} tokens exceed the context of "
-                f"{self.config.context_length}"
-            )
         position_ids = positions.expand(b, length) if positions.dim() == 1 else positions
         cos, sin = self._lm.model.rotary_emb(x, position_ids)
         cos, sin = cos[:, None], sin[:, None]  # broadcast over heads
-        mask = attention_mask(length, offset, key_mask, x.device)
-        capacity = length + 64 if with_cache else 0
         present: KVCache = []
         for i, layer in enumerate(self.layers):
             attended, kept = self._attend(
