@@ -20,7 +20,7 @@ incremental decoding, beam reordering and prompt reuse (`cache_rows` / `join_cac
 the same code as the tiny backbone's, and it does not depend on transformers' cache classes,
 whose interface changes between releases. Llama-family decoders are supported (Llama,
 SmolLM2, Mistral, Qwen2: pre-norm, rotary positions, grouped-query attention, gated MLP);
-`tests/unit/test_planner_pretrained.py` checks the loop against transformers' own forward.
+`tests/unit/planner/test_pretrained_backbone.py` checks the loop against transformers' own forward.
 
 Only the trained tensors (adapters, embeddings, heads) are saved; the frozen body is loaded
 from `base` again (the packaged SmolLM2 or a local transformers checkpoint folder), and
