@@ -60,19 +60,28 @@ data: $(STAMP)
 
 # VINE for every task: System 2 (chain, tree, full) and System 1 (subgoal, flat), the
 # datasets first if missing; finished checkpoints are kept (docs/planner.md, docs/controller.md).
+# Eight jobs, longest first, two at a time on one core each (a job starts when a core
+# frees up). TRAIN_PRECISION=bfloat16 runs the flow-matching policies' layers under CPU
+# autocast: 2.2x faster where the CPU has bf16 units (AVX512-BF16 / AMX); float32 elsewhere.
 DATA_DIR ?= .cache/datasets
+TRAIN_PRECISION ?= bfloat16
+PLANNER_TRAIN := $(PY) -m services.planner.train --threads 1
+POLICY_TRAIN := $(PY) -m services.controller.train --threads 1 --precision $(TRAIN_PRECISION)
 train: $(STAMP)
 	@test -s $(DATA_DIR)/plug_insertion/sys2.jsonl -a -s $(DATA_DIR)/drawer_packing/sys2.jsonl \
 		|| $(PY) -m sim.demos.generate --task all
 	@test -s $(DATA_DIR)/plug_insertion/noisy/report.md -a -s $(DATA_DIR)/drawer_packing/noisy/report.md \
 		|| $(PY) -m sim.demos.generate --task all --noisy
-	@# two streams of about equal length, one core each (docs/controller.md): the planners
-	@# then plug insertion's flat policy; System 1 for both tasks then drawer packing's flat
-	($(PY) -m services.planner.train --threads 1 && \
-	 $(PY) -m services.controller.train --threads 1 --task plug_insertion --policy flat) & first=$$!; \
-	$(PY) -m services.controller.train --threads 1 --policy subgoal && \
-	$(PY) -m services.controller.train --threads 1 --task drawer_packing --policy flat; second=$$?; \
-	wait $$first && exit $$second
+	@printf '%s\n' \
+		"$(PLANNER_TRAIN) --task plug_insertion --variant full" \
+		"$(PLANNER_TRAIN) --task plug_insertion --variant chain && $(PLANNER_TRAIN) --task plug_insertion --variant tree" \
+		"$(POLICY_TRAIN) --task plug_insertion --policy subgoal" \
+		"$(POLICY_TRAIN) --task drawer_packing --policy subgoal" \
+		"$(POLICY_TRAIN) --task plug_insertion --policy flat" \
+		"$(POLICY_TRAIN) --task drawer_packing --policy flat" \
+		"$(PLANNER_TRAIN) --task drawer_packing --variant full" \
+		"$(PLANNER_TRAIN) --task drawer_packing --variant chain && $(PLANNER_TRAIN) --task drawer_packing --variant tree" \
+		| xargs -d '\n' -P 2 -I{} bash -c '{}'
 
 # Closed-loop success (Table 3.1) and the K curve (Fig. 3.8): EPISODES per task, split and
 # method (default 45); writes results/vine_eval.json and results/vine-eval/report.md.

@@ -24,7 +24,7 @@ from services.controller.engine.checkpoint import save_checkpoint
 from services.controller.engine.dataset import build_frames, load_demonstrations, split_episodes
 from services.controller.engine.features import FeatureSpec
 from services.controller.engine.policy import PolicyConfig
-from services.controller.engine.training import TrainingConfig, train_policy
+from services.controller.engine.training import PRECISIONS, TrainingConfig, train_policy
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DATA_DIR = Path(os.environ.get("HRI_DATA_DIR", REPO_ROOT / ".cache" / "datasets"))
@@ -61,7 +61,9 @@ def train_one(task: str, policy_name: str, args: argparse.Namespace) -> dict[str
         f"successful episodes ({noisy} noise-injected; {len(held_frames.episodes)} held out), "
         f"{time.perf_counter() - started:.0f} s to build"
     )
-    config = TrainingConfig(steps=args.steps, batch_size=args.batch_size, seed=args.seed)
+    config = TrainingConfig(
+        steps=args.steps, batch_size=args.batch_size, seed=args.seed, precision=args.precision
+    )
     policy_config = PolicyConfig(
         state_dim=spec.state_dim,
         condition_dim=spec.condition_dim,
@@ -107,6 +109,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--batch-size", type=int, default=TrainingConfig.batch_size)
     parser.add_argument("--horizon", type=int, default=16)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--precision",
+        choices=list(PRECISIONS),
+        default=TrainingConfig.precision,
+        help="bfloat16: the layers under CPU autocast, about 2x faster on CPUs with bf16 "
+        "units (AVX512-BF16, AMX), slower without them",
+    )
     parser.add_argument("--data", type=Path, default=DATA_DIR)
     parser.add_argument("--out", type=Path, default=CHECKPOINT_DIR)
     parser.add_argument("--threads", type=int, default=min(2, os.cpu_count() or 1))

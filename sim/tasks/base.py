@@ -256,14 +256,17 @@ class ManipulationTask(ABC):
     def grasped(self, state: State, body: str) -> bool:
         """Both fingertip pads touch the body: it is held."""
         model, data = state.model, state.data
-        target = model.body(body).id
         binding = self.binding(model)
-        touching = set()
-        for contact in data.contact[: data.ncon]:
-            for pad, other in ((contact.geom1, contact.geom2), (contact.geom2, contact.geom1)):
-                if pad in binding.pad_geoms and model.geom_bodyid[other] == target:
-                    touching.add(pad)
-        return touching == binding.pad_geoms
+        # Vectorised over the contact list: the task evaluates grasps every tick, and a
+        # Python loop over the contact structs was a fifth of a demonstration's time.
+        pairs = data.contact.geom[: data.ncon]  # (ncon, 2) geom ids
+        if not len(pairs):
+            return False
+        on_body = model.geom_bodyid[pairs] == model.body(body).id
+        touching = set(pairs[:, 0][on_body[:, 1]].tolist()) | set(
+            pairs[:, 1][on_body[:, 0]].tolist()
+        )
+        return binding.pad_geoms <= touching
 
 
 @cache

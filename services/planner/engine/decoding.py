@@ -23,6 +23,7 @@ from services.planner.engine.model import PlannerBackbone
 from services.planner.engine.scene_delta import apply_delta
 from services.planner.engine.search_model import EdgeProposal
 from services.planner.engine.sequences import PlanContext, child_query, node_query
+from services.planner.engine.subgoal_grammar import canonical_edge
 from services.planner.engine.tokenizer import TokenCodec
 
 
@@ -213,10 +214,11 @@ class LearnedSearchModel:
         return seps[1] + 1 if len(seps) == 2 else 0
 
     def _distinct(self, finished: list[tuple[float, list[int]]], width: int) -> list[EdgeProposal]:
-        """Token sequences that decode to the same text are one edge: their mass adds up."""
+        """Token sequences that decode to the same edge (up to spacing) are one edge: their
+        mass adds up."""
         mass: dict[str, float] = {}
         for score, ids in finished:
-            text = self.tok.decode(ids).strip()
+            text = canonical_edge(self.tok.decode(ids))
             mass[text] = mass.get(text, 0.0) + math.exp(score)
         ranked = sorted(mass.items(), key=lambda kv: (-kv[1], kv[0]))
         return [EdgeProposal(text, p) for text, p in ranked[:width]]

@@ -51,6 +51,17 @@ def parse_edge(edge: str) -> tuple[str, tuple[str, ...]] | None:
     return verb, args
 
 
+def canonical_edge(edge: str) -> str:
+    """The edge as the simulator writes it (`verb(a, b)`): the LM can spell one subgoal with
+    stray spaces (`insert( small charger, ...)`), which the child-prediction prompt then
+    carries although no training trace had it. Text that is not of that shape is kept."""
+    parsed = parse_edge(edge)
+    if parsed is None:
+        return edge.strip()
+    verb, args = parsed
+    return f"{verb}({', '.join(args)})"
+
+
 def scene_entities(scene: str) -> frozenset[str]:
     """The node names of a scene-graph text (the `to_text` form of sim/scene_graph)."""
     names = set()

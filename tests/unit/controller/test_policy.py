@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 import torch
 
 from services.controller.engine.checkpoint import load_checkpoint, save_checkpoint
@@ -41,11 +42,13 @@ def synthetic_frames(n: int, seed: int) -> FrameSet:
     )
 
 
-def _trained() -> tuple[FlowMatchingPolicy, object, dict]:
+def _trained(precision: str = "float32") -> tuple[FlowMatchingPolicy, object, dict]:
     config = PolicyConfig(
         SPEC.state_dim, SPEC.condition_dim, horizon=H, hidden_dim=64, context_dim=32
     )
-    training = TrainingConfig(steps=400, batch_size=64, learning_rate=3e-3, eval_frames=256)
+    training = TrainingConfig(
+        steps=400, batch_size=64, learning_rate=3e-3, eval_frames=256, precision=precision
+    )
     return train_policy(synthetic_frames(512, 0), synthetic_frames(256, 1), config, training)
 
 
@@ -56,6 +59,20 @@ def test_training_learns_the_conditioned_chunks_and_the_done_head() -> None:
     assert held["joint_abs_error_rad"] < 0.03, held  # chunks move 0.1 .. 0.4 rad
     assert held["done_accuracy"] > 0.95, held
     assert metrics["train_frames"] == 512
+
+
+def test_bfloat16_autocast_training_learns_the_same_task_into_float32_weights() -> None:
+    torch.manual_seed(0)
+    policy, _normalizer, metrics = _trained("bfloat16")
+    held = metrics["held_out"]  # evaluated in float32, outside autocast
+    assert held["joint_abs_error_rad"] < 0.03, held
+    assert held["done_accuracy"] > 0.95, held
+    assert {p.dtype for p in policy.parameters()} == {torch.float32}
+
+
+def test_an_unknown_precision_is_refused() -> None:
+    with pytest.raises(ValueError, match="precision"):
+        TrainingConfig(precision="float8")
 
 
 def test_focal_loss_is_small_for_confident_right_answers_and_large_for_wrong_ones() -> None:

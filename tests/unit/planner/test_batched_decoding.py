@@ -3,6 +3,8 @@ decoding each prompt alone."""
 
 from __future__ import annotations
 
+import math
+
 import torch
 
 from services.planner.engine.decoding import LearnedSearchModel
@@ -110,3 +112,16 @@ def test_batched_beam_searches_propose_what_each_proposes_alone() -> None:
         for a, b in zip(batched, single, strict=True):
             assert abs(a.probability - b.probability) < 1e-5
     assert all(together)  # an untrained model still proposes
+
+
+def test_spellings_of_one_edge_are_one_proposal_with_their_mass_added() -> None:
+    model, tok = _model()
+    search = LearnedSearchModel(model, tok)
+    spaced = tok.encode("grasp( red block)")
+    written = tok.encode("grasp(red block)")
+    assert spaced != written
+    other = tok.encode("grasp(blue block)")
+    finished = [(math.log(0.3), spaced), (math.log(0.25), other), (math.log(0.2), written)]
+    proposals = search._distinct(finished, width=2)
+    assert [p.text for p in proposals] == ["grasp(red block)", "grasp(blue block)"]
+    assert math.isclose(proposals[0].probability, 0.5)

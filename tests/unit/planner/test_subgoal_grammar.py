@@ -6,6 +6,7 @@ from services.planner.engine.dataset import grammar_examples, transitions_from_r
 from services.planner.engine.subgoal_grammar import (
     DONE_EDGE,
     SubgoalGrammar,
+    canonical_edge,
     parse_edge,
     scene_entities,
 )
@@ -37,6 +38,14 @@ def test_edges_parse_as_verb_and_arguments() -> None:
     assert parse_edge("close(drawer)") == ("close", ("drawer",))
     assert parse_edge("grasp(red block") is None
     assert parse_edge("grasp(a, )") is None
+
+
+def test_canonical_edges_drop_stray_spaces_and_keep_other_text() -> None:
+    written = "insert(small charger, strip socket 1)"
+    assert canonical_edge("insert( small charger,strip socket 1 )") == written
+    assert canonical_edge(written) == written
+    assert canonical_edge(" <done> ") == DONE_EDGE
+    assert canonical_edge("grasp(red block") == "grasp(red block"
 
 
 def test_forms_and_constants_are_learned_from_the_training_edges() -> None:
