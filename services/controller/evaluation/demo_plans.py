@@ -84,6 +84,7 @@ def main() -> None:
     )
     parser.add_argument("--noise-scale", type=float, default=0.3, help="sigma0 of the flow")
     parser.add_argument("--execute-steps", type=int, default=8, help="actions run per chunk")
+    parser.add_argument("--flow-steps", type=int, default=10, help="Euler steps of the flow")
     parser.add_argument("--config", default=None, help="only episodes of this config")
     parser.add_argument("--out", type=Path, default=None, help="JSONL of the records")
     args = parser.parse_args()
@@ -100,6 +101,7 @@ def main() -> None:
         verify_done=not args.no_verify,
         noise_scale=args.noise_scale,
         execute_steps=args.execute_steps,
+        flow_steps=args.flow_steps,
     )
     successes = 0
     out = args.out.open("w") if args.out else None
