@@ -62,7 +62,7 @@ data: $(STAMP)
 # datasets first if missing; finished checkpoints are kept (docs/planner.md, docs/controller.md).
 # Eight jobs, longest first, two at a time on one core each (a job starts when a core
 # frees up). TRAIN_PRECISION=bfloat16 runs the flow-matching policies' layers under CPU
-# autocast: 2.2x faster where the CPU has bf16 units (AVX512-BF16 / AMX); float32 elsewhere.
+# autocast: 1.7-1.9x faster where the CPU has bf16 units (AVX512-BF16 / AMX); float32 elsewhere.
 DATA_DIR ?= .cache/datasets
 TRAIN_PRECISION ?= bfloat16
 PLANNER_TRAIN := $(PY) -m services.planner.train --threads 1

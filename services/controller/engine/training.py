@@ -41,7 +41,7 @@ class TrainingConfig:
     eval_frames: int = 2048
     uncertainty_percentile: float = 95.0
     # The layers' matmuls under CPU autocast in bfloat16 (losses, weights and optimiser stay
-    # float32): 2.2x faster steps on CPUs with bf16 units (AVX512-BF16 / AMX), slower on
+    # float32): 1.7-1.9x faster steps on CPUs with bf16 units (AVX512-BF16 / AMX), slower on
     # CPUs without them. Inference is float32 either way.
     precision: str = "float32"
 
