@@ -113,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
         "--precision",
         choices=list(PRECISIONS),
         default=TrainingConfig.precision,
-        help="bfloat16: the layers under CPU autocast, about 2x faster on CPUs with bf16 "
+        help="bfloat16: the layers under CPU autocast, 1.7-1.9x faster on CPUs with bf16 "
         "units (AVX512-BF16, AMX), slower without them",
     )
     parser.add_argument("--data", type=Path, default=DATA_DIR)

@@ -36,10 +36,12 @@ def point_errors(
             edge = subgoal["label"]
             args = parse_edge(edge).args
             node, after = keyframes[k]["text"], keyframes[k + 1]["text"]
-            slot = edge_geometry(task, edge, node, after, list(poses[subgoal["start"]]))
-            if not args or slot.argument_object is None:
+            # the features' own matching of the edge's object; its points are redone below
+            # on each plane (edge_geometry back-projects onto the table's only)
+            geometry = edge_geometry(task, edge, node, after, list(poses[subgoal["start"]]))
+            if not args or geometry.argument_object is None:
                 continue
-            end = poses[min(subgoal["end"], len(poses) - 1)][slot.argument_object][:2]
+            end = poses[min(subgoal["end"], len(poses) - 1)][geometry.argument_object][:2]
             points = {
                 "second": node_centers(node).get(args[1]) if len(args) > 1 else None,
                 "goal": node_centers(after).get(args[0]),
