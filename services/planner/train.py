@@ -85,6 +85,26 @@ def refresh_grammar(data: Path, out: Path) -> None:
     print(f"{out}: grammar rebuilt ({sum(map(len, grammar.requires.values()))} preconditions)")
 
 
+def add_drafter(data: Path, out: Path) -> None:
+    """Write a kept checkpoint's drafter.json from its own training split (checkpoints from
+    before drafters decode a token per forward; the weights do not depend on it)."""
+    from services.planner.engine.checkpoint import DRAFTER
+    from services.planner.engine.dataset import read_transitions, split_episodes, successful_only
+    from services.planner.engine.drafter import build_drafter
+    from services.planner.engine.tokenizer import PlannerTokenizer
+    from services.planner.engine.variants import get_variant
+
+    training = json.loads((out / "manifest.json").read_text())["training"]
+    train, _ = split_episodes(
+        read_transitions(data), training["holdout_fraction"], training["seed"]
+    )
+    if not get_variant(training["variant"]).train_on_failures:
+        train = successful_only(train)
+    drafter = build_drafter(train, PlannerTokenizer.load(out / "tokenizer.json"))
+    write_json_atomic(out / DRAFTER, drafter.to_json())
+    print(f"{out}: drafter written ({len(drafter.table)} contexts)")
+
+
 def _finished(checkpoint: Path) -> bool:
     """A checkpoint whose training ran to the end (its manifest carries the provenance)."""
     manifest = checkpoint / "manifest.json"
@@ -118,11 +138,12 @@ def _trained_twin(task: str, variant: str, root: Path, kind: str = "tiny") -> Pa
 
 
 def _share_weights(source: Path, out: Path, variant: str) -> dict[str, Any]:
-    from services.planner.engine.checkpoint import GRAMMAR, MANIFEST, TOKENIZER, WEIGHTS
+    from services.planner.engine.checkpoint import DRAFTER, GRAMMAR, MANIFEST, TOKENIZER, WEIGHTS
 
     out.mkdir(parents=True, exist_ok=True)
-    for name in (WEIGHTS, TOKENIZER, GRAMMAR):
-        shutil.copyfile(source / name, out / name)
+    for name in (WEIGHTS, TOKENIZER, GRAMMAR, DRAFTER):
+        if (source / name).exists():
+            shutil.copyfile(source / name, out / name)
     manifest = json.loads((source / MANIFEST).read_text())
     manifest["variant"] = variant
     manifest["training"] = {**manifest.get("training", {}), "variant": variant}
@@ -145,6 +166,8 @@ def train_one(task: str, variant: str, args: argparse.Namespace) -> dict[str, An
     if _finished(out):
         if args.refresh_grammar:
             refresh_grammar(data, out)
+        if not (out / "drafter.json").exists():
+            add_drafter(data, out)
         print(f"{task}/{variant}: kept {out} (delete it to retrain)")
         return dict(json.loads(manifest_path.read_text()).get("metrics", {}))
     twin = _trained_twin(task, variant, args.out, args.backbone)

@@ -6,6 +6,8 @@
                          embeddings, heads), the manifest naming the frozen base
 <dir>/tokenizer.json     the vocabulary
 <dir>/grammar.json       the subgoal forms the consistency filter knows
+<dir>/drafter.json       the world model's draft table (drafter.py; optional: without it a
+                         node is decoded a token per forward, to the same text)
 <dir>/training_state.pt  resumption only: step, optimizer, EMA target, RNG (tensors and
                          plain containers, read back with torch.load(weights_only=True))
 """
@@ -23,16 +25,18 @@ from safetensors.torch import load_file, save_file
 
 from services.planner.engine.backbones import PlannerNetwork, backbone_entry, load_network
 from services.planner.engine.decoding import LearnedSearchModel
+from services.planner.engine.drafter import NgramDrafter
 from services.planner.engine.subgoal_grammar import SubgoalGrammar
 from services.planner.engine.tokenizer import PlannerTokenizer
 from shared.atomic_files import write_json_atomic
 
 FORMAT = "vine-planner-checkpoint/1"
-MANIFEST, WEIGHTS, TOKENIZER, GRAMMAR = (
+MANIFEST, WEIGHTS, TOKENIZER, GRAMMAR, DRAFTER = (
     "manifest.json",
     "model.safetensors",
     "tokenizer.json",
     "grammar.json",
+    "drafter.json",
 )
 TRAINING_STATE = "training_state.pt"
 
@@ -43,13 +47,14 @@ class LoadedPlanner:
     tokenizer: PlannerTokenizer
     grammar: SubgoalGrammar
     manifest: dict[str, Any]
+    drafter: NgramDrafter | None = None
 
     @property
     def variant(self) -> str:
         return str(self.manifest["variant"])
 
     def search_model(self, **options: Any) -> LearnedSearchModel:
-        return LearnedSearchModel(self.model, self.tokenizer, **options)
+        return LearnedSearchModel(self.model, self.tokenizer, drafter=self.drafter, **options)
 
 
 def save_checkpoint(
@@ -59,6 +64,7 @@ def save_checkpoint(
     grammar: SubgoalGrammar,
     *,
     variant: str,
+    drafter: NgramDrafter | None = None,
     extra: dict[str, Any] | None = None,
 ) -> Path:
     directory.mkdir(parents=True, exist_ok=True)
@@ -66,6 +72,8 @@ def save_checkpoint(
     save_file(weights, str(directory / WEIGHTS), metadata={"format": FORMAT})
     write_json_atomic(directory / TOKENIZER, tokenizer.to_json())
     write_json_atomic(directory / GRAMMAR, grammar.to_json())
+    if drafter is not None:
+        write_json_atomic(directory / DRAFTER, drafter.to_json())
     manifest = {"format": FORMAT, "variant": variant, "backbone": backbone_entry(model)}
     write_json_atomic(directory / MANIFEST, {**manifest, **(extra or {})})
     return directory
@@ -82,7 +90,13 @@ def load_checkpoint(directory: Path, device: str = "cpu") -> LoadedPlanner:
         PlannerTokenizer.load(directory / TOKENIZER),
         SubgoalGrammar.from_json(json.loads((directory / GRAMMAR).read_text())),
         manifest,
+        load_drafter(directory),
     )
+
+
+def load_drafter(directory: Path) -> NgramDrafter | None:
+    path = directory / DRAFTER
+    return NgramDrafter.from_json(json.loads(path.read_text())) if path.exists() else None
 
 
 def save_training_state(directory: Path, state: dict[str, Any]) -> None:

@@ -15,10 +15,11 @@ import math
 from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import torch
 
+from services.planner.engine.drafter import NgramDrafter
 from services.planner.engine.model import PlannerBackbone
 from services.planner.engine.scene_delta import apply_delta
 from services.planner.engine.search_model import EdgeProposal
@@ -58,9 +59,15 @@ class LearnedSearchModel:
         max_node_tokens: int = 256,
         value_batch_size: int = 32,
         prompt_cache_size: int = 128,
+        drafter: NgramDrafter | None = None,
+        draft_tokens: int = 6,
     ) -> None:
         self.backbone = backbone
         self.tok = tokenizer
+        self.drafter = drafter
+        self.draft_tokens = draft_tokens
+        self.draft_context = drafter.order if drafter is not None else 1
+        self.stop_ids = frozenset(tokenizer.special_ids)
         self.max_edge_tokens = max_edge_tokens
         self.max_node_tokens = max_node_tokens
         self.value_batch_size = value_batch_size
@@ -84,21 +91,22 @@ class LearnedSearchModel:
     def propose_edges(
         self, items: Sequence[tuple[PlanContext, str]], width: int
     ) -> list[list[EdgeProposal]]:
-        """One beam search per (context, node), all run as one batch: the prompts go in
-        left-padded together, and every live beam of every search takes its next token in
-        the same forward pass. Each search keeps its own beams, finished edges and stopping
-        rule, so its proposals are those it would find alone. Each search owns `width` rows
-        for the whole search, so the beams of a prompt only ever take one another's rows and
-        a step moves the few edge tokens of the cache, not the prompt."""
+        """One beam search per (context, node), all run as one batch: every live beam of
+        every search takes its next token in the same forward pass. Each search keeps its
+        own beams, finished edges and stopping rule, so its proposals are those it would find
+        alone. Each search owns `width` rows for the whole search, all continuing its prompt,
+        which is kept once for them (`share_prompts`), so the beams of a prompt only ever
+        take one another's rows and a step moves the few edge tokens of the cache."""
         if not items:
             return []
         prompts = [node_query(self.tok, ctx, node, self.limit) for ctx, node in items]
         budgets = [min(self.max_edge_tokens, self.limit - len(p) - 1) for p in prompts]
-        logp, cache, key_mask, position = self._prefill(prompts)
+        states = self._prompt_states(prompts)
         slots = torch.arange(len(prompts)).repeat_interleave(width)
-        cache = self.backbone.reorder_cache(cache, slots)  # every row starts as its prompt
-        logp, key_mask, position = logp[slots], key_mask[slots], position[slots]
-        prompt_width = key_mask.shape[1]
+        cache = self.backbone.share_prompts([s.cache for s in states], width)
+        logp = torch.stack([s.logp for s in states])[slots]
+        position = torch.tensor([s.length for s in states])[slots]
+        key_mask = torch.zeros(len(slots), 0, dtype=torch.bool)
         searches = [_BeamSearch(width, budget) for budget in budgets]
         live = [[q * width] for q in range(len(prompts))]  # each search's live rows
         for step in range(max(budgets) + 1):
@@ -119,50 +127,35 @@ class LearnedSearchModel:
             if all(search.over for search in searches):
                 break
             index_t = torch.tensor(index)
-            cache = self.backbone.reorder_cache(cache, index_t, from_position=prompt_width)
+            cache = self.backbone.reorder_cache(cache, index_t)
             key_mask = torch.cat(
                 [key_mask[index_t], torch.ones(len(index), 1, dtype=torch.bool)], dim=1
             )
             position = position[index_t]
             out = self.backbone.forward_planner(
-                torch.tensor(tokens)[:, None], cache, positions=position[:, None], key_mask=key_mask
+                torch.tensor(tokens)[:, None],
+                cache,
+                positions=position[:, None],
+                key_mask=key_mask,
+                with_values=False,
             )
             logp, cache = torch.log_softmax(out.logits[:, -1].float(), dim=-1), out.cache
             position = position + 1
         return [self._distinct(search.finished, width) for search in searches]
 
-    def _prefill(
-        self, prompts: list[list[int]], suffixes: list[list[int]] | None = None
-    ) -> tuple[torch.Tensor, Any, torch.Tensor, torch.Tensor]:
-        """The prompts as one left-padded batch, from their kept states (computing the new
-        ones), then, if given, each row's non-empty suffix in one forward: the last
-        position's log-probabilities, the cache, the key mask (False on padding) and each
-        row's next position."""
-        states = self._prompt_states(prompts)
-        if suffixes:
-            logp, _, cache, key_mask, position = self._extend(states, suffixes)
-            return logp, cache, key_mask, position
-        cache, key_mask, lengths = self._joined(states)
-        return torch.stack([s.logp for s in states]), cache, key_mask, lengths
-
-    def _joined(self, states: list[_Prompt]) -> tuple[Any, torch.Tensor, torch.Tensor]:
-        """Kept prompts as one left-padded batch: the cache, the key mask, their lengths."""
-        lengths = torch.tensor([s.length for s in states])
-        width = int(lengths.max())
-        cache = self.backbone.join_caches([s.cache for s in states], width)
-        return cache, torch.arange(width)[None, :] >= (width - lengths)[:, None], lengths
-
-    def _extend(
-        self, states: list[_Prompt] | None, tails: list[list[int]]
-    ) -> tuple[torch.Tensor, torch.Tensor, Any, torch.Tensor, torch.Tensor]:
+    def _extend(self, states: list[_Prompt] | None, tails: list[list[int]]) -> _Extended:
         """Run each row's `tails` tokens after its kept prompt (`states`; None: from the
         start) in one forward. The rows are left-padded, and a row's padding sits between
-        its prompt and its tail, so kept caches are joined as they are. Returns the last
-        position's log-probabilities and V, the cache, the key mask, the next positions."""
+        its prompt and its tail, so kept caches are joined as they are. (The prompts are
+        copied into every row here: sharing them, as the beam search does, made these
+        prefills and the world model's few-row steps slower, bench/planner_attention.py.)"""
         lengths = torch.zeros(len(tails), dtype=torch.long)
         cache, key_mask = None, torch.zeros(len(tails), 0, dtype=torch.bool)
         if states is not None:
-            cache, key_mask, lengths = self._joined(states)
+            lengths = torch.tensor([s.length for s in states])
+            width = int(lengths.max())
+            cache = self.backbone.join_caches([s.cache for s in states], width)
+            key_mask = torch.arange(width)[None, :] >= (width - lengths)[:, None]
         sizes = torch.tensor([len(t) for t in tails])
         if int(sizes.min()) < 1:
             raise ValueError("every tail needs a token (the last one is read)")
@@ -173,9 +166,11 @@ class LearnedSearchModel:
         columns = torch.arange(span)[None, :] - (span - sizes)[:, None]
         key_mask = torch.cat([key_mask, columns >= 0], dim=1)
         positions = lengths[:, None] + columns.clamp(min=0)
-        out = self.backbone.forward_planner(ids, cache, positions=positions, key_mask=key_mask)
+        out = self.backbone.forward_planner(
+            ids, cache, positions=positions, key_mask=key_mask, last_only=True
+        )
         logp = torch.log_softmax(out.logits[:, -1].float(), dim=-1)
-        return logp, out.values[:, -1], out.cache, key_mask, lengths + sizes
+        return _Extended(logp, out.values[:, -1], out.cache, key_mask, lengths + sizes)
 
     def _prompt_states(self, prompts: list[list[int]]) -> list[_Prompt]:
         """Each prompt's kept state (cache, next-token log-probabilities, V); the new ones
@@ -198,10 +193,10 @@ class LearnedSearchModel:
                 tails = [list(k[cut:]) for k, cut in zip(chunk, cuts, strict=True)]
             else:
                 bases, tails = None, [list(k) for k in chunk]
-            logp, values, cache, key_mask, _ = self._extend(bases, tails)
-            rows = self.backbone.cache_rows(cache, key_mask)
+            run = self._extend(bases, tails)
+            rows = self.backbone.cache_rows(run.cache, run.key_mask)
             for i, k in enumerate(chunk):
-                found[k] = _Prompt(rows[i], logp[i], float(values[i]), len(k))
+                found[k] = _Prompt(rows[i], run.logp[i], float(run.values[i]), len(k))
                 self._prompts[k] = found[k]
         while len(self._prompts) > self.prompt_cache_size:
             self._prompts.popitem(last=False)
@@ -240,34 +235,97 @@ class LearnedSearchModel:
         return out
 
     def _greedy_batch(self, prompts: list[list[int]], edges: list[list[int]]) -> list[str]:
+        """Greedy decoding of every row at once. With a drafter each forward also checks a
+        draft of the tokens that follow (drafter.py): a row keeps the drafted tokens its
+        own argmax agrees with, then takes its argmax at the first disagreement, so a
+        forward settles one token or more and the text is plain greedy decoding's. Rejected
+        draft positions stay in the cache, masked."""
         longest = max(len(p) + len(e) for p, e in zip(prompts, edges, strict=True))
         budget = min(self.max_node_tokens, self.limit - longest)
-        logp, cache, key_mask, next_position = self._prefill(prompts, edges)
-        stops = torch.tensor(sorted(self.tok.special_ids))
-        finished = torch.zeros(len(prompts), dtype=torch.bool)
-        decoded: list[list[int]] = [[] for _ in prompts]
-        for _ in range(budget):
-            logp[:, [self.tok.pad_id, self.tok.bos_id]] = -torch.inf
-            tokens = logp.argmax(dim=-1)
-            finished |= torch.isin(tokens, stops)
-            if bool(finished.all()):
+        run = self._extend(self._prompt_states(prompts), edges)
+        cache, key_mask, position = run.cache, run.key_mask, run.next_position
+        rows = len(prompts)
+        recent = [(p + e)[-self.draft_context :] for p, e in zip(prompts, edges, strict=True)]
+        decoded: list[list[int]] = [[] for _ in range(rows)]
+        done = [budget < 1] * rows
+        pending = self._choose(run.logp[:, None])[:, 0].tolist()
+        while True:
+            for i in range(rows):  # the token each row's last forward chose
+                if not done[i]:
+                    done[i] = self._take(decoded[i], pending[i], budget)
+                    done[i] = done[i] or int(position[i]) >= self.limit
+            if all(done):
                 break
-            for i in torch.nonzero(~finished).flatten().tolist():
-                decoded[i].append(int(tokens[i]))
-            if int(next_position.max()) >= self.limit:
-                break
-            key_mask = torch.cat([key_mask, torch.ones(len(prompts), 1, dtype=torch.bool)], 1)
+            drafts = [
+                []
+                if done[i] or self.drafter is None
+                else self.drafter.draft(
+                    [*recent[i], *decoded[i][-self.draft_context :]],
+                    min(
+                        self.draft_tokens,
+                        budget - len(decoded[i]),
+                        self.limit - int(position[i]) - 1,
+                    ),
+                )
+                for i in range(rows)
+            ]
+            span = 1 + max(len(d) for d in drafts)
+            ids = torch.full((rows, span), self.tok.pad_id, dtype=torch.long)
+            for i, d in enumerate(drafts):
+                ids[i, : 1 + len(d)] = torch.tensor([pending[i], *d])
+            columns = torch.arange(span)
+            sent = columns[None, :] <= torch.tensor([len(d) for d in drafts])[:, None]
+            positions = (position[:, None] + columns[None, :]).clamp(max=self.limit - 1)
             out = self.backbone.forward_planner(
-                tokens[:, None], cache, positions=next_position[:, None], key_mask=key_mask
+                ids,
+                cache,
+                positions=positions,
+                key_mask=torch.cat([key_mask, sent], 1),
+                with_values=False,
             )
-            logp, cache = torch.log_softmax(out.logits[:, -1].float(), dim=-1), out.cache
-            next_position = next_position + 1
+            cache = out.cache
+            chosen = self._choose(out.logits.float()).tolist()
+            agreed = []
+            for i, d in enumerate(drafts):
+                n = 0
+                while n < len(d) and d[n] == chosen[i][n] and not done[i]:
+                    done[i] = self._take(decoded[i], d[n], budget)
+                    n += 1
+                agreed.append(n)
+                pending[i] = chosen[i][n]
+            kept = columns[None, :] <= torch.tensor(agreed)[:, None]
+            key_mask = torch.cat([key_mask, sent & kept], 1)
+            position = position + 1 + torch.tensor(agreed)
         return [self.tok.decode(d) for d in decoded]
+
+    def _choose(self, logp: torch.Tensor) -> torch.Tensor:
+        """Greedy tokens (rows, positions) of the world model: never padding or <bos>."""
+        logp[..., [self.tok.pad_id, self.tok.bos_id]] = -torch.inf
+        return logp.argmax(dim=-1)
+
+    def _take(self, decoded: list[int], token: int, budget: int) -> bool:
+        """Append a chosen token to a row's delta; True when the row is finished (a special
+        token ends it, unwritten; or the budget is spent)."""
+        if token in self.stop_ids:
+            return True
+        decoded.append(token)
+        return len(decoded) >= budget
 
     @torch.no_grad()
     def values(self, items: Sequence[tuple[PlanContext, str]]) -> list[float]:
         queries = [node_query(self.tok, ctx, node, self.limit) for ctx, node in items]
         return [state.value for state in self._prompt_states(queries)] if queries else []
+
+
+class _Extended(NamedTuple):
+    """`_extend`'s forward: the last position's log-probabilities and V, the cache, the key
+    mask (False on padding) and each row's next position."""
+
+    logp: torch.Tensor
+    values: torch.Tensor
+    cache: Any
+    key_mask: torch.Tensor
+    next_position: torch.Tensor
 
 
 @dataclass(frozen=True)

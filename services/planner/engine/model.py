@@ -28,8 +28,7 @@ class LayerCache:
     a decode step writes its one position in place (the buffer doubles when full).
     Concatenating the past with each new token instead copies the whole cache every step,
     which profiled at 70% of a beam search's time. A cache is extended in place, so only the
-    one a forward returns may be used again (`select` without `from_position` and `join`
-    copy into fresh buffers)."""
+    one a forward returns may be used again (`select` and `join` copy into fresh buffers)."""
 
     __slots__ = ("keys", "length", "values")
 
@@ -37,18 +36,20 @@ class LayerCache:
         self.keys, self.values, self.length = keys, values, length
 
     @classmethod
-    def zeros(cls, rows: int, like: torch.Tensor, capacity: int, length: int = 0) -> LayerCache:
-        """`rows` rows of `capacity` positions with the heads and head size of `like`, zeros
-        (what the key mask hides must still be finite)."""
+    def allocate(cls, rows: int, like: torch.Tensor, capacity: int, length: int = 0) -> LayerCache:
+        """`rows` rows of `capacity` positions with the heads and head size of `like`,
+        uninitialised: the caller writes the first `length` (attention reads no further,
+        and what the key mask hides there must still be finite). Zeroing the buffers was a
+        tenth of a search's time."""
         _, heads, _, dim = like.shape
         shape = (rows, heads, capacity, dim)
-        return cls(like.new_zeros(shape), like.new_zeros(shape), length)
+        return cls(like.new_empty(shape), like.new_empty(shape), length)
 
     def extend(self, k: torch.Tensor, v: torch.Tensor) -> LayerCache:
         end = self.length + k.shape[2]
         keys, values = self.keys, self.values
         if end > keys.shape[2]:
-            grown = LayerCache.zeros(keys.shape[0], keys, max(2 * keys.shape[2], end + 64))
+            grown = LayerCache.allocate(keys.shape[0], keys, max(2 * keys.shape[2], end + 64))
             grown.keys[:, :, : self.length] = keys[:, :, : self.length]
             grown.values[:, :, : self.length] = values[:, :, : self.length]
             keys, values = grown.keys, grown.values
@@ -59,17 +60,10 @@ class LayerCache:
     def filled(self) -> tuple[torch.Tensor, torch.Tensor]:
         return self.keys[:, :, : self.length], self.values[:, :, : self.length]
 
-    def select(self, index: torch.Tensor, from_position: int = 0) -> LayerCache:
-        """The rows `index` (beams that go on). With `from_position`, the caller vouches
-        that every row `index` maps to another holds the same keys before that position
-        (beams of one prompt, kept in the same number of rows): only the later positions
-        move, in place, instead of the whole prompt being copied each step."""
+    def select(self, index: torch.Tensor) -> LayerCache:
+        """The rows `index` (beams that go on), in fresh buffers."""
         n = self.length
-        if from_position and len(index) == self.keys.shape[0]:
-            self.keys[:, :, from_position:n] = self.keys[:, :, from_position:n][index]
-            self.values[:, :, from_position:n] = self.values[:, :, from_position:n][index]
-            return LayerCache(self.keys, self.values, n)
-        out = LayerCache.zeros(len(index), self.keys, self.keys.shape[2], n)
+        out = LayerCache.allocate(len(index), self.keys, self.keys.shape[2], n)
         out.keys[:, :, :n] = self.keys[:, :, :n].index_select(0, index)
         out.values[:, :, :n] = self.values[:, :, :n].index_select(0, index)
         return out
@@ -85,33 +79,140 @@ class LayerCache:
     def join(rows: Sequence[LayerCache], width: int, spare: int = 64) -> LayerCache:
         """Single-row caches as one batch, each right-aligned at `width` (left padding,
         zeros, for the key mask to hide)."""
-        out = LayerCache.zeros(len(rows), rows[0].keys, width + spare, width)
+        out = LayerCache.allocate(len(rows), rows[0].keys, width + spare, width)
+        out.keys[:, :, :width].zero_()
+        out.values[:, :, :width].zero_()
         for i, r in enumerate(rows):
             out.keys[i, :, width - r.length : width] = r.keys[0, :, : r.length]
             out.values[i, :, width - r.length : width] = r.values[0, :, : r.length]
         return out
 
 
-KVCache = list[LayerCache]
+class SharedPromptCache:
+    """One layer's cache for rows in groups that continue the same prompt (the beams of one
+    beam search, the children of one parent, node queries on one base): each prompt's keys
+    and values are kept once (`prompts`, left-padded, `prompt_mask` False on the padding),
+    and only what each row adds after its prompt is kept per row (`own`; row r continues
+    prompt r // group). Attention reads a prompt's keys once for its whole group instead of
+    once per row: with the prompt copied into every row, reading those copies was most of
+    a decode step (24 beams over ~400 cached positions). The key mask and the positions a
+    forward gets cover the rows' own positions only; `length` counts those."""
+
+    __slots__ = ("group", "own", "prompt_mask", "prompts")
+
+    def __init__(
+        self, prompts: LayerCache, prompt_mask: torch.Tensor, own: LayerCache, group: int
+    ) -> None:
+        self.prompts, self.prompt_mask, self.own, self.group = prompts, prompt_mask, own, group
+
+    @classmethod
+    def start(cls, rows: Sequence[LayerCache], group: int, spare: int = 64) -> SharedPromptCache:
+        """Single-row caches (`LayerCache.row`'s) as the prompts of `group` rows each."""
+        lengths = torch.tensor([r.length for r in rows])
+        width = int(lengths.max())
+        prompts = LayerCache.join(rows, width, spare=0)
+        mask = torch.arange(width)[None, :] >= (width - lengths)[:, None]
+        own = LayerCache.allocate(len(rows) * group, prompts.keys, spare)
+        return cls(prompts, mask, own, group)
+
+    @property
+    def length(self) -> int:
+        return self.own.length
+
+    def extend(self, k: torch.Tensor, v: torch.Tensor) -> SharedPromptCache:
+        return SharedPromptCache(self.prompts, self.prompt_mask, self.own.extend(k, v), self.group)
+
+    def select(self, index: torch.Tensor) -> SharedPromptCache:
+        """The rows `index`, each taken from a row of its own group (beams of one search
+        only replace one another): the prompts stay where they are."""
+        groups = torch.arange(len(index)) // self.group
+        if len(index) != self.own.keys.shape[0] or not torch.equal(index // self.group, groups):
+            raise ValueError("a shared prompt's rows can only be reordered within their group")
+        return SharedPromptCache(self.prompts, self.prompt_mask, self.own.select(index), self.group)
+
+    def row(self, i: int, keep: torch.Tensor) -> LayerCache:
+        """Row `i` alone, compact: its prompt without the padding, then the positions of its
+        own that `keep` marks."""
+        p = i // self.group
+        prompt = self.prompts.row(p, self.prompt_mask[p])
+        own = self.own.row(i, keep)
+        keys = torch.cat([prompt.keys, own.keys], dim=2)
+        return LayerCache(keys, torch.cat([prompt.values, own.values], dim=2), keys.shape[2])
+
+    def attend(self, q: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
+        """Softmax attention of `q` (rows, heads, length, dim) over the row's prompt and its
+        own positions (after `extend`), `mask` (`attention_mask`'s, over the latter): each
+        part attended alone, then the two joined by their softmax mass (log-sum-exp), so it
+        equals attention over the prompt copied into the row. Grouped-query heads (fewer
+        key heads than query heads) read their key head as in SDPA."""
+        rows, heads, length, dim = q.shape
+        g, kv_heads = self.group, self.own.keys.shape[1]
+        span = heads // kv_heads * length  # queries per key head and row
+        own_keys, own_values = self.own.filled()
+        if mask is None:  # a plain causal pass: the prompt, then the new tokens in order
+            n_own = own_keys.shape[2]
+            mask = torch.ones(length, n_own, dtype=torch.bool).tril(n_own - length)
+        own_mask = mask if mask.dim() == 4 else mask[None, None]
+        own_mask = own_mask.repeat(1, 1, heads // kv_heads, 1)
+        per_row = q.reshape(rows, kv_heads, span, dim)
+        from_own, mass_own = _attention_with_mass(per_row, own_keys, own_values, own_mask)
+        # a group's queries as one matrix: the prompt's keys are read once per group
+        grouped = per_row.view(rows // g, g, kv_heads, span, dim).transpose(1, 2)
+        grouped = grouped.reshape(rows // g, kv_heads, g * span, dim)
+        from_prompt, mass_prompt = _attention_with_mass(
+            grouped, *self.prompts.filled(), self.prompt_mask[:, None, None, :]
+        )
+        from_prompt = from_prompt.view(rows // g, kv_heads, g, span, dim).transpose(1, 2)
+        mass_prompt = mass_prompt.view(rows // g, kv_heads, g, span).transpose(1, 2)
+        share = torch.sigmoid(mass_prompt.reshape(rows, kv_heads, span) - mass_own)[..., None]
+        out = from_own + share * (from_prompt.reshape(rows, kv_heads, span, dim) - from_own)
+        return out.reshape(rows, heads, length, dim)
+
+
+# PyTorch's CPU flash-attention kernel, which SDPA calls on the CPU; unlike SDPA it also
+# returns each query's log-sum-exp, which joining two attentions needs.
+_FLASH_WITH_LSE = getattr(torch.ops.aten, "_scaled_dot_product_flash_attention_for_cpu", None)
+
+
+def _attention_with_mass(
+    q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, keep: torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Softmax attention (scale 1/sqrt(dim)) over the keys `keep` marks (bool,
+    broadcastable to (batch, heads, queries, keys); each query keeps one at least), and the
+    log-sum-exp of each query's kept scores."""
+    bias = torch.zeros(keep.shape, dtype=q.dtype).masked_fill_(~keep, -torch.inf)
+    if _FLASH_WITH_LSE is not None and q.device.type == "cpu":
+        out, mass = _FLASH_WITH_LSE(q, k, v, attn_mask=bias)[:2]
+        return out, mass
+    scores = q @ k.transpose(-1, -2) * q.shape[-1] ** -0.5 + bias
+    mass = scores.logsumexp(dim=-1)
+    return (scores - mass[..., None]).exp() @ v, mass
+
+
+LayerState = LayerCache | SharedPromptCache
+KVCache = list[LayerState]
 
 
 def cached_attention(
     q: torch.Tensor,
     k: torch.Tensor,
     v: torch.Tensor,
-    past: LayerCache | None,
+    past: LayerState | None,
     mask: torch.Tensor | None,
     capacity: int,
     *,
     dropout: float = 0.0,
     gqa: bool = False,
-) -> tuple[torch.Tensor, LayerCache | None]:
+) -> tuple[torch.Tensor, LayerState | None]:
     """One layer's attention with its cache: `k`, `v` join `past` (a new cache of
     `capacity` positions when there is none and `capacity` > 0); `mask` is
     `attention_mask`'s. Returns the output (rows, heads, length, dim) and the cache."""
-    present: LayerCache | None = None
+    if isinstance(past, SharedPromptCache):
+        shared = past.extend(k, v)
+        return shared.attend(q, mask), shared
+    present: LayerState | None = None
     if past is None and capacity:
-        past = LayerCache.zeros(k.shape[0], k, capacity)
+        past = LayerCache.allocate(k.shape[0], k, capacity)
     if past is not None:
         present = past.extend(k, v)
         k, v = present.filled()
@@ -143,11 +244,13 @@ class PlannerBackbone(Protocol):
         *,
         positions: torch.Tensor | None = None,
         key_mask: torch.Tensor | None = None,
+        last_only: bool = False,
+        with_values: bool = True,
     ) -> BackboneOutput: ...
 
-    def reorder_cache(self, cache: Any, index: torch.Tensor, from_position: int = 0) -> Any:
-        """The cache's rows `index`. Rows that `index` maps to one another are equal before
-        `from_position` (a backbone may use that to move less; ignoring it is correct)."""
+    def reorder_cache(self, cache: Any, index: torch.Tensor) -> Any:
+        """The cache's rows `index` (where its prompts are shared: `index` keeps every row
+        in its group)."""
         ...
 
     def cache_rows(self, cache: Any, key_mask: torch.Tensor) -> list[Any]:
@@ -157,6 +260,12 @@ class PlannerBackbone(Protocol):
 
     def join_caches(self, rows: Sequence[Any], width: int) -> Any:
         """`cache_rows`' caches as one left-padded batch, each row ending at `width`."""
+        ...
+
+    def share_prompts(self, rows: Sequence[Any], group: int) -> Any:
+        """`cache_rows`' caches as the prompts of `len(rows) * group` rows, `group`
+        consecutive rows continuing each, kept once. A forward on it takes the key mask and
+        positions of what the rows add after their prompts."""
         ...
 
 
@@ -198,10 +307,10 @@ class CausalSelfAttention(nn.Module):
     def forward(
         self,
         x: torch.Tensor,
-        past: LayerCache | None,
+        past: LayerState | None,
         mask: torch.Tensor | None = None,
         capacity: int = 0,
-    ) -> tuple[torch.Tensor, LayerCache | None]:
+    ) -> tuple[torch.Tensor, LayerState | None]:
         """`mask` (attention_mask's): None for a plain causal pass. `capacity` > 0 with no
         `past` starts a cache of that many positions."""
         b, length, d = x.shape
@@ -252,10 +361,10 @@ class Block(nn.Module):
     def forward(
         self,
         x: torch.Tensor,
-        past: LayerCache | None,
+        past: LayerState | None,
         mask: torch.Tensor | None = None,
         capacity: int = 0,
-    ) -> tuple[torch.Tensor, LayerCache | None]:
+    ) -> tuple[torch.Tensor, LayerState | None]:
         attended, present = self.attn(self.ln1(x), past, mask, capacity)
         x = x + attended
         return x + self.mlp(self.ln2(x)), present
@@ -314,11 +423,19 @@ class CachedBackbone(abc.ABC):
         key_mask: torch.Tensor | None,
         *,
         with_cache: bool,
+        last_only: bool = False,
+        with_values: bool = True,
     ) -> BackboneOutput:
         h, present = self.hidden_states(
             input_ids, cache, positions, key_mask, with_cache=with_cache
         )
-        values = torch.sigmoid(self.value_head(h).squeeze(-1))
+        if last_only:
+            h = h[:, -1:]
+        values = (
+            torch.sigmoid(self.value_head(h).squeeze(-1))
+            if with_values
+            else h.new_full(h.shape[:2], torch.nan)
+        )
         return BackboneOutput(self.lm_head(h), values, present or None)
 
     @property
@@ -332,24 +449,42 @@ class CachedBackbone(abc.ABC):
         *,
         positions: torch.Tensor | None = None,
         key_mask: torch.Tensor | None = None,
+        last_only: bool = False,
+        with_values: bool = True,
     ) -> BackboneOutput:
         """`positions` (b, length) and `key_mask` (b, cached + length) batch left-padded
         prompts of different lengths: each row's tokens keep the positions they would have
-        alone, and no query attends to padding. Returns a cache to decode on from."""
-        return self._run(input_ids, cache, positions, key_mask, with_cache=True)
+        alone, and no query attends to padding. Returns a cache to decode on from. What a
+        decoder does not read is not computed: `last_only` reads the heads at the last
+        position only (length 1 in the output), `with_values=False` skips V (NaN)."""
+        return self._run(
+            input_ids,
+            cache,
+            positions,
+            key_mask,
+            with_cache=True,
+            last_only=last_only,
+            with_values=with_values,
+        )
 
     def forward(self, input_ids: torch.Tensor) -> BackboneOutput:
         """Training's full-sequence pass: no cache."""
         return self._run(input_ids, None, None, None, with_cache=False)
 
-    def reorder_cache(self, cache: Any, index: torch.Tensor, from_position: int = 0) -> KVCache:
-        return [layer.select(index, from_position) for layer in cache]
+    def reorder_cache(self, cache: Any, index: torch.Tensor) -> KVCache:
+        return [layer.select(index) for layer in cache]
 
     def cache_rows(self, cache: Any, key_mask: torch.Tensor) -> list[KVCache]:
         return [[layer.row(i, key_mask[i]) for layer in cache] for i in range(len(key_mask))]
 
     def join_caches(self, rows: Sequence[Any], width: int) -> KVCache:
         return [LayerCache.join([r[layer] for r in rows], width) for layer in range(len(rows[0]))]
+
+    def share_prompts(self, rows: Sequence[Any], group: int) -> KVCache:
+        return [
+            SharedPromptCache.start([r[layer] for r in rows], group)
+            for layer in range(len(rows[0]))
+        ]
 
 
 class TinyCausalPlanner(CachedBackbone, nn.Module):

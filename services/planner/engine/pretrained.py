@@ -16,7 +16,7 @@ What is pretrained and what is new:
 
 The decoder loop is run here, on the LM's own modules and weights, rather than through
 the model's forward: it keeps the KV cache in the planner's growable `LayerCache` buffers, so
-incremental decoding, beam reordering and prompt reuse (`cache_rows` / `join_caches`) are
+incremental decoding, beam reordering and prompt reuse (`cache_rows` / `share_prompts`) are
 the same code as the tiny backbone's, and it does not depend on transformers' cache classes,
 whose interface changes between releases. Llama-family decoders are supported (Llama,
 SmolLM2, Mistral, Qwen2: pre-norm, rotary positions, grouped-query attention, gated MLP);
@@ -42,7 +42,7 @@ from torch import nn
 from services.planner.engine.model import (
     CachedBackbone,
     KVCache,
-    LayerCache,
+    LayerState,
     cached_attention,
 )
 from services.planner.engine.tokenizer import PlannerTokenizer
@@ -264,10 +264,10 @@ class PretrainedLoraPlanner(CachedBackbone, nn.Module):
         layer: Any,
         x: torch.Tensor,
         rotary: tuple[torch.Tensor, torch.Tensor],
-        past: LayerCache | None,
+        past: LayerState | None,
         mask: torch.Tensor | None,
         capacity: int,
-    ) -> tuple[torch.Tensor, LayerCache | None]:
+    ) -> tuple[torch.Tensor, LayerState | None]:
         b, length, _ = x.shape
         cos, sin = rotary
 

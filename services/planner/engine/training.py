@@ -35,6 +35,7 @@ from services.planner.engine.dataset import (
     split_episodes,
     successful_only,
 )
+from services.planner.engine.drafter import build_drafter
 from services.planner.engine.evaluation import heldout_metrics
 from services.planner.engine.expectile_loss import ema_update
 from services.planner.engine.model import parameter_count
@@ -171,5 +172,8 @@ def _finish(
         "seconds": round(time.perf_counter() - started, 2),
     }
     extra = {"training": asdict(config), "metrics": metrics}
-    ckpt.save_checkpoint(out, run.model, run.tok, run.grammar, variant=config.variant, extra=extra)
+    drafter = build_drafter(train, run.tok)
+    ckpt.save_checkpoint(
+        out, run.model, run.tok, run.grammar, variant=config.variant, drafter=drafter, extra=extra
+    )
     return TrainingResult(out, metrics)

@@ -97,15 +97,30 @@ def test_incremental_and_padded_decoding_match_a_full_pass() -> None:
     out = net.forward_planner(batch, positions=positions, key_mask=key_mask)
     assert torch.allclose(out.logits[0, -1], net(short).logits[0, -1], atol=1e-4)
     rows = net.cache_rows(out.cache, key_mask)
-    joined = net.join_caches(rows, 6)
+    # each kept prompt continued by two rows, stored once (grouped-query heads included)
+    shared = net.share_prompts(rows, 2)
+    after = ids[[0, 0, 1, 1], 6:7] + torch.tensor([[0], [1], [0], [1]])
     again = net.forward_planner(
-        ids[:, 6:7],
-        joined,
-        positions=torch.tensor([[4], [6]]),
-        key_mask=torch.cat([key_mask, torch.ones(2, 1, dtype=torch.bool)], 1),
+        after,
+        shared,
+        positions=torch.tensor([[4], [4], [6], [6]]),
+        key_mask=torch.ones(4, 1, dtype=torch.bool),
     )
-    alone = net(torch.cat([short, ids[:1, 6:7]], 1)).logits[0, -1]
-    assert torch.allclose(again.logits[0, -1], alone, atol=1e-4)
+    prompts = [short, short, long, long]
+    for r in range(4):
+        alone = net(torch.cat([prompts[r], after[r : r + 1]], 1)).logits[0, -1]
+        assert torch.allclose(again.logits[r, -1], alone, atol=1e-4)
+    # beams take one another's rows within their group, and go on from there
+    moved = net.reorder_cache(again.cache, torch.tensor([1, 1, 2, 2]))
+    on = net.forward_planner(
+        ids[:, 7:8].repeat_interleave(2, 0),
+        moved,
+        positions=torch.tensor([[5], [5], [7], [7]]),
+        key_mask=torch.ones(4, 2, dtype=torch.bool),
+    )
+    for r, source in enumerate([1, 1, 2, 2]):
+        seq = torch.cat([prompts[source], after[source : source + 1], ids[r // 2 : r // 2 + 1, 7:8]], 1)
+        assert torch.allclose(on.logits[r, -1], net(seq).logits[0, -1], atol=1e-4)
 
 
 def test_only_the_trained_tensors_are_parameters_and_copies_share_the_body() -> None:
