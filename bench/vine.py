@@ -49,36 +49,55 @@ def main() -> None:
 
 
 def plan_latency(args: argparse.Namespace) -> None:
+    """Per K, the search as the service runs it (the world model's nodes drafted,
+    drafter.py) beside the same search decoding a token per forward; the plans and trees of
+    the two should be the same (`same`: scenes where they are)."""
     planner = load_checkpoint(args.checkpoints / f"{args.task}-{args.variant}")
     rows = read_transitions(args.data / args.task / "sys2.jsonl")
     training = planner.manifest["training"]
     _, heldout = split_episodes(rows, training["holdout_fraction"], training["seed"])
     roots = [t for t in heldout if t.step == 0][: args.scenes]
+    drafter = planner.drafter
     print(
         f"planner {args.task}/{args.variant}: {len(roots)} held-out root scenes, B={args.beam}, "
         f"T={args.iterations}, {args.threads} threads, a fresh prompt store per search"
     )
-    print(f"  {'K':>2}{'p50 (s)':>10}{'p90 (s)':>10}{'complete':>10}{'edges':>8}")
+    if drafter is None:
+        print("  (this checkpoint has no drafter.json: `make train` adds one)")
+    print(
+        f"  {'K':>2}{'p50 (s)':>10}{'p90 (s)':>10}{'p50 token':>11}{'speed-up':>10}"
+        f"{'same':>6}{'complete':>10}{'edges':>8}"
+    )
     for k in range(1, 6):
         params = SearchParams(beam=args.beam, proposals=k, iterations=args.iterations)
-        times, complete, edges = [], 0, 0
-        for root in roots:
-            model = planner.search_model()  # as the service does for each request
-            started = time.perf_counter()
-            result = search(
-                model,
-                planner.grammar,
-                root.instruction,
-                root.node,
-                variant=args.variant,
-                params=params,
-            )
-            times.append(time.perf_counter() - started)
-            complete += result.complete
-            edges += len(result.edges)
+        runs = {}
+        for name, draft in (("drafted", drafter), ("token", None)):
+            times, outcomes = [], []
+            for root in roots:
+                model = planner.search_model()  # as the service does for each request
+                model.drafter = draft
+                started = time.perf_counter()
+                result = search(
+                    model,
+                    planner.grammar,
+                    root.instruction,
+                    root.node,
+                    variant=args.variant,
+                    params=params,
+                )
+                times.append(time.perf_counter() - started)
+                scenes = [n.scene for n in result.tree.nodes]
+                outcomes.append((result.edges, scenes, result.complete))
+            runs[name] = (times, outcomes)
+        times, outcomes = runs["drafted"]
+        token_p50 = statistics.median(runs["token"][0])
+        same = sum(a == b for a, b in zip(outcomes, runs["token"][1], strict=True))
         p90 = sorted(times)[max(0, int(0.9 * len(times)) - 1)]
+        complete = sum(done for _, _, done in outcomes)
+        edges = sum(len(e) for e, _, _ in outcomes)
         print(
-            f"  {k:>2}{statistics.median(times):>10.2f}{p90:>10.2f}"
+            f"  {k:>2}{statistics.median(times):>10.2f}{p90:>10.2f}{token_p50:>11.2f}"
+            f"{token_p50 / statistics.median(times):>9.2f}x{same:>6}"
             f"{complete / len(roots):>10.2f}{edges / len(roots):>8.1f}"
         )
     print("  (target: K=4 p50 <= 1 s on 2 CPU cores)")

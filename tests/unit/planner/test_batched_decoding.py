@@ -4,10 +4,13 @@ decoding each prompt alone."""
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
+from typing import Any
 
 import torch
 
 from services.planner.engine.decoding import LearnedSearchModel
+from services.planner.engine.drafter import NgramDrafter
 from services.planner.engine.model import BackboneConfig, TinyCausalPlanner
 from services.planner.engine.scene_delta import apply_delta
 from services.planner.engine.sequences import PlanContext, child_query, node_query
@@ -125,3 +128,61 @@ def test_spellings_of_one_edge_are_one_proposal_with_their_mass_added() -> None:
     proposals = search._distinct(finished, width=2)
     assert [p.text for p in proposals] == ["grasp(red block)", "grasp(blue block)"]
     assert math.isclose(proposals[0].probability, 0.5)
+
+
+def test_drafted_decoding_is_greedy_decoding_in_fewer_forwards() -> None:
+    model, tok = _model()
+    budget = 12
+    ctx = PlanContext(synthetic.INSTRUCTION, synthetic.START)
+    items = [
+        (ctx, synthetic.START, "grasp(red block)"),
+        (ctx.then("grasp(blue block)"), synthetic.holding("blue"), "place(blue block, bowl)"),
+        (ctx, synthetic.START, "grasp(blue block)"),
+    ]
+    plain = [_greedy_without_cache(model, tok, item, budget) for item in items]
+    # a drafter that knows what this model writes (its table built from the model's own
+    # greedy tokens) and one that only ever drafts padding, which decoding never chooses
+    written = [_greedy_ids(model, tok, item, budget) for item in items]
+    knowing = NgramDrafter.build(written, tok.special_ids)
+    wrong = NgramDrafter(1, {(t,): tok.pad_id for t in range(len(tok))}, stops=())
+    forwards = {}
+    for name, drafter in (("none", None), ("knowing", knowing), ("wrong", wrong)):
+        search = LearnedSearchModel(model, tok, max_node_tokens=budget, drafter=drafter)
+        calls = _count_forwards(search)
+        assert search.predict_nodes(items) == plain, name
+        forwards[name] = calls[0]
+    assert forwards["knowing"] < forwards["none"]
+    assert forwards["wrong"] == forwards["none"]
+
+
+def _greedy_ids(model: TinyCausalPlanner, tok: PlannerTokenizer, item: tuple, budget: int) -> list:
+    """The child query's edge and `<node>`, then the tokens greedy decoding writes."""
+    ctx, node, edge = item
+    ids = child_query(tok, ctx, node, edge, model.context_length)
+    start = len(ids) - len(tok.encode(edge)) - 1
+    for _ in range(budget):
+        logits = model(torch.tensor([ids])).logits[0, -1].detach()
+        logits[[tok.pad_id, tok.bos_id]] = -torch.inf
+        ids.append(int(logits.argmax()))
+        if ids[-1] in tok.special_ids:
+            break
+    return ids[start:]
+
+
+def _count_forwards(search: LearnedSearchModel) -> list[int]:
+    calls = [0]
+    forward = search.backbone.forward_planner
+
+    def counted(*args: Any, **kwargs: Any) -> Any:
+        calls[0] += 1
+        return forward(*args, **kwargs)
+
+    search.backbone = SimpleNamespace(  # type: ignore[assignment]
+        forward_planner=counted,
+        context_length=search.backbone.context_length,
+        join_caches=search.backbone.join_caches,
+        cache_rows=search.backbone.cache_rows,
+        share_prompts=search.backbone.share_prompts,
+        reorder_cache=search.backbone.reorder_cache,
+    )
+    return calls

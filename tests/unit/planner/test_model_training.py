@@ -49,6 +49,13 @@ def test_values_are_probabilities_and_the_cache_matches_a_full_forward() -> None
     reordered = model.reorder_cache(head.cache, torch.tensor([1, 1]))
     again = model.forward_planner(ids[[1, 1], 7:8], reordered)
     assert torch.allclose(again.logits[0], again.logits[1], atol=1e-6)
+    # the heads read only where a decoder reads them
+    tail = model.forward_planner(ids[:, 9:], step.cache, last_only=True)
+    assert tail.logits.shape == (2, 1, 20)
+    assert torch.allclose(tail.logits[:, 0], full.logits[:, -1], atol=1e-5)
+    assert torch.allclose(tail.values[:, 0], full.values[:, -1], atol=1e-5)
+    blind = model.forward_planner(ids[:, 9:], step.cache, with_values=False)
+    assert torch.allclose(blind.logits, last.logits) and bool(blind.values.isnan().all())
 
 
 def test_a_tiny_model_overfits_the_synthetic_traces() -> None:

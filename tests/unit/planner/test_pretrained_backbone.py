@@ -119,7 +119,8 @@ def test_incremental_and_padded_decoding_match_a_full_pass() -> None:
         key_mask=torch.ones(4, 2, dtype=torch.bool),
     )
     for r, source in enumerate([1, 1, 2, 2]):
-        seq = torch.cat([prompts[source], after[source : source + 1], ids[r // 2 : r // 2 + 1, 7:8]], 1)
+        fed = ids[r // 2 : r // 2 + 1, 7:8]
+        seq = torch.cat([prompts[source], after[source : source + 1], fed], 1)
         assert torch.allclose(on.logits[r, -1], net(seq).logits[0, -1], atol=1e-4)
 
 
