@@ -91,10 +91,10 @@ class NgramDrafter:
 def build_drafter(train: Iterable[Transition], tok: TokenCodec) -> NgramDrafter:
     """The drafter of a training split: every transition's edge, `<node>` and delta, as the
     world model is trained to write them (sequences.transition_sequence)."""
-    sequences = [
-        [*tok.encode(t.edge), tok.node_id, *tok.encode(scene_delta(t.node, t.next_node))]
-        for t in train
-        if t.edge != DONE_EDGE
-    ]
-    sequences = [[*s, tok.eos_id] for s in sequences]
+    sequences = [_written(t, tok) for t in train if t.edge != DONE_EDGE]
     return NgramDrafter.build(sequences, tok.special_ids)
+
+
+def _written(t: Transition, tok: TokenCodec) -> list[int]:
+    delta = tok.encode(scene_delta(t.node, t.next_node))
+    return [*tok.encode(t.edge), tok.node_id, *delta, tok.eos_id]
