@@ -101,7 +101,7 @@ def add_drafter(data: Path, out: Path) -> None:
     if not get_variant(training["variant"]).train_on_failures:
         train = successful_only(train)
     drafter = build_drafter(train, PlannerTokenizer.load(out / "tokenizer.json"))
-    write_json_atomic(out / DRAFTER, drafter.to_json())
+    write_json_atomic(out / DRAFTER, drafter.to_json(), indent=None)  # ~100k short lists
     print(f"{out}: drafter written ({len(drafter.table)} contexts)")
 
 

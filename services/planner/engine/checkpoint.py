@@ -73,7 +73,7 @@ def save_checkpoint(
     write_json_atomic(directory / TOKENIZER, tokenizer.to_json())
     write_json_atomic(directory / GRAMMAR, grammar.to_json())
     if drafter is not None:
-        write_json_atomic(directory / DRAFTER, drafter.to_json())
+        write_json_atomic(directory / DRAFTER, drafter.to_json(), indent=None)
     manifest = {"format": FORMAT, "variant": variant, "backbone": backbone_entry(model)}
     write_json_atomic(directory / MANIFEST, {**manifest, **(extra or {})})
     return directory
