@@ -68,6 +68,7 @@ def refresh_grammar(data: Path, out: Path) -> None:
     from services.planner.engine.dataset import (
         grammar_examples,
         read_transitions,
+        shortest_success,
         split_episodes,
         successful_only,
     )
@@ -80,7 +81,7 @@ def refresh_grammar(data: Path, out: Path) -> None:
     )
     if not get_variant(training["variant"]).train_on_failures:
         train = successful_only(train)
-    grammar = SubgoalGrammar.from_examples(grammar_examples(train))
+    grammar = SubgoalGrammar.from_examples(grammar_examples(train), shortest_success(train))
     (out / GRAMMAR).write_text(json.dumps(grammar.to_json(), indent=2))
     print(f"{out}: grammar rebuilt ({sum(map(len, grammar.requires.values()))} preconditions)")
 

@@ -128,6 +128,15 @@ def grammar_examples(transitions: Iterable[Transition]) -> list[tuple[str, str, 
     return [(t.edge, t.node, t.next_node) for t in transitions]
 
 
+def shortest_success(transitions: Iterable[Transition]) -> int:
+    """The fewest edges of a successful episode among `transitions` (0 when none is)."""
+    lengths: dict[EpisodeKey, int] = {}
+    for t in transitions:
+        if t.episode_outcome == "success":
+            lengths[t.key] = max(lengths.get(t.key, 0), t.step + 1)
+    return min(lengths.values(), default=0)
+
+
 def text_rows(transitions: Iterable[Transition]) -> list[dict[str, Any]]:
     """The text fields the tokenizer's vocabulary is built from."""
     return [

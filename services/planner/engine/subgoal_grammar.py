@@ -19,6 +19,12 @@ forbidden template may also stand for any other entity (`{*} inside {1}`: the so
 already holds something; no charger was ever inserted into a full one). So the search does
 not propose inserting a charger the gripper does not hold, into a socket already taken, or
 grasping one already held, without a line of task-specific code.
+
+`<done>` is learned the same way, as a length: no plan in training reached its goal in
+fewer edges than its shortest successful episode (`shortest_plan`), so `<done>` after fewer
+edges from the episode's start is refused. Without it, a search whose only consistent
+proposal at the root was `<done>` (the LM cannot write an object's name it never saw)
+answered with an empty plan reported complete; now it has no plan to report.
 """
 
 from __future__ import annotations
@@ -123,12 +129,16 @@ class SubgoalGrammar:
     constants: dict[str, list[list[str]]] = field(default_factory=dict)
     requires: dict[str, list[str]] = field(default_factory=dict)
     forbids: dict[str, list[str]] = field(default_factory=dict)
+    shortest_plan: int = 0  # edges before <done>, at least
 
     @classmethod
     def from_examples(
-        cls, examples: Iterable[tuple[str, str] | tuple[str, str, str]]
+        cls,
+        examples: Iterable[tuple[str, str] | tuple[str, str, str]],
+        shortest_plan: int = 0,
     ) -> SubgoalGrammar:
-        """Learn from (edge, scene it left[, scene it led to]) of the training set."""
+        """Learn from (edge, scene it left[, scene it led to]) of the training set, and the
+        fewest edges of its successful episodes."""
         forms: dict[str, int] = {}
         constants: dict[str, list[set[str]]] = {}
         before: dict[str, list[set[str]]] = {}
@@ -174,11 +184,19 @@ class SubgoalGrammar:
             {v: [sorted(s) for s in slots] for v, slots in constants.items()},
             {v: t for v, t in requires.items() if t},
             {v: t for v, t in forbids.items() if t},
+            shortest_plan,
         )
 
-    def check(self, edge: str, scene: str) -> str | None:
-        """Why `edge` is not a consistent subgoal in `scene`, or None when it is."""
+    def check(self, edge: str, scene: str, edges_before: int | None = None) -> str | None:
+        """Why `edge` is not a consistent subgoal in `scene`, or None when it is.
+        `edges_before`: how many edges the plan has taken since the episode's start (None:
+        not known, `<done>`'s length is not checked)."""
         if edge == DONE_EDGE:
+            if edges_before is not None and edges_before < self.shortest_plan:
+                return (
+                    f"plan: <done> after {edges_before} edges; no training episode reached "
+                    f"its goal in fewer than {self.shortest_plan}"
+                )
             return None
         parsed = parse_edge(edge)
         if parsed is None:
@@ -209,6 +227,7 @@ class SubgoalGrammar:
             "constants": self.constants,
             "requires": self.requires,
             "forbids": self.forbids,
+            "shortest_plan": self.shortest_plan,
         }
 
     @classmethod
@@ -218,4 +237,5 @@ class SubgoalGrammar:
             {str(k): [list(map(str, s)) for s in v] for k, v in data["constants"].items()},
             {str(k): list(map(str, v)) for k, v in data.get("requires", {}).items()},
             {str(k): list(map(str, v)) for k, v in data.get("forbids", {}).items()},
+            int(data.get("shortest_plan", 0)),  # grammars from before it: no length check
         )

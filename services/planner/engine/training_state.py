@@ -18,7 +18,12 @@ import torch
 
 from services.planner.engine import checkpoint as ckpt
 from services.planner.engine.backbones import PlannerNetwork, get_backbone
-from services.planner.engine.dataset import Transition, grammar_examples, text_rows
+from services.planner.engine.dataset import (
+    Transition,
+    grammar_examples,
+    shortest_success,
+    text_rows,
+)
 from services.planner.engine.subgoal_grammar import SubgoalGrammar
 from services.planner.engine.tokenizer import PlannerTokenizer
 from services.planner.engine.training_config import TrainingConfig
@@ -54,7 +59,7 @@ def start_run(out: Path, config: TrainingConfig, train: Sequence[Transition]) ->
         raise ValueError(f"{out} holds a run with another config or data; use a new directory")
     if state is None:
         tok = PlannerTokenizer.from_sys2_rows(text_rows(train))
-        grammar = SubgoalGrammar.from_examples(grammar_examples(train))
+        grammar = SubgoalGrammar.from_examples(grammar_examples(train), shortest_success(train))
         tok.save(out / ckpt.TOKENIZER)
         (out / ckpt.GRAMMAR).write_text(json.dumps(grammar.to_json(), indent=2))
     else:

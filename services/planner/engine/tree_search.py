@@ -145,7 +145,7 @@ def _propose(
     for parent, proposals in zip(selected, model.propose_edges(contexts, width), strict=True):
         mine: list[_Candidate] = []
         for proposal in proposals:
-            reason = grammar.check(proposal.text, parent.scene)
+            reason = grammar.check(proposal.text, parent.scene, len(parent.history))
             if reason is not None:
                 tree.rejected.append(
                     RejectedEdge(parent.id, proposal.text, proposal.probability, reason)

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
-from services.planner.engine.dataset import grammar_examples, transitions_from_rows
+from services.planner.engine.dataset import (
+    grammar_examples,
+    shortest_success,
+    transitions_from_rows,
+)
 from services.planner.engine.subgoal_grammar import (
     DONE_EDGE,
     SubgoalGrammar,
@@ -66,6 +70,20 @@ def test_inconsistent_edges_are_refused_with_a_reason() -> None:
     assert (grammar.check("grasp(red block, bowl)", start) or "").startswith("syntax: grasp takes")
     assert (grammar.check("grasp(purple block)", start) or "").startswith("scene:")
     assert (grammar.check("grasp red block", start) or "").startswith("syntax:")
+
+
+def test_done_needs_the_shortest_successful_episode_s_edges() -> None:
+    transitions = transitions_from_rows(synthetic.rows(4))
+    assert shortest_success(transitions) == 2  # grasp and place the red block
+    grammar = SubgoalGrammar.from_examples(
+        grammar_examples(transitions), shortest_success(transitions)
+    )
+    assert "plan: <done> after 1 edges" in str(grammar.check(DONE_EDGE, synthetic.START, 1))
+    assert grammar.check(DONE_EDGE, synthetic.START, 2) is None
+    assert grammar.check(DONE_EDGE, synthetic.START) is None  # where the plan's length is unknown
+    again = SubgoalGrammar.from_json(grammar.to_json())
+    assert again.shortest_plan == 2
+    assert SubgoalGrammar.from_json({"forms": {}, "constants": {}}).shortest_plan == 0
 
 
 def test_grammar_round_trips_through_json() -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -216,3 +217,25 @@ def test_a_done_the_lm_barely_proposes_does_not_end_a_plan_where_v_is_flat() -> 
         if n.terminal and result.tree.nodes[n.parent].scene == holding("red")  # type: ignore[index]
     ]
     assert done_leaves and done_leaves[0].value == pytest.approx(1.0 * 0.05 / 0.8)
+
+
+def test_a_done_before_the_shortest_training_plan_is_refused_so_no_empty_plan_is_complete() -> None:
+    """The LM can write nothing consistent at the root but <done> (as where a scene holds an
+    object it cannot name): the search has no plan, where it used to return an empty plan
+    reported complete. The same <done> after the shortest training plan's length is kept."""
+    model = ScriptedModel()
+    model.proposals[START] = [EdgeProposal("fly(red block)", 0.5), EdgeProposal(DONE_EDGE, 0.1)]
+    strict = replace(GRAMMAR, shortest_plan=2)
+    result = search(model, strict, synthetic.INSTRUCTION, START, variant="full")
+    assert (result.edges, result.complete) == ([], False)
+    assert [r.text for r in result.tree.rejected if r.reason.startswith("plan:")] == [DONE_EDGE]
+    # two edges executed before this search: <done> is consistent again
+    later = search(
+        model,
+        strict,
+        synthetic.INSTRUCTION,
+        START,
+        variant="full",
+        history=["grasp(red block)", "place(red block, bowl)"],
+    )
+    assert later.complete
