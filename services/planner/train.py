@@ -28,6 +28,7 @@ from typing import Any
 import torch
 
 from services.planner.engine.backbones import BACKBONES, TINY
+from services.planner.engine.dataset import Transition
 from services.planner.engine.training import TrainingConfig, train_planner
 from services.planner.engine.variants import VARIANTS
 from shared.atomic_files import write_json_atomic
@@ -61,18 +62,9 @@ def _provenance(data: Path) -> dict[str, Any]:
     }
 
 
-def refresh_grammar(data: Path, out: Path) -> None:
-    """Rebuild a kept checkpoint's grammar.json (forms, constants, preconditions) from its own
-    training split; the weights do not depend on it."""
-    from services.planner.engine.checkpoint import GRAMMAR
-    from services.planner.engine.dataset import (
-        grammar_examples,
-        read_transitions,
-        shortest_success,
-        split_episodes,
-        successful_only,
-    )
-    from services.planner.engine.subgoal_grammar import SubgoalGrammar
+def _training_split(data: Path, out: Path) -> list[Transition]:
+    """A kept checkpoint's own training transitions (its manifest's split and variant)."""
+    from services.planner.engine.dataset import read_transitions, split_episodes, successful_only
     from services.planner.engine.variants import get_variant
 
     training = json.loads((out / "manifest.json").read_text())["training"]
@@ -81,6 +73,17 @@ def refresh_grammar(data: Path, out: Path) -> None:
     )
     if not get_variant(training["variant"]).train_on_failures:
         train = successful_only(train)
+    return train
+
+
+def refresh_grammar(data: Path, out: Path) -> None:
+    """Rebuild a kept checkpoint's grammar.json (forms, constants, preconditions) from its own
+    training split; the weights do not depend on it."""
+    from services.planner.engine.checkpoint import GRAMMAR
+    from services.planner.engine.dataset import grammar_examples, shortest_success
+    from services.planner.engine.subgoal_grammar import SubgoalGrammar
+
+    train = _training_split(data, out)
     grammar = SubgoalGrammar.from_examples(grammar_examples(train), shortest_success(train))
     (out / GRAMMAR).write_text(json.dumps(grammar.to_json(), indent=2))
     print(f"{out}: grammar rebuilt ({sum(map(len, grammar.requires.values()))} preconditions)")
@@ -89,20 +92,14 @@ def refresh_grammar(data: Path, out: Path) -> None:
 def add_drafter(data: Path, out: Path) -> None:
     """Write a kept checkpoint's drafter.json from its own training split (checkpoints from
     before drafters decode a token per forward; the weights do not depend on it)."""
-    from services.planner.engine.checkpoint import DRAFTER
-    from services.planner.engine.dataset import read_transitions, split_episodes, successful_only
+    from services.planner.engine.checkpoint import save_drafter
     from services.planner.engine.drafter import build_drafter
     from services.planner.engine.tokenizer import PlannerTokenizer
-    from services.planner.engine.variants import get_variant
 
-    training = json.loads((out / "manifest.json").read_text())["training"]
-    train, _ = split_episodes(
-        read_transitions(data), training["holdout_fraction"], training["seed"]
+    drafter = build_drafter(
+        _training_split(data, out), PlannerTokenizer.load(out / "tokenizer.json")
     )
-    if not get_variant(training["variant"]).train_on_failures:
-        train = successful_only(train)
-    drafter = build_drafter(train, PlannerTokenizer.load(out / "tokenizer.json"))
-    write_json_atomic(out / DRAFTER, drafter.to_json(), indent=None)  # ~100k short lists
+    save_drafter(out, drafter)
     print(f"{out}: drafter written ({len(drafter.table)} contexts)")
 
 

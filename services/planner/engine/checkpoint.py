@@ -73,7 +73,7 @@ def save_checkpoint(
     write_json_atomic(directory / TOKENIZER, tokenizer.to_json())
     write_json_atomic(directory / GRAMMAR, grammar.to_json())
     if drafter is not None:
-        write_json_atomic(directory / DRAFTER, drafter.to_json(), indent=None)
+        save_drafter(directory, drafter)
     manifest = {"format": FORMAT, "variant": variant, "backbone": backbone_entry(model)}
     write_json_atomic(directory / MANIFEST, {**manifest, **(extra or {})})
     return directory
@@ -92,6 +92,10 @@ def load_checkpoint(directory: Path, device: str = "cpu") -> LoadedPlanner:
         manifest,
         load_drafter(directory),
     )
+
+
+def save_drafter(directory: Path, drafter: NgramDrafter) -> None:
+    write_json_atomic(directory / DRAFTER, drafter.to_json(), indent=None)  # ~10k short lists
 
 
 def load_drafter(directory: Path) -> NgramDrafter | None:
