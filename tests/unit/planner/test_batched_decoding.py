@@ -3,8 +3,8 @@ decoding each prompt alone."""
 
 from __future__ import annotations
 
+import copy
 import math
-from types import SimpleNamespace
 from typing import Any
 
 import torch
@@ -170,19 +170,15 @@ def _greedy_ids(model: TinyCausalPlanner, tok: PlannerTokenizer, item: tuple, bu
 
 
 def _count_forwards(search: LearnedSearchModel) -> list[int]:
+    """Count the search's forward passes (the instance's method wrapped, the model as is)."""
     calls = [0]
-    forward = search.backbone.forward_planner
+    forward = type(search.backbone).forward_planner
+    backbone = search.backbone
 
     def counted(*args: Any, **kwargs: Any) -> Any:
         calls[0] += 1
-        return forward(*args, **kwargs)
+        return forward(backbone, *args, **kwargs)  # type: ignore[arg-type]
 
-    search.backbone = SimpleNamespace(  # type: ignore[assignment]
-        forward_planner=counted,
-        context_length=search.backbone.context_length,
-        join_caches=search.backbone.join_caches,
-        cache_rows=search.backbone.cache_rows,
-        share_prompts=search.backbone.share_prompts,
-        reorder_cache=search.backbone.reorder_cache,
-    )
+    search.backbone = copy.copy(backbone)
+    search.backbone.forward_planner = counted  # type: ignore[method-assign]
     return calls
