@@ -21,6 +21,7 @@ import torch
 
 from services.planner.engine.drafter import NgramDrafter
 from services.planner.engine.model import PlannerBackbone
+from services.planner.engine.novel_names import NameAliases, vocabulary_knows
 from services.planner.engine.scene_delta import apply_delta
 from services.planner.engine.search_model import EdgeProposal
 from services.planner.engine.sequences import PlanContext, child_query, node_query
@@ -84,6 +85,17 @@ class LearnedSearchModel:
         # prompt once instead of three times; prefills were most of a search's time.
         self.prompt_cache_size = prompt_cache_size
         self._prompts: OrderedDict[tuple[int, ...], _Prompt] = OrderedDict()
+        # Name words the vocabulary lacks are read and written as placeholders
+        # (novel_names.py); None for a tokenizer without them (older or pretrained).
+        vocabulary = getattr(tokenizer, "vocabulary", None)
+        self.knows = vocabulary_knows(vocabulary) if vocabulary is not None else None
+
+    def aliases(self, ctx: PlanContext, node: str) -> NameAliases:
+        """The placeholders of one item's unseen names (the same for every call of a search:
+        they depend on the episode's names only)."""
+        if self.knows is None:
+            return NameAliases()
+        return NameAliases.for_texts([ctx.scene, node], self.knows)
 
     @property
     def limit(self) -> int:
@@ -101,7 +113,11 @@ class LearnedSearchModel:
         take one another's rows and a step moves the few edge tokens of the cache."""
         if not items:
             return []
-        prompts = [node_query(self.tok, ctx, node, self.limit) for ctx, node in items]
+        aliases = [self.aliases(ctx, node) for ctx, node in items]
+        prompts = [
+            node_query(self.tok, a.hide_context(ctx), a.hide_scene(node), self.limit)
+            for a, (ctx, node) in zip(aliases, items, strict=True)
+        ]
         budgets = [min(self.max_edge_tokens, self.limit - len(p) - 1) for p in prompts]
         states = self._prompt_states(prompts)
         slots = torch.arange(len(prompts)).repeat_interleave(width)
@@ -143,7 +159,13 @@ class LearnedSearchModel:
             )
             logp, cache = torch.log_softmax(out.logits[:, -1].float(), dim=-1), out.cache
             position = position + 1
-        return [self._distinct(search.finished, width) for search in searches]
+        return [
+            [
+                EdgeProposal(a.restore(e.text), e.probability)
+                for e in self._distinct(s.finished, width)
+            ]
+            for a, s in zip(aliases, searches, strict=True)
+        ]
 
     def _extend(self, states: list[_Prompt] | None, tails: list[list[int]]) -> _Extended:
         """Run each row's `tails` tokens after its kept prompt (`states`; None: from the
@@ -228,12 +250,20 @@ class LearnedSearchModel:
         out: list[str] = []
         for start in range(0, len(items), self.value_batch_size):
             chunk = items[start : start + self.value_batch_size]
-            prompts = [node_query(self.tok, c, n, self.limit) for c, n, _ in chunk]
-            children = [child_query(self.tok, c, n, e, self.limit) for c, n, e in chunk]
+            aliases = [self.aliases(c, n) for c, n, _ in chunk]
+            hidden = [
+                (a.hide_context(c), a.hide_scene(n), a.hide(e))
+                for a, (c, n, e) in zip(aliases, chunk, strict=True)
+            ]
+            prompts = [node_query(self.tok, c, n, self.limit) for c, n, _ in hidden]
+            children = [child_query(self.tok, c, n, e, self.limit) for c, n, e in hidden]
             deltas = self._greedy_batch(
                 prompts, [c[len(p) :] for p, c in zip(prompts, children, strict=True)]
             )
-            out += [apply_delta(node, d) for (_, node, _), d in zip(chunk, deltas, strict=True)]
+            out += [
+                a.restore_scene(apply_delta(node, d))
+                for a, (_, node, _), d in zip(aliases, hidden, deltas, strict=True)
+            ]
         return out
 
     def _greedy_batch(self, prompts: list[list[int]], edges: list[list[int]]) -> list[str]:
@@ -315,7 +345,11 @@ class LearnedSearchModel:
 
     @torch.inference_mode()
     def values(self, items: Sequence[tuple[PlanContext, str]]) -> list[float]:
-        queries = [node_query(self.tok, ctx, node, self.limit) for ctx, node in items]
+        aliases = [self.aliases(ctx, node) for ctx, node in items]
+        queries = [
+            node_query(self.tok, a.hide_context(ctx), a.hide_scene(node), self.limit)
+            for a, (ctx, node) in zip(aliases, items, strict=True)
+        ]
         return [state.value for state in self._prompt_states(queries)] if queries else []
 
 

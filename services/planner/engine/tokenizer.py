@@ -104,12 +104,16 @@ class PlannerTokenizer:
     @classmethod
     def from_sys2_rows(cls, rows: Iterable[dict[str, Any]], **kwargs: Any) -> PlannerTokenizer:
         """Vocabulary of the D_sys2 text fields (instruction, node, next_node, edge); the
-        done edge is added so the planner can always say it is finished."""
+        done edge is added so the planner can always say it is finished, and the
+        placeholders of unseen names so that it can write those."""
+        from services.planner.engine.novel_names import PLACEHOLDERS
         from services.planner.engine.subgoal_grammar import DONE_EDGE
 
         def texts() -> Iterable[str]:
             yield DONE_EDGE
             yield "\n- \n+ "  # the markers of scene deltas (scene_delta.py)
+            # the stand-ins of unseen names (novel_names.py), at a line's start and after a space
+            yield "\n".join(PLACEHOLDERS) + "\n " + " ".join(PLACEHOLDERS)
             for row in rows:
                 for name in SYS2_TEXT_FIELDS:
                     if name in row:  # "delta" (the world model's output) is derived

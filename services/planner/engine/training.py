@@ -39,9 +39,11 @@ from services.planner.engine.drafter import build_drafter
 from services.planner.engine.evaluation import heldout_metrics
 from services.planner.engine.expectile_loss import ema_update
 from services.planner.engine.model import parameter_count
+from services.planner.engine.novel_names import NameDropout, replace_names, vocabulary_knows
 from services.planner.engine.objective import Losses, LossWeights, planner_losses
+from services.planner.engine.tokenizer import PlannerTokenizer
 from services.planner.engine.training_config import TrainingConfig
-from services.planner.engine.training_data import Batch, build_items, collate
+from services.planner.engine.training_data import Batch, TrainingItem, build_items, collate
 from services.planner.engine.training_state import TrainingRun, save_run, start_run
 from services.planner.engine.variants import get_variant
 
@@ -59,6 +61,30 @@ def _batch_indices(n: int, batch_size: int, seed: int, step: int) -> list[int]:
     epoch, i = divmod(step, math.ceil(n / batch_size))
     order = torch.randperm(n, generator=torch.Generator().manual_seed(seed * 1_000_003 + epoch))
     return order[i * batch_size : (i + 1) * batch_size].tolist()
+
+
+class EpochItems:
+    """The training items of each epoch: the transitions under that epoch's name-dropout
+    draw (novel_names.py), seeded by (seed, epoch) so a resumed run sees the same ones."""
+
+    def __init__(
+        self, train: Sequence[Transition], tok: PlannerTokenizer, config: TrainingConfig
+    ) -> None:
+        self.train, self.tok, self.config = train, tok, config
+        knows = vocabulary_knows(tok.vocabulary)
+        rate = config.name_dropout if knows is not None else 0.0
+        self.dropout = NameDropout.from_scenes({t.scene for t in train}, rate)
+        self._epoch, self._items = -1, build_items(train, tok, config.context_length)
+
+    def __len__(self) -> int:
+        return len(self._items)  # a draw renames texts, it never adds or drops an item
+
+    def epoch(self, epoch: int) -> list[TrainingItem]:
+        if epoch != self._epoch and self.dropout.words:
+            renamed = replace_names(self.train, self.dropout, self.config.seed * 7919 + epoch)
+            self._items = build_items(renamed, self.tok, self.config.context_length)
+        self._epoch = epoch
+        return self._items
 
 
 def _learning_rate(config: TrainingConfig, step: int, total: int) -> float:
@@ -112,14 +138,16 @@ def train_planner(
         raise ValueError("no training transitions left after the held-out split and variant filter")
     out_dir.mkdir(parents=True, exist_ok=True)
     run = start_run(out_dir, config, train)
-    items = build_items(train, run.tok, config.context_length)
+    items = EpochItems(train, run.tok, config)
     total, resumed_at = config.total_steps(len(items)), run.step
+    per_epoch = math.ceil(len(items) / config.batch_size)
     weights = LossWeights(config.value_weight, config.gamma, config.tau_e)
     bar = _progress(total, run.step, progress)
     run.model.train()
     while run.step < total:
         chosen = _batch_indices(len(items), config.batch_size, config.seed, run.step)
-        batch = collate([items[i] for i in chosen], run.tok.pad_id).to(config.device)
+        epoch_items = items.epoch(run.step // per_epoch)
+        batch = collate([epoch_items[i] for i in chosen], run.tok.pad_id).to(config.device)
         _train_step(run, batch, config, weights, total)
         lm, value = run.history["lm"][-1], run.history["value"][-1]
         if bar is not None:
@@ -138,7 +166,7 @@ def train_planner(
         run,
         train,
         heldout,
-        items=len(items),
+        items=items,
         resumed_at=resumed_at,
         started=started,
     )
@@ -151,7 +179,7 @@ def _finish(
     train: Sequence[Transition],
     heldout: Sequence[Transition],
     *,
-    items: int,
+    items: EpochItems,
     resumed_at: int,
     started: float,
 ) -> TrainingResult:
@@ -162,9 +190,10 @@ def _finish(
         "steps": run.step,
         "resumed_at": resumed_at,
         "train_episodes": len({t.key for t in train}),
-        "train_items": items,
+        "train_items": len(items),
         "parameters": parameter_count(run.model),
         "vocabulary": len(run.tok),
+        "name_dropout_words": sorted(items.dropout.words),
         "train_lm_loss": sum(lm) / len(lm) if lm else None,
         "train_value_loss": sum(value) / len(value) if value else None,
         "first_lm_loss": run.history["lm"][0] if run.history["lm"] else None,

@@ -38,6 +38,9 @@ class TrainingConfig:
     tau_e: float = DEFAULT_TAU_E  # weight of overestimation, see expectile_loss.py
     ema_decay: float = DEFAULT_EMA_DECAY
     holdout_fraction: float = 0.2
+    # each varying name word of a transition swapped for a placeholder at this rate, redrawn
+    # every epoch (novel_names.py: how the planner writes names it never saw)
+    name_dropout: float = 0.2
     seed: int = 0
     d_model: int = 128
     n_layers: int = 4
@@ -62,6 +65,8 @@ class TrainingConfig:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
         if self.epochs <= 0 and self.steps is None:
             raise ValueError(f"epochs must be positive, got {self.epochs}")
+        if not 0.0 <= self.name_dropout < 1.0:
+            raise ValueError(f"name_dropout must be in [0, 1), got {self.name_dropout}")
         if self.steps is not None and self.steps < 1:
             raise ValueError(f"steps must be at least 1, got {self.steps}")
 

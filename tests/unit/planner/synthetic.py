@@ -8,6 +8,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from services.planner.engine.scene_delta import canonical
+
 INSTRUCTION = "put a block in the bowl"
 
 START = (
@@ -20,8 +22,10 @@ START = (
 
 
 def holding(color: str) -> str:
+    """In `canonical` order, as training and search put every node (search_model's calls
+    read nodes in that order)."""
     other = "blue" if color == "red" else "red"
-    return (
+    return canonical(
         f"gripper closed at (20, 12)\n"
         f"{color} block at (20, 12) box [15 7 25 17]\n"
         f"bowl at (60, 30)\n"
@@ -32,7 +36,7 @@ def holding(color: str) -> str:
 
 def placed(color: str) -> str:
     other = "blue" if color == "red" else "red"
-    return (
+    return canonical(
         f"gripper open at (60, 20)\n"
         f"{color} block at (60, 30) box [55 25 65 35]\n"
         f"bowl at (60, 30)\n"

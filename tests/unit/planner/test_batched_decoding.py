@@ -20,7 +20,7 @@ from tests.unit.planner import synthetic
 
 def _model() -> tuple[TinyCausalPlanner, PlannerTokenizer]:
     tok = PlannerTokenizer.from_sys2_rows(synthetic.rows(2))
-    torch.manual_seed(3)
+    torch.manual_seed(5)
     model = TinyCausalPlanner(BackboneConfig(vocab_size=len(tok), d_model=32, n_layers=2))
     return model.eval(), tok
 
