@@ -179,6 +179,7 @@ def train_one(task: str, variant: str, args: argparse.Namespace) -> dict[str, An
         pretrained=args.pretrained,
         lora_rank=args.lora_rank,
         device=args.device,
+        name_dropout=args.name_dropout,
         **({"batch_size": args.batch_size} if args.batch_size else {}),
     )
     print(f"{task}/{variant}: training into {out}", flush=True)
@@ -209,6 +210,12 @@ def main() -> None:
     parser.add_argument("--lora-rank", type=int, default=8)
     parser.add_argument("--batch-size", type=int, default=None)
     parser.add_argument("--device", default="cpu", help="where training runs (cpu, cuda, ...)")
+    parser.add_argument(
+        "--name-dropout",
+        type=float,
+        default=TrainingConfig.name_dropout,
+        help="rate at which a name word is swapped for a placeholder (novel_names.py)",
+    )
     parser.add_argument(
         "--refresh-grammar",
         action="store_true",
