@@ -86,7 +86,8 @@ class LearnedSearchModel:
         self.prompt_cache_size = prompt_cache_size
         self._prompts: OrderedDict[tuple[int, ...], _Prompt] = OrderedDict()
         # Name words the vocabulary lacks are read and written as placeholders
-        # (novel_names.py); None for a tokenizer without them (older or pretrained).
+        # (novel_names.py); None for a vocabulary without them (trained before them) or a
+        # tokenizer without a vocabulary list.
         vocabulary = getattr(tokenizer, "vocabulary", None)
         self.knows = vocabulary_knows(vocabulary) if vocabulary is not None else None
 
