@@ -20,6 +20,12 @@ already holds something; no charger was ever inserted into a full one). So the s
 not propose inserting a charger the gripper does not hold, into a socket already taken, or
 grasping one already held, without a line of task-specific code.
 
+Order is learned the same way: where an argument names one of a numbered family of nodes
+(`strip socket 0`, `strip socket 1`, ...) and at least `REQUIRED_SHARE` of a verb's training
+uses took the lowest-numbered one its forbidden templates allowed, a proposal that skips a
+lower allowed one is refused (plug insertion: every training `insert` filled the lowest
+free socket, "from right to left"; a retrained planner had started at socket 1).
+
 `<done>` is learned the same way, as a length: no plan in training reached its goal in
 fewer edges than its shortest successful episode (`shortest_plan`), so `<done>` after fewer
 edges from the episode's start is refused. Without it, a search whose only consistent
@@ -43,6 +49,7 @@ REQUIRED_SHARE = 0.95
 EFFECT_SHARE = 0.5
 MIN_EXAMPLES = 10  # no precondition is learned for a verb seen fewer times
 WILDCARD = "{*}"  # any other entity, in a forbidden template
+_NUMBERED = re.compile(r"^(.*\S) (\d+)$")  # `strip socket 2`: a family and its number
 
 
 def parse_edge(edge: str) -> tuple[str, tuple[str, ...]] | None:
@@ -114,6 +121,31 @@ def _templates(scene: str, args: tuple[str, ...], anyone: bool = False) -> set[s
     return out
 
 
+def _lowest_allowed(
+    forbidden: Iterable[str], scene: str, args: tuple[str, ...], position: int
+) -> str | None:
+    """The lowest-numbered node of `args[position]`'s family (`strip socket 0` for `strip
+    socket 2`) that the forbidden templates allow in its place; None when the argument is
+    not numbered or its family has fewer than two nodes in the scene."""
+    match = _NUMBERED.match(args[position])
+    if match is None:
+        return None
+    family = []
+    for name in scene_entities(scene):
+        other = _NUMBERED.match(name)
+        if other is not None and other.group(1) == match.group(1):
+            family.append((int(other.group(2)), name))
+    if len(family) < 2:
+        return None
+    forbidden = list(forbidden)
+    for _, name in sorted(family):
+        trial = (*args[:position], name, *args[position + 1 :])
+        holding = _templates(scene, trial, anyone=True)
+        if not any(t in holding for t in forbidden):
+            return name
+    return None
+
+
 def _fill(template: str, args: tuple[str, ...]) -> str:
     for i, arg in enumerate(args):
         template = template.replace(f"{{{i}}}", arg)
@@ -130,6 +162,7 @@ class SubgoalGrammar:
     requires: dict[str, list[str]] = field(default_factory=dict)
     forbids: dict[str, list[str]] = field(default_factory=dict)
     shortest_plan: int = 0  # edges before <done>, at least
+    ordered: dict[str, list[int]] = field(default_factory=dict)  # positions filled lowest first
 
     @classmethod
     def from_examples(
@@ -143,6 +176,7 @@ class SubgoalGrammar:
         constants: dict[str, list[set[str]]] = {}
         before: dict[str, list[set[str]]] = {}
         after: dict[str, list[set[str]]] = {}
+        uses: dict[str, list[tuple[tuple[str, ...], str]]] = {}
         for example in examples:
             edge, scene = example[0], example[1]
             if edge == DONE_EDGE:
@@ -159,6 +193,7 @@ class SubgoalGrammar:
                 if arg not in present:
                     slot.add(arg)
             before.setdefault(verb, []).append(_templates(scene, args, anyone=True))
+            uses.setdefault(verb, []).append((args, scene))
             if len(example) > 2:
                 after.setdefault(verb, []).append(_templates(example[2], args, anyone=True))
         requires: dict[str, list[str]] = {}
@@ -179,12 +214,27 @@ class SubgoalGrammar:
                 for t in effects - seen
                 if sum(t in s for s in results) >= EFFECT_SHARE * len(results)
             )
+        ordered: dict[str, list[int]] = {}
+        for verb, examples_of_verb in uses.items():
+            if len(examples_of_verb) < MIN_EXAMPLES:
+                continue
+            for position in range(forms[verb]):
+                lowest = [
+                    (args[position], _lowest_allowed(forbids.get(verb, []), scene, args, position))
+                    for args, scene in examples_of_verb
+                ]
+                numbered = [(arg, low) for arg, low in lowest if low is not None]
+                if len(numbered) >= MIN_EXAMPLES and sum(
+                    arg == low for arg, low in numbered
+                ) >= REQUIRED_SHARE * len(numbered):
+                    ordered.setdefault(verb, []).append(position)
         return cls(
             forms,
             {v: [sorted(s) for s in slots] for v, slots in constants.items()},
             {v: t for v, t in requires.items() if t},
             {v: t for v, t in forbids.items() if t},
             shortest_plan,
+            ordered,
         )
 
     def check(self, edge: str, scene: str, edges_before: int | None = None) -> str | None:
@@ -219,6 +269,10 @@ class SubgoalGrammar:
             if template in holding:
                 what = _fill(template, args).replace(WILDCARD, "something")
                 return f"scene: {verb} is pointless while {what!r}"
+        for position in self.ordered.get(verb, []):
+            lowest = _lowest_allowed(self.forbids.get(verb, []), scene, args, position)
+            if lowest is not None and args[position] != lowest:
+                return f"order: {verb} takes {lowest!r} before {args[position]!r}"
         return None
 
     def to_json(self) -> dict[str, Any]:
@@ -228,6 +282,7 @@ class SubgoalGrammar:
             "requires": self.requires,
             "forbids": self.forbids,
             "shortest_plan": self.shortest_plan,
+            "ordered": self.ordered,
         }
 
     @classmethod
@@ -238,4 +293,5 @@ class SubgoalGrammar:
             {str(k): list(map(str, v)) for k, v in data.get("requires", {}).items()},
             {str(k): list(map(str, v)) for k, v in data.get("forbids", {}).items()},
             int(data.get("shortest_plan", 0)),  # grammars from before it: no length check
+            {str(k): list(map(int, v)) for k, v in data.get("ordered", {}).items()},
         )

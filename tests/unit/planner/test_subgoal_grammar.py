@@ -139,3 +139,45 @@ def test_a_forbidden_template_can_stand_for_any_other_entity() -> None:
         grammar.check("insert(round charger, socket 0)", full)
     )
     assert grammar.check("insert(round charger, socket 1)", full) is None
+
+
+def _strip(filled: dict[int, str], holding: str) -> str:
+    lines = ["gripper closed at (1, 1)", f"{holding} charger at (1, 1)"]
+    lines += [f"strip socket {i} at ({10 + i}, 5)" for i in range(3)]
+    lines += [f"{name} charger at ({10 + i}, 5)" for i, name in filled.items()]
+    lines += [f"{name} charger inside strip socket {i}" for i, name in filled.items()]
+    return "\n".join([*lines, f"gripper grasped {holding} charger"])
+
+
+def _socket_examples(order: tuple[int, ...]) -> list[tuple[str, str, str]]:
+    """Chargers inserted one per socket in `order`, six episodes."""
+    examples = []
+    for _ in range(6):
+        filled: dict[int, str] = {}
+        for socket, name in zip(order, ("small", "round", "flat"), strict=False):
+            before = _strip(filled, name)
+            filled[socket] = name
+            after = _strip(filled, "spare").replace("gripper grasped spare charger", "")
+            examples.append((f"insert({name} charger, strip socket {socket})", before, after))
+    return examples
+
+
+def test_a_numbered_argument_filled_lowest_first_in_training_is_refused_out_of_order() -> None:
+    grammar = SubgoalGrammar.from_examples(_socket_examples((0, 1, 2)))
+    assert grammar.ordered == {"insert": [1]}
+    empty = _strip({}, "round")
+    assert "takes 'strip socket 0' before 'strip socket 1'" in str(
+        grammar.check("insert(round charger, strip socket 1)", empty)
+    )
+    assert grammar.check("insert(round charger, strip socket 0)", empty) is None
+    one_in = _strip({0: "small"}, "round")  # socket 0 taken: socket 1 is the lowest allowed
+    assert grammar.check("insert(round charger, strip socket 1)", one_in) is None
+    assert SubgoalGrammar.from_json(grammar.to_json()) == grammar
+    old = {k: v for k, v in grammar.to_json().items() if k != "ordered"}
+    assert SubgoalGrammar.from_json(old).ordered == {}  # grammars from before: no order check
+
+
+def test_no_order_is_learned_where_training_filled_out_of_order() -> None:
+    grammar = SubgoalGrammar.from_examples(_socket_examples((2, 0, 1)))
+    assert grammar.ordered == {}
+    assert grammar.check("insert(round charger, strip socket 1)", _strip({}, "round")) is None
