@@ -10,9 +10,10 @@ So a scene's unseen name words are swapped for reserved placeholder words (`nove
 `novel_b`, ...) before the model reads them, and swapped back in what it writes (the
 delexicalisation of task-oriented dialogue systems). Training teaches the placeholders by
 name dropout: each transition has each of its varying name words (those that differ between
-training scenes: `round`, `spam`, `box`; not `gripper` or `drawer`) replaced with a random
-placeholder at a rate `name_dropout`, redrawn every epoch, everywhere in the transition
-(instruction, s0, history, node, edge, next node) so the text stays consistent. The
+training scenes: `round`, `spam`, `box`; not `gripper` or `drawer`) replaced with a
+placeholder (assigned as a search assigns them) at a rate `name_dropout`, redrawn every
+epoch, everywhere in the transition (instruction, s0, history, node, edge, next node) so
+the text stays consistent. The
 placeholder then stands for "an object of this role whose name is new", and a search plans
 with it as it would with the names it stood for in training.
 
@@ -143,12 +144,13 @@ def replace_names(
         if not aliases:
             out.append(t)
             continue
+        ctx = aliases.hide_context(t.context)
         out.append(
             replace(
                 t,
-                instruction=aliases.hide(t.instruction),
-                scene=aliases.hide_scene(t.scene),
-                history=tuple(aliases.hide(e) for e in t.history),
+                instruction=ctx.instruction,
+                scene=ctx.scene,
+                history=ctx.history,
                 node=aliases.hide_scene(t.node),
                 edge=aliases.hide(t.edge),
                 next_node=aliases.hide_scene(t.next_node),

@@ -36,7 +36,7 @@ answered with an empty plan reported complete; now it has no plan to report.
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -122,7 +122,7 @@ def _templates(scene: str, args: tuple[str, ...], anyone: bool = False) -> set[s
 
 
 def _lowest_allowed(
-    forbidden: Iterable[str], scene: str, args: tuple[str, ...], position: int
+    forbidden: Sequence[str], scene: str, args: tuple[str, ...], position: int
 ) -> str | None:
     """The lowest-numbered node of `args[position]`'s family (`strip socket 0` for `strip
     socket 2`) that the forbidden templates allow in its place; None when the argument is
@@ -137,13 +137,32 @@ def _lowest_allowed(
             family.append((int(other.group(2)), name))
     if len(family) < 2:
         return None
-    forbidden = list(forbidden)
     for _, name in sorted(family):
         trial = (*args[:position], name, *args[position + 1 :])
         holding = _templates(scene, trial, anyone=True)
         if not any(t in holding for t in forbidden):
             return name
     return None
+
+
+def _ordered_positions(
+    uses: Sequence[tuple[tuple[str, ...], str]], arity: int, forbidden: Sequence[str]
+) -> list[int]:
+    """The argument positions where at least `REQUIRED_SHARE` of a verb's training uses
+    (args, scene) with a numbered family took its lowest allowed member."""
+    if len(uses) < MIN_EXAMPLES:
+        return []
+    positions = []
+    for position in range(arity):
+        lowest = [
+            (args[position], _lowest_allowed(forbidden, scene, args, position))
+            for args, scene in uses
+        ]
+        numbered = [(arg, low) for arg, low in lowest if low is not None]
+        kept = sum(arg == low for arg, low in numbered)
+        if len(numbered) >= MIN_EXAMPLES and kept >= REQUIRED_SHARE * len(numbered):
+            positions.append(position)
+    return positions
 
 
 def _fill(template: str, args: tuple[str, ...]) -> str:
@@ -214,20 +233,11 @@ class SubgoalGrammar:
                 for t in effects - seen
                 if sum(t in s for s in results) >= EFFECT_SHARE * len(results)
             )
-        ordered: dict[str, list[int]] = {}
-        for verb, examples_of_verb in uses.items():
-            if len(examples_of_verb) < MIN_EXAMPLES:
-                continue
-            for position in range(forms[verb]):
-                lowest = [
-                    (args[position], _lowest_allowed(forbids.get(verb, []), scene, args, position))
-                    for args, scene in examples_of_verb
-                ]
-                numbered = [(arg, low) for arg, low in lowest if low is not None]
-                if len(numbered) >= MIN_EXAMPLES and sum(
-                    arg == low for arg, low in numbered
-                ) >= REQUIRED_SHARE * len(numbered):
-                    ordered.setdefault(verb, []).append(position)
+        ordered = {
+            verb: positions
+            for verb, used in uses.items()
+            if (positions := _ordered_positions(used, forms[verb], forbids.get(verb, [])))
+        }
         return cls(
             forms,
             {v: [sorted(s) for s in slots] for v, slots in constants.items()},

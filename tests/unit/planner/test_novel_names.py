@@ -92,20 +92,27 @@ def test_unknown_name_words_get_placeholders_in_sorted_order() -> None:
     assert not NameAliases.for_texts(["red block at (1, 2)\nred block on table"], knows)
 
 
-def test_hide_and_restore_are_inverse_and_respect_word_boundaries() -> None:
-    aliases = NameAliases((("can", "novel_a"),))
-    text = "put the spam can in the drawer; scan the cane\ngrasp(can)"
-    hidden = aliases.hide(text)
-    assert hidden == "put the spam novel_a in the drawer; scan the cane\ngrasp(novel_a)"
+@pytest.mark.parametrize(
+    ("word", "text", "hidden"),
+    [
+        (  # whole words only
+            "can",
+            "put the spam can in the drawer; scan the cane\ngrasp(can)",
+            "put the spam novel_a in the drawer; scan the cane\ngrasp(novel_a)",
+        ),
+        (  # a name `box`, but not the bounding-box marker
+            "box",
+            "box at (139, 98) box [123 86 155 110]\nspam can left of box",
+            "novel_a at (139, 98) box [123 86 155 110]\nspam can left of novel_a",
+        ),
+    ],
+)
+def test_hide_and_restore_are_inverse_on_whole_name_words(
+    word: str, text: str, hidden: str
+) -> None:
+    aliases = NameAliases(((word, "novel_a"),))
+    assert aliases.hide(text) == hidden
     assert aliases.restore(hidden) == text
-
-
-def test_a_name_box_is_hidden_but_not_the_bounding_box_marker() -> None:
-    aliases = NameAliases((("box", "novel_a"),))
-    scene = "box at (139, 98) box [123 86 155 110]\nspam can left of box"
-    hidden = aliases.hide(scene)
-    assert hidden == "novel_a at (139, 98) box [123 86 155 110]\nspam can left of novel_a"
-    assert aliases.restore(hidden) == scene
 
 
 def test_hidden_and_restored_scenes_are_in_canonical_order() -> None:
