@@ -47,18 +47,22 @@ def train_one(task: str, policy_name: str, args: argparse.Namespace) -> dict[str
     )
     started = time.perf_counter()
     train_eps, held_eps = split_episodes(load_demonstrations(args.data / task))
-    noisy_root = args.data / task / "noisy"
-    noisy = 0
-    if not args.no_noisy and (noisy_root / "episodes").is_dir():
-        # Training only: the held-out metrics stay on clean demonstrations.
-        noisy_episodes = load_demonstrations(noisy_root)
-        noisy = sum(e["outcome"]["status"] == "success" for e in noisy_episodes)
-        train_eps = train_eps + noisy_episodes
+    # Extra training data, never held out (the held-out metrics stay on clean
+    # demonstrations): noise-injected demonstrations, and takeovers of System 1's rollouts.
+    extra_successes: dict[str, int] = {}
+    for kind, skip in (("noisy", args.no_noisy), ("takeover", args.no_takeover)):
+        root = args.data / task / kind
+        extra_successes[kind] = 0
+        if not skip and any((root / "episodes").glob("*.msgpack")):
+            recorded = load_demonstrations(root)
+            extra_successes[kind] = sum(e["outcome"]["status"] == "success" for e in recorded)
+            train_eps = train_eps + recorded
     train_frames = build_frames(train_eps, spec, args.horizon)
     held_frames = build_frames(held_eps, spec, args.horizon)
     print(
         f"{task}/{policy_name}: {len(train_frames)} frames of {len(train_frames.episodes)} "
-        f"successful episodes ({noisy} noise-injected; {len(held_frames.episodes)} held out), "
+        f"successful episodes ({extra_successes['noisy']} noise-injected, "
+        f"{extra_successes['takeover']} takeovers; {len(held_frames.episodes)} held out), "
         f"{time.perf_counter() - started:.0f} s to build"
     )
     config = TrainingConfig(
@@ -91,7 +95,8 @@ def train_one(task: str, policy_name: str, args: argparse.Namespace) -> dict[str
             "root": str(args.data / task),
             "train_episodes": train_frames.episodes,
             "held_out_episodes": held_frames.episodes,
-            "noise_injected_successes": noisy,  # from <root>/noisy, their own seed range
+            "noise_injected_successes": extra_successes["noisy"],  # <root>/noisy, own seeds
+            "takeover_successes": extra_successes["takeover"],  # <root>/takeover
         },
     }
     save_checkpoint(out, policy, normalizer, spec, extra)
@@ -128,6 +133,12 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="leave out the noise-injected demonstrations (`make data` writes them to "
         "<data>/<task>/noisy/)",
+    )
+    parser.add_argument(
+        "--no-takeover",
+        action="store_true",
+        help="leave out the takeovers of System 1's rollouts (`python -m "
+        "services.controller.takeovers` writes them to <data>/<task>/takeover/)",
     )
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from sim.demos.skills import CARRY_Z, pick_up, place_at, push
+from sim.demos.steps import Script, ScriptStep, run_steps
 from sim.demos.teleop import KeyframeHook, OperatorStyle, Teleoperator, TickHook
 from sim.tasks.base import State
 from sim.tasks.drawer_packing.task import (
@@ -22,17 +23,20 @@ DRAWER_FLOOR_Z = 0.02
 SETTLE_TICKS = 20
 
 
-def _clear_pick(op: Teleoperator, task: DrawerPackingTask) -> bool:
+def _table_spot(op: Teleoperator) -> np.ndarray:
+    """Beside the drawer, on the side away from where the target can stands."""
     cy = op.state.config.params["cabinet_xy"][1]
-    # Beside the drawer, on the side away from where the target can stands.
     side = 1.0 if cy >= 0 else -1.0
-    spot = np.array([0.45, cy + side * 0.19])
+    return np.array([0.45, cy + side * 0.19])
+
+
+def _pick_distractor(op: Teleoperator) -> bool:
+    return pick_up(op, "distractor", 0.0)
+
+
+def _place_distractor(op: Teleoperator) -> bool:
     name = op.state.config.params["distractor"]
-    op.begin(f"pick({name})")
-    if not pick_up(op, "distractor", 0.0):
-        return False
-    op.begin(f"place({name}, table)")
-    return place_at(op, "distractor", spot, DISTRACTORS[name].height / 2 + 0.002)
+    return place_at(op, "distractor", _table_spot(op), DISTRACTORS[name].height / 2 + 0.002)
 
 
 def _push_side(op: Teleoperator, task: DrawerPackingTask) -> float:
@@ -41,7 +45,7 @@ def _push_side(op: Teleoperator, task: DrawerPackingTask) -> float:
     return 1.0 if op.pose("distractor")[1] >= (low[1] + high[1]) / 2 else -1.0
 
 
-def _clear_push(op: Teleoperator, task: DrawerPackingTask) -> bool:
+def _push_distractor(op: Teleoperator, task: DrawerPackingTask) -> bool:
     """Shove the distractor sideways against the nearer wall (the drawer's joint runs along
     x, so a sideways push cannot drag it shut)."""
     d = op.pose("distractor")
@@ -51,7 +55,6 @@ def _clear_push(op: Teleoperator, task: DrawerPackingTask) -> bool:
     wall = high[1] if side > 0 else low[1]
     start = np.array([d[0], d[1] - side * (half + 0.018), 0.065])
     end = np.array([d[0], wall - side * (2 * half + 0.016), 0.065])
-    op.begin(f"push({op.state.config.params['distractor']})")
     return push(op, start, end)
 
 
@@ -80,10 +83,48 @@ def _target_spot(op: Teleoperator, task: DrawerPackingTask, strategy: str) -> np
 def _close_drawer(op: Teleoperator, task: DrawerPackingTask) -> bool:
     cx, cy = op.state.config.params["cabinet_xy"]
     front = cx - 0.145 - task.drawer_opening(op.state) - 0.03
-    op.begin("close(drawer)")
     return push(
         op, np.array([front, cy, 0.065]), np.array([cx - 0.145 - 0.01, cy, 0.065])
     ) and op.move([0.4, cy, CARRY_Z], ticks=15)
+
+
+def packing_script(task: DrawerPackingTask, state: State, strategy: str) -> Script:
+    """Clear the drawer by `strategy` (pick the distractor out, push it aside, or leave it),
+    put the target can in, push the drawer shut. Fingers across y: the hand then spans the
+    drawer's width above its walls instead of reaching over the drawer front, which it
+    would push shut."""
+    if strategy not in STRATEGIES:
+        raise ValueError(f"unknown strategy {strategy!r}; known: {', '.join(STRATEGIES)}")
+    distractor = state.config.params["distractor"]
+    target = TARGETS[state.config.params["target"]]
+    can = f"{state.config.params['target']} can"
+    # Where the can goes is decided once the drawer is cleared, before the grasp (a takeover
+    # that starts at the put decides it there).
+    spot: list[np.ndarray] = []
+
+    def grasp(op: Teleoperator) -> bool:
+        spot[:] = [_target_spot(op, task, strategy)]
+        return pick_up(op, "target", 0.0)
+
+    def put(op: Teleoperator) -> bool:
+        where = spot[0] if spot else _target_spot(op, task, strategy)
+        return place_at(op, "target", where, DRAWER_FLOOR_Z + target.height / 2)
+
+    clear = {
+        "pick": [
+            ScriptStep(f"pick({distractor})", _pick_distractor),
+            ScriptStep(f"place({distractor}, table)", _place_distractor),
+        ],
+        "push": [ScriptStep(f"push({distractor})", lambda op: _push_distractor(op, task))],
+        "leave": [],
+    }[strategy]
+    steps = [
+        *clear,
+        ScriptStep(f"grasp({can})", grasp),
+        ScriptStep(f"put({can}, drawer)", put),
+        ScriptStep("close(drawer)", lambda op: _close_drawer(op, task)),
+    ]
+    return Script(tuple(steps), yaw=np.pi / 2, settle_ticks=SETTLE_TICKS)
 
 
 def run_packing(
@@ -95,28 +136,12 @@ def run_packing(
     on_tick: TickHook | None = None,
     on_keyframe: KeyframeHook | None = None,
 ) -> Teleoperator:
-    if strategy not in STRATEGIES:
-        raise ValueError(f"unknown strategy {strategy!r}; known: {', '.join(STRATEGIES)}")
-    # Fingers across y: the hand then spans the drawer's width above its walls instead of
-    # reaching over the drawer front, which it would push shut.
+    script = packing_script(task, state, strategy)
     op = Teleoperator(
-        task, state, rng, style or OperatorStyle(), on_tick, yaw=np.pi / 2, on_keyframe=on_keyframe
+        task, state, rng, style or OperatorStyle(), on_tick, yaw=script.yaw, on_keyframe=on_keyframe
     )
-    clear = {"pick": _clear_pick, "push": _clear_push}.get(strategy)
-    if clear is not None and not clear(op, task):
-        return op
-    target = TARGETS[state.config.params["target"]]
-    can = f"{state.config.params['target']} can"
-    spot = _target_spot(op, task, strategy)
-    op.begin(f"grasp({can})")
-    if not pick_up(op, "target", 0.0):
-        return op
-    op.begin(f"put({can}, drawer)")
-    if not place_at(op, "target", spot, DRAWER_FLOOR_Z + target.height / 2):
-        return op
-    if _close_drawer(op, task):
-        op.wait(SETTLE_TICKS)
+    run_steps(op, script)
     return op
 
 
-__all__ = ["OPEN", "STRATEGIES", "run_packing"]
+__all__ = ["OPEN", "STRATEGIES", "packing_script", "run_packing"]

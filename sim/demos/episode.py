@@ -28,31 +28,63 @@ def keyframe(task: ManipulationTask, state: State, edge: str | None, boxes: str)
     return {"tick": state.tick, "edge": edge, "graph": graph.to_json(), "text": graph.to_text()}
 
 
+# Marks episodes whose per-tick observations are the ones each action was chosen on. The
+# recorder of earlier versions read the state after the action (the task steps its MuJoCo
+# data in place); services/controller/engine/dataset.py shifts those when it loads them.
+OBSERVED_BEFORE_ACTION = "before_action"
+
+
+class TickRecorder:
+    """The `on_tick` hook that records every executed tick: the operator's action, and the
+    observation it was chosen on (the one before it: the first is `start`'s, each later
+    one the state the previous tick left)."""
+
+    def __init__(self, task: ManipulationTask, objects: list[str], start: State) -> None:
+        self.task = task
+        self.objects = objects
+        self.actions: list[np.ndarray] = []
+        self.qpos: list[np.ndarray] = []
+        self.targets: list[np.ndarray] = []
+        self.opening: list[float] = []
+        self.poses: list[np.ndarray] = []
+        self._now = task.observe(start)  # read now: `start`'s data is stepped in place
+
+    def __call__(self, before: State, action: np.ndarray, after: State) -> None:
+        obs = self._now
+        self.actions.append(np.asarray(action, dtype=np.float32))
+        self.qpos.append(obs["qpos"].astype(np.float32))
+        self.targets.append(before.arm_target.astype(np.float32))  # a field, not stepped
+        self.opening.append(float(obs["gripper_opening"]))
+        self.poses.append(np.stack([obs["objects"][o] for o in self.objects]).astype(np.float32))
+        self._now = self.task.observe(after)
+
+    def __len__(self) -> int:
+        return len(self.actions)
+
+    def arrays(self) -> dict[str, Any]:
+        return {
+            "action": np.stack(self.actions),
+            "qpos": np.stack(self.qpos),
+            "arm_target": np.stack(self.targets),  # tracked before each tick (after the limiter)
+            "gripper_opening": np.asarray(self.opening, dtype=np.float32),
+            "object_poses": np.stack(self.poses),
+            "observed": OBSERVED_BEFORE_ACTION,
+        }
+
+
 def record_episode(plan: DemoPlan, boxes: str = "segmentation") -> dict[str, Any]:
     task = load_task(plan.task)
     config = task.config(plan.config)
     state = task.reset(plan.seed, config)
     objects = task.objects(config)
-    actions: list[np.ndarray] = []
-    qpos: list[np.ndarray] = []
-    targets: list[np.ndarray] = []
-    opening: list[float] = []
-    poses: list[np.ndarray] = []
+    recorder = TickRecorder(task, objects, state)
     keyframes: list[dict[str, Any]] = []
-
-    def on_tick(before: State, action: np.ndarray, after: State) -> None:
-        obs = task.observe(before)
-        actions.append(np.asarray(action, dtype=np.float32))
-        qpos.append(obs["qpos"].astype(np.float32))
-        targets.append(before.arm_target.astype(np.float32))
-        opening.append(float(obs["gripper_opening"]))
-        poses.append(np.stack([obs["objects"][o] for o in objects]).astype(np.float32))
 
     def on_keyframe(now: State, label: str) -> None:
         keyframes.append(keyframe(task, now, label, boxes))
 
     rng = np.random.default_rng(plan.seed + 7919)
-    op = run_script(task, state, plan.path, rng, plan.style(), on_tick, on_keyframe)
+    op = run_script(task, state, plan.path, rng, plan.style(), recorder, on_keyframe)
     final = op.state
     keyframes.append(keyframe(task, final, None, boxes))
     ends = [s.start for s in op.subgoals[1:]] + [final.tick]
@@ -73,11 +105,7 @@ def record_episode(plan: DemoPlan, boxes: str = "segmentation") -> dict[str, Any
             "tick": final.tick,
         },
         "objects": objects,
-        "action": np.stack(actions),
-        "qpos": np.stack(qpos),
-        "arm_target": np.stack(targets),  # tracked before each tick (after the limiter)
-        "gripper_opening": np.asarray(opening, dtype=np.float32),
-        "object_poses": np.stack(poses),
+        **recorder.arrays(),
         "subgoals": [
             {"label": s.label, "start": s.start, "end": e}
             for s, e in zip(op.subgoals, ends, strict=True)

@@ -5,10 +5,12 @@ physics decides success or failure."""
 from __future__ import annotations
 
 import itertools
+from functools import partial
 
 import numpy as np
 
 from sim.demos.skills import lower_into, pick_up
+from sim.demos.steps import Script, ScriptStep, run_steps
 from sim.demos.teleop import KeyframeHook, OperatorStyle, Teleoperator, TickHook
 from sim.tasks.base import State, TaskConfig
 from sim.tasks.plug_insertion.sockets import FLOOR_Z
@@ -23,6 +25,22 @@ def insertion_orders(config: TaskConfig) -> list[tuple[str, ...]]:
     return list(itertools.permutations(config.params["chargers"]))
 
 
+def insertion_script(task: PlugInsertionTask, state: State, order: tuple[str, ...]) -> Script:
+    """Grasp each charger and insert it, in `order`, filling the strip from socket 0."""
+    strip = strip_block(state.config)
+    steps: list[ScriptStep] = []
+    for slot, charger in enumerate(order):
+        body = f"charger_{charger}"
+        name = task.charger_name(state.config, charger)
+        grasp = partial(pick_up, body=body, grasp_height=GRASP_HEIGHT[charger])
+        insert = partial(lower_into, body=body, xy=strip.socket_xy(slot), floor_z=FLOOR_Z)
+        steps += [
+            ScriptStep(f"grasp({name})", grasp),
+            ScriptStep(f"insert({name}, strip socket {slot})", insert),
+        ]
+    return Script(tuple(steps), settle_ticks=SETTLE_TICKS)
+
+
 def run_insertion(
     task: PlugInsertionTask,
     state: State,
@@ -33,17 +51,7 @@ def run_insertion(
     on_keyframe: KeyframeHook | None = None,
 ) -> Teleoperator:
     op = Teleoperator(task, state, rng, style or OperatorStyle(), on_tick, on_keyframe=on_keyframe)
-    strip = strip_block(state.config)
-    for slot, charger in enumerate(order):
-        body = f"charger_{charger}"
-        name = task.charger_name(state.config, charger)
-        op.begin(f"grasp({name})")
-        if not pick_up(op, body, GRASP_HEIGHT[charger]):
-            return op
-        op.begin(f"insert({name}, strip socket {slot})")
-        if not lower_into(op, body, strip.socket_xy(slot), FLOOR_Z):
-            return op
-    op.wait(SETTLE_TICKS)
+    run_steps(op, insertion_script(task, state, order))
     return op
 
 

@@ -1,5 +1,6 @@
 """The scripted demonstrations by task name: one entry per task that has scripts, so the
-dataset generator and the video renderer run a path the same way."""
+dataset generator, the video renderer and the takeovers of System 1's rollouts run a path
+the same way."""
 
 from __future__ import annotations
 
@@ -7,31 +8,39 @@ from collections.abc import Callable
 
 import numpy as np
 
-from sim.demos.drawer_packing import run_packing
-from sim.demos.plug_insertion import run_insertion
+from sim.demos.drawer_packing import packing_script
+from sim.demos.plug_insertion import insertion_script
+from sim.demos.steps import Script, run_steps
 from sim.demos.teleop import KeyframeHook, OperatorStyle, Teleoperator, TickHook
 from sim.tasks.base import ManipulationTask, State
 from sim.tasks.drawer_packing.task import DrawerPackingTask
 from sim.tasks.plug_insertion.task import PlugInsertionTask
 
-Script = Callable[..., Teleoperator]
+ScriptBuilder = Callable[[ManipulationTask, State, tuple[str, ...]], Script]
 
 
-def _insertion(
-    task: ManipulationTask, state: State, path: tuple[str, ...], *args: object
-) -> Teleoperator:
+def _insertion(task: ManipulationTask, state: State, path: tuple[str, ...]) -> Script:
     assert isinstance(task, PlugInsertionTask)
-    return run_insertion(task, state, path, *args)  # type: ignore[arg-type]
+    return insertion_script(task, state, path)
 
 
-def _packing(
-    task: ManipulationTask, state: State, path: tuple[str, ...], *args: object
-) -> Teleoperator:
+def _packing(task: ManipulationTask, state: State, path: tuple[str, ...]) -> Script:
     assert isinstance(task, DrawerPackingTask)
-    return run_packing(task, state, path[0], *args)  # type: ignore[arg-type]
+    return packing_script(task, state, path[0])
 
 
-SCRIPTS: dict[str, Script] = {PlugInsertionTask.name: _insertion, DrawerPackingTask.name: _packing}
+SCRIPTS: dict[str, ScriptBuilder] = {
+    PlugInsertionTask.name: _insertion,
+    DrawerPackingTask.name: _packing,
+}
+
+
+def script_for(task: ManipulationTask, state: State, path: tuple[str, ...]) -> Script:
+    """The script of a path (an insertion order, or `(strategy,)`) in this scene."""
+    if task.name not in SCRIPTS:
+        known = ", ".join(sorted(SCRIPTS))
+        raise KeyError(f"no demonstration scripts for task {task.name!r}; known: {known}")
+    return SCRIPTS[task.name](task, state, path)
 
 
 def run_script(
@@ -43,8 +52,8 @@ def run_script(
     on_tick: TickHook | None = None,
     on_keyframe: KeyframeHook | None = None,
 ) -> Teleoperator:
-    """Run the path (an insertion order, or `(strategy,)`) of the task's script."""
-    if task.name not in SCRIPTS:
-        known = ", ".join(sorted(SCRIPTS))
-        raise KeyError(f"no demonstration scripts for task {task.name!r}; known: {known}")
-    return SCRIPTS[task.name](task, state, path, rng, style, on_tick, on_keyframe)
+    """Run the whole path from the reset state, as a demonstration."""
+    script = script_for(task, state, path)
+    op = Teleoperator(task, state, rng, style, on_tick, yaw=script.yaw, on_keyframe=on_keyframe)
+    run_steps(op, script)
+    return op

@@ -11,8 +11,12 @@ CARRY_Z = 0.2
 
 
 def pick_up(op: Teleoperator, body: str, grasp_height: float) -> bool:
-    """Open above the body, descend to `grasp_height` above its origin, close, lift."""
+    """Open above the body, descend to `grasp_height` above its origin, close, lift. Taking
+    over a grasp that already holds the body (a policy's, not yet called done), the
+    operator only finishes the lift: opening there would drop it."""
     p = op.pose(body)
+    if op.grip_cmd >= 0.5 and op.task.grasped(op.state, body):
+        return op.move([p[0], p[1], CARRY_Z], ticks=25)
     return (
         op.grip(False, ticks=4)
         and op.move([p[0], p[1], p[2] + grasp_height + 0.1], ticks=30)

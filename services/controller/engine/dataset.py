@@ -33,6 +33,7 @@ from services.controller.engine.features import (
 )
 from services.controller.engine.kinematics import forward_kinematics
 from shared import msgpack_numpy
+from sim.demos.episode import OBSERVED_BEFORE_ACTION
 
 
 @dataclass
@@ -53,11 +54,37 @@ class FrameSet:
 
 
 def load_demonstrations(root: Path) -> list[dict[str, Any]]:
-    """Every recorded episode of a task (`make data` writes `<root>/episodes/*.msgpack`)."""
+    """Every recorded episode of a task (`make data` writes `<root>/episodes/*.msgpack`),
+    each tick's observation the one its action was chosen on."""
     paths = sorted((root / "episodes").glob("*.msgpack"))
     if not paths:
         raise FileNotFoundError(f"no episodes under {root / 'episodes'}: run `make data` first")
-    return [msgpack_numpy.unpackb(p.read_bytes()) for p in paths]
+    return [observed_before_actions(msgpack_numpy.unpackb(p.read_bytes())) for p in paths]
+
+
+def observed_before_actions(episode: dict[str, Any]) -> dict[str, Any]:
+    """An episode whose tick t holds the observation action t was chosen on. Recordings
+    from before the `observed` field held the state after each action (one tick late: a
+    policy cloned from them learns to repeat the action that led to where it is); for
+    those, tick t's observation is tick t-1's, and tick 0's the reset state's (the task
+    reset on the episode's own seed, which is deterministic)."""
+    if episode.get("observed") == OBSERVED_BEFORE_ACTION:
+        return episode
+    from sim.tasks import load_task
+
+    task = load_task(episode["task"])
+    start = task.observe(task.reset(int(episode["seed"]), task.config(episode["config"])))
+    first = {
+        "qpos": start["qpos"],
+        "gripper_opening": start["gripper_opening"],
+        "object_poses": np.stack([start["objects"][o] for o in episode["objects"]]),
+    }
+    shifted = dict(episode, observed=OBSERVED_BEFORE_ACTION)
+    for key, value in first.items():
+        recorded = np.asarray(episode[key])
+        head = np.asarray(value, dtype=recorded.dtype)[None]
+        shifted[key] = np.concatenate([head, recorded[:-1]])
+    return shifted
 
 
 def split_episodes(
@@ -101,11 +128,14 @@ def frame_state(
     geometry: EdgeGeometry | None = None,
 ) -> RobotState:
     """The state before action t: the last command is action t-1 (at t = 0 the arm holds
-    its reset pose, with the gripper open). `eef` (T, 3): the episode's end-effector
-    positions (`episode_eef`)."""
+    its reset pose, with the gripper open; a takeover's starts where the policy left it,
+    with its last gripper command). `segment_start` may be negative: a takeover's first
+    edge began before its first frame. `eef` (T, 3): the episode's end-effector positions
+    (`episode_eef`)."""
+    before = float(episode["action"][t - 1][7]) if t > 0 else episode.get("initial_gripper", 0.0)
     state = RobotState(
         qpos=episode["qpos"][t],
-        gripper=float(episode["action"][t - 1][7]) if t > 0 else 0.0,
+        gripper=before,
         opening=float(episode["gripper_opening"][t]),
         objects=list(episode["object_poses"][t]),
         arm_target=targets[t],
@@ -121,11 +151,13 @@ def episode_eef(episode: dict[str, Any]) -> np.ndarray:
 
 
 def _segments(episode: dict[str, Any], spec: FeatureSpec) -> list[tuple[int, int, Condition]]:
-    """(start, end, condition) of each conditioning segment of an episode."""
+    """(start, end, condition) of each conditioning segment of an episode. The start is the
+    tick the segment began at, relative to the first frame: negative for a takeover's first
+    edge (and for the flat policy's one segment, the episode, in a takeover)."""
     length = len(episode["action"])
     instruction = episode["instruction"]
     if spec.conditioning == "instruction":
-        return [(0, length, Condition(instruction))]
+        return [(-int(episode.get("first_tick", 0)), length, Condition(instruction))]
     keyframes = episode["keyframes"]
     out = []
     for k, subgoal in enumerate(episode["subgoals"]):
@@ -153,12 +185,15 @@ def build_frames(
         for start, end, condition in _segments(episode, spec):
             encoded = encode_condition(spec, condition)
             geometry = None
+            first = max(start, 0)
             if spec.eef_relative and condition.edge:  # matched where the edge starts, as live
-                poses = list(episode["object_poses"][start])
+                # a takeover's first edge began before its frames: its poses then are kept
+                began = episode.get("first_edge_poses") if start < 0 else None
+                poses = list(episode["object_poses"][first] if began is None else began)
                 geometry = edge_geometry(
                     episode["task"], condition.edge, condition.node, condition.next_node, poses
                 )
-            for t in range(start, end):
+            for t in range(first, end):
                 state = frame_state(episode, t, targets, start, eef, geometry)
                 states.append(encode_state(spec, state))
                 conditions.append(encoded)

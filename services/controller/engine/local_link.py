@@ -38,18 +38,17 @@ class LocalLink:
         return self._observation()
 
     def scene_text(self, boxes: str | None = None) -> str:
+        """The scene graph now, outside an event loop (segmentation boxes render)."""
+        return asyncio.run(self.scene(boxes))
+
+    async def scene(self, boxes: str | None = None) -> str:
         segmentation = None
         if (boxes or self.boxes) == "segmentation":
             try:
-                segmentation = asyncio.run(
-                    process_renderer().segmentation(self.state, "scene", 320, 240)
-                )
+                segmentation = await process_renderer().segmentation(self.state, "scene", 320, 240)
             except RenderingUnavailable:
                 segmentation = None
         return build_scene_graph(self.task, self.state, segmentation=segmentation).to_text()
-
-    async def scene(self) -> str:
-        return self.scene_text()
 
     async def act(self, actions: np.ndarray) -> LinkObservation:
         for action in np.asarray(actions, dtype=np.float64):

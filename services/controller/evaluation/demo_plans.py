@@ -45,7 +45,7 @@ def run_demo_plan(
         elif event["type"] == "edge_done":
             k = event["index"]
             expected = relation_lines(keyframes[k + 1]["text"])
-            held = expected & relation_lines(link.scene_text())
+            held = expected & relation_lines(await link.scene())
             demo = subgoals[k]
             edges.append(
                 {
