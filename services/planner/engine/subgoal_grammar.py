@@ -26,6 +26,13 @@ uses took the lowest-numbered one its forbidden templates allowed, a proposal th
 lower allowed one is refused (plug insertion: every training `insert` filled the lowest
 free socket, "from right to left"; a retrained planner had started at socket 1).
 
+Fixed arguments are learned the same way: an argument position that held one and the same
+name in every training use of its verb (at least `MIN_EXAMPLES` of them) must hold it
+(`close(drawer)`, `put(x, drawer)`: a drawer planner had proposed `close(spam can)`, which
+every other check let through, since the can is a node of its scene). A position that held
+two names or more is left open, so an object never seen in training (`pick(bottle)`) still
+passes.
+
 `<done>` is learned the same way, as a length: no plan in training reached its goal in
 fewer edges than its shortest successful episode (`shortest_plan`), so `<done>` after fewer
 edges from the episode's start is refused. Without it, a search whose only consistent
@@ -165,6 +172,19 @@ def _ordered_positions(
     return positions
 
 
+def _fixed(uses: Sequence[tuple[tuple[str, ...], str]]) -> dict[int, str]:
+    """Position -> name, where every one of a verb's training uses (args, scene) held that
+    one name there."""
+    if len(uses) < MIN_EXAMPLES:
+        return {}
+    out = {}
+    for position in range(len(uses[0][0])):
+        names = {args[position] for args, _ in uses}
+        if len(names) == 1:
+            out[position] = names.pop()
+    return out
+
+
 def _fill(template: str, args: tuple[str, ...]) -> str:
     for i, arg in enumerate(args):
         template = template.replace(f"{{{i}}}", arg)
@@ -174,7 +194,8 @@ def _fill(template: str, args: tuple[str, ...]) -> str:
 @dataclass
 class SubgoalGrammar:
     """Known forms `verb -> arity`, per verb and argument position the constants, and per
-    verb the learned required and forbidden relation templates."""
+    verb the learned required and forbidden relation templates, the positions filled
+    lowest first and the positions that always held one name."""
 
     forms: dict[str, int] = field(default_factory=dict)
     constants: dict[str, list[list[str]]] = field(default_factory=dict)
@@ -182,6 +203,7 @@ class SubgoalGrammar:
     forbids: dict[str, list[str]] = field(default_factory=dict)
     shortest_plan: int = 0  # edges before <done>, at least
     ordered: dict[str, list[int]] = field(default_factory=dict)  # positions filled lowest first
+    fixed: dict[str, dict[int, str]] = field(default_factory=dict)  # position -> its one name
 
     @classmethod
     def from_examples(
@@ -238,6 +260,7 @@ class SubgoalGrammar:
             for verb, used in uses.items()
             if (positions := _ordered_positions(used, forms[verb], forbids.get(verb, [])))
         }
+        fixed = {verb: positions for verb, used in uses.items() if (positions := _fixed(used))}
         return cls(
             forms,
             {v: [sorted(s) for s in slots] for v, slots in constants.items()},
@@ -245,6 +268,7 @@ class SubgoalGrammar:
             {v: t for v, t in forbids.items() if t},
             shortest_plan,
             ordered,
+            fixed,
         )
 
     def check(self, edge: str, scene: str, edges_before: int | None = None) -> str | None:
@@ -266,6 +290,9 @@ class SubgoalGrammar:
             return f"syntax: unknown subgoal {verb!r} (known: {', '.join(sorted(self.forms))})"
         if len(args) != self.forms[verb]:
             return f"syntax: {verb} takes {self.forms[verb]} arguments, got {len(args)}"
+        for position, name in self.fixed.get(verb, {}).items():
+            if args[position] != name:
+                return f"template: {verb} takes {name!r} at argument {position}, as in training"
         present = scene_entities(scene)
         for position, arg in enumerate(args):
             if arg not in present and arg not in self.constants[verb][position]:
@@ -293,6 +320,7 @@ class SubgoalGrammar:
             "forbids": self.forbids,
             "shortest_plan": self.shortest_plan,
             "ordered": self.ordered,
+            "fixed": {v: {str(k): n for k, n in p.items()} for v, p in self.fixed.items()},
         }
 
     @classmethod
@@ -304,4 +332,8 @@ class SubgoalGrammar:
             {str(k): list(map(str, v)) for k, v in data.get("forbids", {}).items()},
             int(data.get("shortest_plan", 0)),  # grammars from before it: no length check
             {str(k): list(map(int, v)) for k, v in data.get("ordered", {}).items()},
+            {  # grammars from before it: no argument is fixed
+                str(v): {int(k): str(n) for k, n in p.items()}
+                for v, p in data.get("fixed", {}).items()
+            },
         )

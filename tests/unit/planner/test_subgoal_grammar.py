@@ -181,3 +181,18 @@ def test_no_order_is_learned_where_training_filled_out_of_order() -> None:
     grammar = SubgoalGrammar.from_examples(_socket_examples((2, 0, 1)))
     assert grammar.ordered == {}
     assert grammar.check("insert(round charger, strip socket 1)", _strip({}, "round")) is None
+
+
+def test_an_argument_that_always_held_one_name_must_hold_it() -> None:
+    examples = [("close(drawer)", SIM_SCENE)] * 10 + [("push(box)", SIM_SCENE)] * 5
+    examples += [("push(spam can)", SIM_SCENE)] * 5
+    grammar = SubgoalGrammar.from_examples(examples)
+    assert grammar.fixed == {"close": {0: "drawer"}}  # push took two names: left open
+    assert grammar.check("close(drawer)", SIM_SCENE) is None
+    assert "close takes 'drawer' at argument 0" in str(grammar.check("close(spam can)", SIM_SCENE))
+    assert grammar.check("push(spam can)", SIM_SCENE) is None
+    assert SubgoalGrammar.from_json(grammar.to_json()) == grammar
+    old = {k: v for k, v in grammar.to_json().items() if k != "fixed"}
+    assert SubgoalGrammar.from_json(old).fixed == {}  # grammars from before: nothing fixed
+    few = SubgoalGrammar.from_examples([("close(drawer)", SIM_SCENE)] * 3)
+    assert few.fixed == {}  # fewer than MIN_EXAMPLES uses: nothing learned
