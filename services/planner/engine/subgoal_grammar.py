@@ -260,7 +260,7 @@ class SubgoalGrammar:
             for verb, used in uses.items()
             if (positions := _ordered_positions(used, forms[verb], forbids.get(verb, [])))
         }
-        fixed = {verb: positions for verb, used in uses.items() if (positions := _fixed(used))}
+        fixed = {verb: names for verb, used in uses.items() if (names := _fixed(used))}
         return cls(
             forms,
             {v: [sorted(s) for s in slots] for v, slots in constants.items()},
