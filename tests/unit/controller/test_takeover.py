@@ -111,3 +111,32 @@ def test_the_dataset_reads_a_takeover_as_the_policy_saw_it(takeover: dict[str, A
     assert progress == pytest.approx(min(takeover["first_tick"], 400))
     first = frame_state(takeover, 0, tracked_targets(takeover), -takeover["first_tick"])
     assert first.gripper == takeover["initial_gripper"]
+
+
+def test_collected_takeovers_resume_and_start_afresh_for_another_policy(
+    tmp_path: Path, demonstration: dict[str, Any]
+) -> None:
+    import json
+    import shutil
+
+    from services.controller.takeovers import collect
+    from shared import msgpack_numpy
+
+    episodes = tmp_path / "data" / "plug_insertion" / "episodes"
+    episodes.mkdir(parents=True)
+    (episodes / "00000.msgpack").write_bytes(msgpack_numpy.packb(demonstration))
+    data = tmp_path / "data"
+    summary = collect("plug_insertion", COMMITTED, 2, data)
+    staging = data / "plug_insertion" / "takeover" / "episodes"
+    made = sorted(p.name for p in staging.iterdir())
+    assert len(made) == 2 and all(n.endswith((".msgpack", ".none")) for n in made)
+    assert summary["sources"] == 1
+    assert summary["recorded"] == sum(n.endswith(".msgpack") for n in made)
+    assert collect("plug_insertion", COMMITTED, 2, data)["this_run"] == {}  # nothing left to do
+    other = tmp_path / "other"
+    shutil.copytree(COMMITTED, other)
+    manifest = json.loads((other / "manifest.json").read_text())
+    (other / "manifest.json").write_text(json.dumps({**manifest, "note": "another policy"}))
+    again = collect("plug_insertion", other, 1, data)
+    assert sum(again["this_run"].values()) == 1  # the other policy's rollouts start afresh
+    assert json.loads((staging.parent / "manifest.json").read_text())["checkpoint"] == str(other)
