@@ -7,9 +7,10 @@ demonstrations for the next System 1 (and the flat policy, so both learn from th
 
 Written to `<data>/<task>/takeover/episodes/<index>.msgpack` as each finishes (a takeover
 with nothing to record leaves a `.none` marker), so an interrupted run resumes; the folder's
-`manifest.json` names the checkpoint that drove the rollouts, and a different checkpoint
-starts the folder afresh. Sources are the successful training demonstrations (never the
-held-out tenth); the flow's seeds are TAKEOVER_SEED_BASE + index, disjoint from evaluation.
+`manifest.json` names the checkpoint that drove the rollouts and the takeover version, and
+a different checkpoint or version starts the folder afresh. Sources are the successful
+training demonstrations (never the held-out tenth); the flow's seeds are
+TAKEOVER_SEED_BASE + index, disjoint from evaluation.
 """
 
 from __future__ import annotations
@@ -41,6 +42,9 @@ from sim.demos.plans import DemoPlan
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DATA_DIR = Path(os.environ.get("HRI_DATA_DIR", REPO_ROOT / ".cache" / "datasets"))
 TAKEOVER_SEED_BASE = 700_000
+# What the operator does when it takes over; a folder recorded by another version starts
+# afresh. 2: a placement already under way is finished, not lifted and begun again.
+TAKEOVER_VERSION = 2
 DEFAULT_TAKEOVERS = {"plug_insertion": 240, "drawer_packing": 160}
 
 
@@ -98,8 +102,9 @@ def collect(
     checkpoint_id = _checkpoint_id(checkpoint)
     if manifest_path.exists():
         previous = json.loads(manifest_path.read_text())
-        if previous.get("checkpoint_id") != checkpoint_id:
-            shutil.rmtree(staging, ignore_errors=True)  # rollouts of another policy
+        same = (previous.get("checkpoint_id"), previous.get("version"))
+        if same != (checkpoint_id, TAKEOVER_VERSION):  # another policy's rollouts, or recipe
+            shutil.rmtree(staging, ignore_errors=True)
     staging.mkdir(parents=True, exist_ok=True)
     sources = _sources(data, task)
     todo = [
@@ -111,6 +116,7 @@ def collect(
         "task": task,
         "checkpoint": str(checkpoint),
         "checkpoint_id": checkpoint_id,
+        "version": TAKEOVER_VERSION,
         "takeovers": count,
         "sources": len(sources),
         "command": shlex.join(

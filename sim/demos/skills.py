@@ -47,11 +47,26 @@ def lower_into(
     )
 
 
+# A held body this close to its spot (xy, m) and below the approach height is already being
+# set down: an operator taking over finishes that instead of lifting it to start again.
+SETTING_DOWN_XY = 0.02
+
+
 def place_at(op: Teleoperator, body: str, xy: np.ndarray, origin_z: float) -> bool:
-    """Carry the held body over `xy`, lower it until its origin is at `origin_z`, release."""
-    offset = op.eef() - op.pose(body)
+    """Carry the held body over `xy`, lower it until its origin is at `origin_z`, release.
+    Taking over a placement already under way (a policy's: the body held near its spot,
+    lowered part of the way), the operator lowers it the rest of the way from there; lifting
+    it back up first would teach a policy to undo its own progress."""
+    pose = op.pose(body)
+    offset = op.eef() - pose
     above = [xy[0] + offset[0], xy[1] + offset[1], origin_z + offset[2] + 0.1]
-    if not op.move(above, ticks=35, aim_noise=True):
+    setting_down = (
+        op.grip_cmd >= 0.5
+        and op.task.grasped(op.state, body)
+        and np.linalg.norm(pose[:2] - np.asarray(xy)[:2]) <= SETTING_DOWN_XY
+        and op.eef()[2] < above[2]
+    )
+    if not setting_down and not op.move(above, ticks=35, aim_noise=True):
         return False
     here = op.eef()
     return (

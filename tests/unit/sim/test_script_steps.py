@@ -58,3 +58,32 @@ def test_taking_over_a_grasp_that_already_holds_only_lifts() -> None:
     assert not second.events  # never opened: opening there would drop it
     assert task.grasped(second.state, "charger_small")
     assert second.eef()[2] == pytest.approx(CARRY_Z, abs=0.01)
+
+
+def test_taking_over_a_placement_under_way_lowers_it_without_lifting_it_first() -> None:
+    from sim.demos.drawer_packing import DRAWER_FLOOR_Z, _target_spot
+    from sim.demos.skills import place_at
+    from sim.tasks.drawer_packing.task import TARGETS
+
+    task = load_task("drawer_packing")
+    state = task.reset(seed=1, config=task.config("centre-box-spam"))
+    first = Teleoperator(task, state, np.random.default_rng(0), yaw=np.pi / 2)
+    spot = _target_spot(first, task, "leave")  # type: ignore[arg-type]
+    origin_z = DRAWER_FLOOR_Z + TARGETS["spam"].height / 2
+    assert pick_up(first, "target", 0.0)
+    offset = first.eef() - first.pose("target")
+    assert first.move([spot[0] + offset[0], spot[1] + offset[1], CARRY_Z], ticks=35)
+    assert first.move([spot[0] + offset[0], spot[1] + offset[1], origin_z + offset[2] + 0.05])
+    start = first.eef()[2]
+    heights: list[float] = []
+    second = Teleoperator(
+        task,
+        first.state,
+        np.random.default_rng(1),
+        on_tick=lambda before, action, after: heights.append(float(second.eef()[2])),
+        yaw=np.pi / 2,
+    )
+    place_at(second, "target", spot, origin_z)
+    lowest = int(np.argmin(heights))
+    assert max(heights[: lowest + 1]) <= start + 0.005  # straight down, no lift first
+    assert not task.grasped(second.state, "target")  # released in the drawer
