@@ -60,9 +60,11 @@ data: $(STAMP)
 
 # VINE for every task: System 2 (chain, tree, full) and System 1 (subgoal, flat), the
 # datasets first if missing; finished checkpoints are kept (docs/planner.md, docs/controller.md).
-# System 1 is trained twice: a first round on the demonstrations, whose rollouts on training
-# plans the scripted operator takes over (services/controller/takeovers.py); then System 1
-# and the flat policy on the demonstrations plus those takeovers (the same data for both).
+# Plug insertion's System 1 is trained twice: a first round on the demonstrations, whose
+# rollouts on training plans the scripted operator takes over (services/controller/takeovers.py),
+# then System 1 and the flat policy on the demonstrations plus those takeovers (the same data
+# for both). Drawer packing's is trained once, without takeovers: with them its held-out
+# demonstration plans fell from 7/20 to 3/20 and 4/20 (docs/controller.md).
 # Six job chains, longest first, two at a time on one core each (a chain starts when a core
 # frees up). TRAIN_PRECISION=bfloat16 runs the flow-matching policies' layers under CPU
 # autocast: 1.7-1.9x faster where the CPU has bf16 units (AVX512-BF16 / AMX); float32 elsewhere.
@@ -73,18 +75,20 @@ TRAIN_PRECISION ?= bfloat16
 PLANNER_TRAIN := $(PY) -m services.planner.train --threads 1
 POLICY_TRAIN := $(PY) -m services.controller.train --threads 1 --precision $(TRAIN_PRECISION)
 TAKEOVERS := $(PY) -m services.controller.takeovers
-SYSTEM1 = $(POLICY_TRAIN) --task $(1) --policy subgoal --no-takeover --out $(ROUND0) \
+SYSTEM1_WITH_TAKEOVERS = $(POLICY_TRAIN) --task $(1) --policy subgoal --no-takeover --out $(ROUND0) \
 	&& $(TAKEOVERS) --task $(1) --checkpoint $(ROUND0)/$(1)-subgoal \
 	&& $(POLICY_TRAIN) --task $(1) --policy subgoal && $(POLICY_TRAIN) --task $(1) --policy flat
+SYSTEM1 = $(POLICY_TRAIN) --task $(1) --policy subgoal --no-takeover \
+	&& $(POLICY_TRAIN) --task $(1) --policy flat --no-takeover
 train: $(STAMP)
 	@test -s $(DATA_DIR)/plug_insertion/sys2.jsonl -a -s $(DATA_DIR)/drawer_packing/sys2.jsonl \
 		|| $(PY) -m sim.demos.generate --task all
 	@test -s $(DATA_DIR)/plug_insertion/noisy/report.md -a -s $(DATA_DIR)/drawer_packing/noisy/report.md \
 		|| $(PY) -m sim.demos.generate --task all --noisy
 	@printf '%s\n' \
-		"$(call SYSTEM1,plug_insertion)" \
-		"$(call SYSTEM1,drawer_packing)" \
+		"$(call SYSTEM1_WITH_TAKEOVERS,plug_insertion)" \
 		"$(PLANNER_TRAIN) --task plug_insertion --variant full" \
+		"$(call SYSTEM1,drawer_packing)" \
 		"$(PLANNER_TRAIN) --task plug_insertion --variant chain && $(PLANNER_TRAIN) --task plug_insertion --variant tree" \
 		"$(PLANNER_TRAIN) --task drawer_packing --variant full" \
 		"$(PLANNER_TRAIN) --task drawer_packing --variant chain && $(PLANNER_TRAIN) --task drawer_packing --variant tree" \
