@@ -80,11 +80,13 @@ def refresh_grammar(data: Path, out: Path) -> None:
     """Rebuild a kept checkpoint's grammar.json (forms, constants, preconditions) from its own
     training split; the weights do not depend on it."""
     from services.planner.engine.checkpoint import GRAMMAR
-    from services.planner.engine.dataset import grammar_examples, shortest_success
+    from services.planner.engine.dataset import end_scenes, grammar_examples, shortest_success
     from services.planner.engine.subgoal_grammar import SubgoalGrammar
 
     train = _training_split(data, out)
-    grammar = SubgoalGrammar.from_examples(grammar_examples(train), shortest_success(train))
+    grammar = SubgoalGrammar.from_examples(
+        grammar_examples(train), shortest_success(train), *end_scenes(train)
+    )
     (out / GRAMMAR).write_text(json.dumps(grammar.to_json(), indent=2))
     print(f"{out}: grammar rebuilt ({sum(map(len, grammar.requires.values()))} preconditions)")
 

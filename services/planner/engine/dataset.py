@@ -137,6 +137,17 @@ def shortest_success(transitions: Iterable[Transition]) -> int:
     return min(lengths.values(), default=0)
 
 
+def end_scenes(transitions: Iterable[Transition]) -> tuple[list[str], list[str]]:
+    """The first scene of every episode, and the last of every successful one."""
+    starts: dict[EpisodeKey, str] = {}
+    goals: dict[EpisodeKey, str] = {}
+    for t in transitions:
+        starts.setdefault(t.key, t.scene)
+        if t.terminal and t.outcome == "success":
+            goals[t.key] = t.next_node
+    return list(starts.values()), list(goals.values())
+
+
 def text_rows(transitions: Iterable[Transition]) -> list[dict[str, Any]]:
     """The text fields the tokenizer's vocabulary is built from."""
     return [

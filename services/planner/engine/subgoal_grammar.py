@@ -33,6 +33,12 @@ every other check let through, since the can is a node of its scene). A position
 two names or more is left open, so an object never seen in training (`pick(bottle)`) still
 passes.
 
+`<done>` is also refused while the scene shows what held at the start of most training
+episodes and at the end of none of the successful ones (`done_forbids`: plug insertion's
+`{*} inside dock`, a charger still in its dock): a Full planner had ended 3-charger plans
+after two insertions, since the length check below only knows the shortest episode (2
+chargers). Spatial order (`left of`) is left out, as it shifts with every move.
+
 `<done>` is learned the same way, as a length: no plan in training reached its goal in
 fewer edges than its shortest successful episode (`shortest_plan`), so `<done>` after fewer
 edges from the episode's start is refused. Without it, a search whose only consistent
@@ -185,6 +191,35 @@ def _fixed(uses: Sequence[tuple[tuple[str, ...], str]]) -> dict[int, str]:
     return out
 
 
+def _line_templates(scene: str) -> set[str]:
+    """A scene's relation lines, except spatial order, each also with one of its entities
+    as {*} (`small charger inside dock` -> `{*} inside dock`, `small charger inside {*}`)."""
+    names = sorted(scene_entities(scene), key=len, reverse=True)
+    out = set()
+    for line in relation_lines(scene):
+        if " left of " in line or " right of " in line:
+            continue
+        out.add(line)
+        for name in names:
+            wild = re.sub(rf"(?<![\w{{]){re.escape(name)}(?![\w}}])", WILDCARD, line)
+            if wild != line:
+                out.add(wild)
+    return out
+
+
+def _done_forbidden(starts: Sequence[str], goals: Sequence[str]) -> list[str]:
+    """Templates true in at least `EFFECT_SHARE` of the episodes' first scenes and in none of
+    the successful episodes' last ones (at least `MIN_EXAMPLES` of them)."""
+    if len(goals) < MIN_EXAMPLES or not starts:
+        return []
+    at_start = [_line_templates(s) for s in starts]
+    at_goal = set().union(*(_line_templates(g) for g in goals))
+    candidates = set().union(*at_start) - at_goal
+    return sorted(
+        t for t in candidates if sum(t in s for s in at_start) >= EFFECT_SHARE * len(starts)
+    )
+
+
 def _fill(template: str, args: tuple[str, ...]) -> str:
     for i, arg in enumerate(args):
         template = template.replace(f"{{{i}}}", arg)
@@ -204,15 +239,19 @@ class SubgoalGrammar:
     shortest_plan: int = 0  # edges before <done>, at least
     ordered: dict[str, list[int]] = field(default_factory=dict)  # positions filled lowest first
     fixed: dict[str, dict[int, str]] = field(default_factory=dict)  # position -> its one name
+    done_forbids: list[str] = field(default_factory=list)  # never so at a successful end
 
     @classmethod
     def from_examples(
         cls,
         examples: Iterable[tuple[str, str] | tuple[str, str, str]],
         shortest_plan: int = 0,
+        starts: Sequence[str] = (),
+        goals: Sequence[str] = (),
     ) -> SubgoalGrammar:
-        """Learn from (edge, scene it left[, scene it led to]) of the training set, and the
-        fewest edges of its successful episodes."""
+        """Learn from (edge, scene it left[, scene it led to]) of the training set, the
+        fewest edges of its successful episodes, and its episodes' first scenes and its
+        successful episodes' last ones."""
         forms: dict[str, int] = {}
         constants: dict[str, list[set[str]]] = {}
         before: dict[str, list[set[str]]] = {}
@@ -269,6 +308,7 @@ class SubgoalGrammar:
             shortest_plan,
             ordered,
             fixed,
+            _done_forbidden(starts, goals),
         )
 
     def check(self, edge: str, scene: str, edges_before: int | None = None) -> str | None:
@@ -281,6 +321,10 @@ class SubgoalGrammar:
                     f"plan: <done> after {edges_before} edges; no training episode reached "
                     f"its goal in fewer than {self.shortest_plan}"
                 )
+            holding = _line_templates(scene)
+            for template in self.done_forbids:
+                if template in holding:
+                    return f"goal: <done> while {template!r}; no successful episode ended so"
             return None
         parsed = parse_edge(edge)
         if parsed is None:
@@ -321,6 +365,7 @@ class SubgoalGrammar:
             "shortest_plan": self.shortest_plan,
             "ordered": self.ordered,
             "fixed": {v: {str(k): n for k, n in p.items()} for v, p in self.fixed.items()},
+            "done_forbids": self.done_forbids,
         }
 
     @classmethod
@@ -336,4 +381,5 @@ class SubgoalGrammar:
                 str(v): {int(k): str(n) for k, n in p.items()}
                 for v, p in data.get("fixed", {}).items()
             },
+            list(map(str, data.get("done_forbids", []))),  # before it: no goal check
         )

@@ -20,6 +20,7 @@ from services.planner.engine import checkpoint as ckpt
 from services.planner.engine.backbones import PlannerNetwork, get_backbone
 from services.planner.engine.dataset import (
     Transition,
+    end_scenes,
     grammar_examples,
     shortest_success,
     text_rows,
@@ -59,7 +60,9 @@ def start_run(out: Path, config: TrainingConfig, train: Sequence[Transition]) ->
         raise ValueError(f"{out} holds a run with another config or data; use a new directory")
     if state is None:
         tok = PlannerTokenizer.from_sys2_rows(text_rows(train))
-        grammar = SubgoalGrammar.from_examples(grammar_examples(train), shortest_success(train))
+        grammar = SubgoalGrammar.from_examples(
+            grammar_examples(train), shortest_success(train), *end_scenes(train)
+        )
         tok.save(out / ckpt.TOKENIZER)
         (out / ckpt.GRAMMAR).write_text(json.dumps(grammar.to_json(), indent=2))
     else:

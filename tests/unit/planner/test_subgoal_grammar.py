@@ -196,3 +196,19 @@ def test_an_argument_that_always_held_one_name_must_hold_it() -> None:
     assert SubgoalGrammar.from_json(old).fixed == {}  # grammars from before: nothing fixed
     few = SubgoalGrammar.from_examples([("close(drawer)", SIM_SCENE)] * 3)
     assert few.fixed == {}  # fewer than MIN_EXAMPLES uses: nothing learned
+
+
+def test_done_is_refused_while_what_no_successful_episode_ended_with_holds() -> None:
+    start = "gripper open at (1, 1)\nred block at (2, 2)\nbowl at (3, 3)\nred block on table"
+    goal = "gripper open at (1, 1)\nred block at (3, 3)\nbowl at (3, 3)\nred block inside bowl"
+    grammar = SubgoalGrammar.from_examples([], 0, [start] * 10, [goal] * 10)
+    assert "red block on table" in grammar.done_forbids
+    assert "{*} on table" in grammar.done_forbids  # any block, also one never seen
+    assert "no successful episode ended so" in str(grammar.check(DONE_EDGE, start))
+    green = start.replace("red", "green")
+    assert "'{*} on table'" in str(grammar.check(DONE_EDGE, green))
+    assert grammar.check(DONE_EDGE, goal) is None
+    assert SubgoalGrammar.from_json(grammar.to_json()) == grammar
+    old = {k: v for k, v in grammar.to_json().items() if k != "done_forbids"}
+    assert SubgoalGrammar.from_json(old).done_forbids == []  # grammars from before: no check
+    assert SubgoalGrammar.from_examples([], 0, [start] * 10, [goal] * 3).done_forbids == []
