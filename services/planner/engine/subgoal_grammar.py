@@ -35,8 +35,8 @@ passes.
 
 `<done>` is also refused while the scene shows what held at the start of most training
 episodes and at the end of none of the successful ones (`done_forbids`: plug insertion's
-`{*} inside dock`, a charger still in its dock): a Full planner had ended 11 of 28 seen
-3-charger plans after two insertions, since the length check below only knows the
+`{*} inside dock`, a charger still in its dock): a Full planner had ended 11 of its 28
+complete seen plans with a charger left over, since the length check below only knows the
 shortest episode (2 chargers). Spatial order (`left of`) is left out, as it shifts with every move.
 
 `<done>` is learned the same way, as a length: no plan in training reached its goal in
