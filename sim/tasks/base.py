@@ -253,6 +253,11 @@ class ManipulationTask(ABC):
             },
         }
 
+    def object_poses(self, state: State) -> np.ndarray:
+        """(objects, 7) the objects' observed poses, in `objects` order (as recorded)."""
+        observed = self.observe(state)["objects"]
+        return np.stack([observed[o] for o in self.objects(state.config)]).astype(np.float32)
+
     def grasped(self, state: State, body: str) -> bool:
         """Both fingertip pads touch the body: it is held."""
         model, data = state.model, state.data

@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 from services.controller.engine.camera import EdgeGeometry, edge_geometry
+from services.controller.engine.executor import PlanStep
 from services.controller.engine.features import (
     ARM_JOINTS,
     Condition,
@@ -73,11 +74,12 @@ def observed_before_actions(episode: dict[str, Any]) -> dict[str, Any]:
     from sim.tasks import load_task
 
     task = load_task(episode["task"])
-    start = task.observe(task.reset(int(episode["seed"]), task.config(episode["config"])))
+    reset = task.reset(int(episode["seed"]), task.config(episode["config"]))
+    start = task.observe(reset)
     first = {
         "qpos": start["qpos"],
         "gripper_opening": start["gripper_opening"],
-        "object_poses": np.stack([start["objects"][o] for o in episode["objects"]]),
+        "object_poses": task.object_poses(reset),
     }
     shifted = dict(episode, observed=OBSERVED_BEFORE_ACTION)
     for key, value in first.items():
@@ -85,6 +87,14 @@ def observed_before_actions(episode: dict[str, Any]) -> dict[str, Any]:
         head = np.asarray(value, dtype=recorded.dtype)[None]
         shifted[key] = np.concatenate([head, recorded[:-1]])
     return shifted
+
+
+def demonstration_plan(episode: dict[str, Any]) -> list[PlanStep]:
+    """A demonstration's own plan: each edge it took, with the scene it led to."""
+    keyframes = episode["keyframes"]
+    return [
+        PlanStep(s["label"], keyframes[k + 1]["text"]) for k, s in enumerate(episode["subgoals"])
+    ]
 
 
 def split_episodes(

@@ -30,12 +30,12 @@ from typing import Any
 import numpy as np
 
 from services.controller.engine.checkpoint import LoadedPolicy
+from services.controller.engine.dataset import demonstration_plan
 from services.controller.engine.executor import (
     ExecutionOptions,
     ExecutionReport,
     Executor,
     LinkObservation,
-    PlanStep,
 )
 from services.controller.engine.local_link import LocalLink
 from sim.demos.episode import TickRecorder, keyframe
@@ -96,8 +96,8 @@ def rollout(
     task = load_task(episode["task"])
     state = task.reset(int(episode["seed"]), task.config(episode["config"]))
     link = CappedLink(task, state, cap)
-    keyframes, subgoals = episode["keyframes"], episode["subgoals"]
-    steps = [PlanStep(s["label"], keyframes[k + 1]["text"]) for k, s in enumerate(subgoals)]
+    keyframes = episode["keyframes"]
+    steps = demonstration_plan(episode)
     where: dict[str, Any] = {"index": 0, "tick": 0, "node": keyframes[0]["text"], "poses": None}
     starts: list[int] = []
 
@@ -105,7 +105,7 @@ def rollout(
         if event["type"] == "edge_started":
             where["index"], where["tick"] = event["index"], link.state.tick
             where["node"] = await link.scene("segmentation")  # as the demonstrations' keyframes
-            where["poses"] = _object_poses(task, link.state)
+            where["poses"] = task.object_poses(link.state)
             starts.append(link.state.tick)
 
     executor = Executor(policy, link, options, on_event)
@@ -119,12 +119,6 @@ def rollout(
         where["poses"],
         starts,
     )
-
-
-def _object_poses(task: ManipulationTask, state: State) -> np.ndarray:
-    """(objects, 7) the observed poses, in the task's object order (as recorded)."""
-    observed = task.observe(state)["objects"]
-    return np.stack([observed[o] for o in task.objects(state.config)]).astype(np.float32)
 
 
 def _before_it_went_wrong(run: Rollout, rng: np.random.Generator) -> int | None:

@@ -20,8 +20,12 @@ from pathlib import Path
 from typing import Any
 
 from services.controller.engine.checkpoint import LoadedPolicy, load_checkpoint
-from services.controller.engine.dataset import load_demonstrations, split_episodes
-from services.controller.engine.executor import ExecutionOptions, Executor, PlanStep
+from services.controller.engine.dataset import (
+    demonstration_plan,
+    load_demonstrations,
+    split_episodes,
+)
+from services.controller.engine.executor import ExecutionOptions, Executor
 from services.controller.engine.local_link import LocalLink
 from services.controller.engine.subgoal_text import relation_lines
 from shared.settings.base import trained_or_committed
@@ -35,7 +39,7 @@ def run_demo_plan(
     state = task.reset(int(episode["seed"]), task.config(episode["config"]))
     link = LocalLink(task, state)
     keyframes, subgoals = episode["keyframes"], episode["subgoals"]
-    steps = [PlanStep(s["label"], keyframes[k + 1]["text"]) for k, s in enumerate(subgoals)]
+    steps = demonstration_plan(episode)
     edges: list[dict[str, Any]] = []
     started = {"tick": 0}
 
