@@ -25,6 +25,12 @@ class SearchParamsIn(BaseModel):
     )
     iterations: int = Field(default=8, ge=1, le=32, description="T: search iterations.")
     max_depth: int = Field(default=16, ge=1, le=24, description="Deepest plan considered.")
+    fill: bool = Field(
+        default=True,
+        description="When none of a node's beam proposals passes the consistency filter, "
+        "propose the k most probable edges the filter allows there (each scored by the LM) "
+        "instead of ending the branch.",
+    )
 
 
 class PlanRequest(BaseModel):
@@ -76,6 +82,11 @@ class TreeEdgePublic(BaseModel):
     text: str = Field(description="The subgoal, e.g. `grasp(plug)`.")
     probability: float = Field(description="P(e | n_parent) from the language-model head.")
     score: float = Field(description="S(n_parent, e).")
+    source: Literal["beam", "grammar"] = Field(
+        default="beam",
+        description="beam: proposed by the LM's beam search; grammar: a consistent edge the "
+        "beam missed, scored by the LM (search.fill).",
+    )
 
 
 class RejectedEdgePublic(BaseModel):

@@ -24,6 +24,9 @@ NOISY_SEED_BASE = 500_000  # System 1's noise-injected demonstrations (generate 
 NOISY_EPISODES = {"plug_insertion": 400, "drawer_packing": 200}
 NOISY_ACTION_NOISE = 0.005  # rad: at 0.01 most plug insertions fail
 EVALUATION_SEED_BASE = 1_000_000
+# Episodes for choosing settings (search options, recipes) before an evaluation run: their
+# own seed block, disjoint from training and from every evaluation cell's block (below 2M).
+DEVELOPMENT_SEED_BASE = 3_000_000
 
 
 @dataclass(frozen=True)

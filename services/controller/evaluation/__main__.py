@@ -5,9 +5,12 @@ per-step expansion width K = 1..5 on unseen plug insertion (Fig. 3.8).
 
 Every method of a cell runs on the same episodes (config round robin over the split, seeds
 from sim.demos.plans.EVALUATION_SEED_BASE up: disjoint from every training seed), so the
-rows are paired. Each finished episode is appended to `<out>/records.jsonl`, so an
-interrupted run resumes, and runs of one task then the other add up; `<out>/../vine_eval.json`
-and the tables are rebuilt from all records of the folder at the end.
+rows are paired. `--seeds development` runs the same cells on another block
+(DEVELOPMENT_SEED_BASE), where search options and recipes are chosen, so no setting is
+picked on the evaluation episodes themselves. Each finished episode is appended to
+`<out>/records.jsonl`, so an interrupted run resumes, and runs of one task then the other
+add up; `<out>/../vine_eval.json` and the tables are rebuilt from all records of the folder
+at the end.
 
     .venv/bin/python -m services.controller.evaluation --episodes 45
     .venv/bin/python -m services.controller.evaluation --episodes 4 --tasks plug_insertion
@@ -26,7 +29,7 @@ from pathlib import Path
 
 from services.controller.evaluation.episodes import METHODS, EpisodeSpec, init_worker, run_in_worker
 from services.controller.evaluation.report import write_results
-from sim.demos.plans import EVALUATION_SEED_BASE
+from sim.demos.plans import DEVELOPMENT_SEED_BASE, EVALUATION_SEED_BASE
 from sim.tasks import load_task
 
 REPO_ROOT = Path(__file__).resolve().parents[3]
@@ -35,8 +38,17 @@ TASKS = ("plug_insertion", "drawer_packing")
 SPLITS = ("seen", "unseen")
 
 
+SEED_BLOCKS = {"evaluation": EVALUATION_SEED_BASE, "development": DEVELOPMENT_SEED_BASE}
+
+
 def cell_specs(
-    task: str, split: str, episodes: int, methods: list[str], proposals: int = 3
+    task: str,
+    split: str,
+    episodes: int,
+    methods: list[str],
+    proposals: int = 3,
+    seeds: str = "evaluation",
+    fill: bool = True,
 ) -> list[EpisodeSpec]:
     configs = sorted(
         c.name
@@ -44,9 +56,11 @@ def cell_specs(
         if (c.split == "seen") == (split == "seen")
     )
     # a seed block per (task, split), far above the training seeds
-    base = EVALUATION_SEED_BASE + (zlib.crc32(f"{task}/{split}".encode()) % 1000) * 1000
+    base = SEED_BLOCKS[seeds] + (zlib.crc32(f"{task}/{split}".encode()) % 1000) * 1000
     return [
-        EpisodeSpec(task, split, configs[i % len(configs)], base + i, m, proposals=proposals)
+        EpisodeSpec(
+            task, split, configs[i % len(configs)], base + i, m, proposals=proposals, fill=fill
+        )
         for i in range(episodes)
         for m in methods
     ]
@@ -80,6 +94,17 @@ def main(argv: list[str] | None = None) -> int:
         help="where the summary JSON goes (default: <out>/../vine_eval.json)",
     )
     parser.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1))
+    parser.add_argument(
+        "--seeds",
+        choices=list(SEED_BLOCKS),
+        default="evaluation",
+        help="development: another seed block, to choose settings on before evaluating",
+    )
+    parser.add_argument(
+        "--no-fill",
+        action="store_true",
+        help="the planner's dead ends stay dead ends (SearchParams.fill off)",
+    )
     args = parser.parse_args(argv)
     for task in args.tasks:
         for name in {METHODS[m].policy for m in args.methods}:
@@ -89,14 +114,24 @@ def main(argv: list[str] | None = None) -> int:
         s
         for task in args.tasks
         for split in SPLITS
-        for s in cell_specs(task, split, args.episodes, args.methods)
+        for s in cell_specs(
+            task, split, args.episodes, args.methods, seeds=args.seeds, fill=not args.no_fill
+        )
     ]
     k_episodes = args.episodes if args.k_episodes is None else args.k_episodes
     if k_episodes and "plug_insertion" in args.tasks:
         for k in args.k_values:
             specs += [
                 s
-                for s in cell_specs("plug_insertion", "unseen", k_episodes, ["full"], proposals=k)
+                for s in cell_specs(
+                    "plug_insertion",
+                    "unseen",
+                    k_episodes,
+                    ["full"],
+                    proposals=k,
+                    seeds=args.seeds,
+                    fill=not args.no_fill,
+                )
                 if k != 3  # K = 3 is the table's own Full row
             ]
     args.out.mkdir(parents=True, exist_ok=True)

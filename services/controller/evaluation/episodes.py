@@ -56,10 +56,12 @@ class EpisodeSpec:
     proposals: int = 3  # K: the planner's per-step expansion width
     beam: int = 3
     iterations: int = 8
+    fill: bool = True  # SearchParams.fill: dead ends get the filter's consistent edges
 
     @property
     def key(self) -> str:
-        return f"{self.task}/{self.split}/{self.method}/K{self.proposals}/{self.config}/{self.seed}"
+        search = f"K{self.proposals}" + ("" if self.fill else "-beam-only")
+        return f"{self.task}/{self.split}/{self.method}/{search}/{self.config}/{self.seed}"
 
 
 @cache
@@ -91,7 +93,9 @@ def run_episode(spec: EpisodeSpec, checkpoints: Path) -> dict[str, Any]:
     else:
         planner = _planner(str(checkpoints), spec.task, method.planner)
         scene = link.scene_text("segmentation")  # what the planner was trained on
-        params = SearchParams(beam=spec.beam, proposals=spec.proposals, iterations=spec.iterations)
+        params = SearchParams(
+            beam=spec.beam, proposals=spec.proposals, iterations=spec.iterations, fill=spec.fill
+        )
         began = time.perf_counter()
         result = search(
             planner.search_model(),

@@ -25,7 +25,7 @@ from services.planner.engine.novel_names import NameAliases, vocabulary_knows
 from services.planner.engine.scene_delta import apply_delta
 from services.planner.engine.search_model import EdgeProposal
 from services.planner.engine.sequences import PlanContext, child_query, node_query
-from services.planner.engine.subgoal_grammar import canonical_edge
+from services.planner.engine.subgoal_grammar import DONE_EDGE, canonical_edge
 from services.planner.engine.tokenizer import TokenCodec
 
 
@@ -168,7 +168,50 @@ class LearnedSearchModel:
             for a, s in zip(aliases, searches, strict=True)
         ]
 
-    def _extend(self, states: list[_Prompt] | None, tails: list[list[int]]) -> _Extended:
+    @torch.inference_mode()
+    def score_edges(
+        self, items: Sequence[tuple[PlanContext, str, Sequence[str]]]
+    ) -> list[list[float]]:
+        """P(e | n) of given edges from each (context, node), by teacher forcing: the product
+        of the edge's token probabilities and its terminator's, the score the beam search
+        gives the same tokens (the edge as the tokenizer writes it; the beam adds up the
+        other spellings of an edge it finds). Every edge of the batch in one forward per
+        `value_batch_size` rows, on the node queries kept from the proposals."""
+        prompts: list[list[int]] = []
+        rows: list[tuple[int, list[int]]] = []  # (prompt, edge tokens and terminator)
+        for ctx, node, edges in items:
+            a = self.aliases(ctx, node)
+            prompts.append(
+                node_query(self.tok, a.hide_context(ctx), a.hide_scene(node), self.limit)
+            )
+            for edge in edges:
+                end = self.tok.eos_id if edge == DONE_EDGE else self.tok.node_id
+                rows.append((len(prompts) - 1, [*self.tok.encode(a.hide(edge)), end]))
+        states = self._prompt_states(prompts) if rows else []
+        scores: list[float] = []
+        for start in range(0, len(rows), self.value_batch_size):
+            chunk = rows[start : start + self.value_batch_size]
+            inputs = [t[:-1] for _, t in chunk]  # an edge has a token before its terminator
+            run = self._extend([states[q] for q, _ in chunk], inputs, every_position=True)
+            span = run.logp.shape[1]
+            for i, (q, tokens) in enumerate(chunk):
+                first = states[q].logp.clone()
+                first[self.terminators] = -torch.inf  # as the beam's first step
+                total = float(first[tokens[0]])
+                columns = range(span - len(inputs[i]), span)
+                total += sum(
+                    float(run.logp[i, c, t]) for c, t in zip(columns, tokens[1:], strict=True)
+                )
+                scores.append(math.exp(total))
+        out: list[list[float]] = []
+        taken = iter(scores)
+        for _, _, edges in items:
+            out.append([next(taken) for _ in edges])
+        return out
+
+    def _extend(
+        self, states: list[_Prompt] | None, tails: list[list[int]], every_position: bool = False
+    ) -> _Extended:
         """Run each row's `tails` tokens after its kept prompt (`states`; None: from the
         start) in one forward. The rows are left-padded, and a row's padding sits between
         its prompt and its tail, so kept caches are joined as they are. (The prompts are
@@ -192,9 +235,10 @@ class LearnedSearchModel:
         key_mask = torch.cat([key_mask, columns >= 0], dim=1)
         positions = lengths[:, None] + columns.clamp(min=0)
         out = self.backbone.forward_planner(
-            ids, cache, positions=positions, key_mask=key_mask, last_only=True
+            ids, cache, positions=positions, key_mask=key_mask, last_only=not every_position
         )
-        logp = torch.log_softmax(out.logits[:, -1].float(), dim=-1)
+        logits = out.logits.float() if every_position else out.logits[:, -1].float()
+        logp = torch.log_softmax(logits, dim=-1)
         return _Extended(logp, out.values[:, -1], out.cache, key_mask, lengths + sizes)
 
     def _prompt_states(self, prompts: list[list[int]]) -> list[_Prompt]:

@@ -14,6 +14,8 @@ relations, each block sorted), which every node is put in before training and se
 
 from __future__ import annotations
 
+from services.planner.engine.subgoal_grammar import node_name
+
 _ADDED, _REMOVED = "+ ", "- "
 
 
@@ -56,7 +58,16 @@ def scene_delta(parent: str, child: str) -> str:
 
 def apply_delta(parent: str, delta: str) -> str:
     """n_{k+1} from n_k and a (possibly model-written) delta: removals of lines that are not
-    there and malformed lines are ignored, so any decoded text gives a well-formed node."""
+    there and malformed lines are ignored, so any decoded text gives a well-formed node.
+
+    The child keeps the parent's nodes, one line each, as every transition of both
+    datasets does (a subgoal moves objects; it neither makes nor loses one): a new line of
+    a node replaces that node's old line, whether or not the delta removed it (the last
+    one written wins); a node removed and not written again keeps its old line; a new
+    line of a node the parent lacks is dropped. Deltas of real transitions are unaffected
+    (the exact round trip above); off its training scenes the world model had written a
+    second gripper (`gripper closed` added, `gripper open` not removed) or a charger the
+    scene does not hold, and the search planned on from those nodes."""
     lines = canonical(parent).splitlines()
     removed: set[str] = set()
     added: list[str] = []
@@ -65,8 +76,13 @@ def apply_delta(parent: str, delta: str) -> str:
             removed.add(line[len(_REMOVED) :].strip())
         elif line.startswith(_ADDED) and line[len(_ADDED) :].strip():
             added.append(line[len(_ADDED) :].strip())
-    kept = [
-        ln for ln in lines if ln not in removed and not (_is_node_line(ln) and _head(ln) in removed)
-    ]
-    merged = list(dict.fromkeys([*kept, *added]))
-    return "\n".join(sorted(merged, key=_order))
+    moved = {name: ln for ln in added if (name := node_name(ln)) is not None}
+    out = []
+    for line in lines:
+        name = node_name(line)
+        if name is not None:
+            out.append(moved.get(name, line))
+        elif line not in removed:
+            out.append(line)
+    out += [ln for ln in added if node_name(ln) is None]  # the new relations
+    return "\n".join(sorted(dict.fromkeys(out), key=_order))

@@ -30,6 +30,12 @@ class SearchModel(Protocol):
         """The greedy next node for each (context of the parent, parent node, edge)."""
         ...
 
+    def score_edges(
+        self, items: Sequence[tuple[PlanContext, str, Sequence[str]]]
+    ) -> list[list[float]]:
+        """P(e | n) of the given edges of each (context, node, edges), in one batch."""
+        ...
+
     def values(self, items: Sequence[tuple[PlanContext, str]]) -> list[float]:
         """V(n | z, l, s0) in [0, 1] for each (context, node), in one batch."""
         ...

@@ -36,6 +36,7 @@ class TreeEdge:
     text: str
     probability: float  # P(e | n_p)
     score: float  # S(n_p, e)
+    source: str = "beam"  # beam: the LM's beam search; grammar: a consistent edge it missed
 
 
 @dataclass

@@ -12,13 +12,14 @@ position that were not nodes of their scene (e.g. `table`, which the graphs only
 relations such as "spam can on table").
 
 Preconditions are learned the same way, as relation templates over a verb's arguments
-(`gripper grasped {0}`, `{0} inside dock`): a template true in at least `REQUIRED_SHARE` of
-the scenes a verb was taken from is required, and one that the verb makes true (in at least
-`EFFECT_SHARE` of the scenes it led to) but that never held before it is forbidden. A
-forbidden template may also stand for any other entity (`{*} inside {1}`: the socket
-already holds something; no charger was ever inserted into a full one). So the search does
-not propose inserting a charger the gripper does not hold, into a socket already taken, or
-grasping one already held, without a line of task-specific code.
+(`gripper grasped {0}`, `{0} inside dock`), node states (`gripper open`) and relations of
+any entity (`gripper grasped {*}`): a template true in at least `REQUIRED_SHARE` of the
+scenes a verb was taken from is required (never one with `{*}`), and one that the verb makes
+true (in at least `EFFECT_SHARE` of the scenes it led to) but that never held before it is
+forbidden. A forbidden template may also stand for any other entity (`{*} inside {1}`: the
+socket already holds something; no charger was ever inserted into a full one). So the search
+does not propose inserting a charger the gripper does not hold, into a socket already
+taken, or grasping one while holding another, without a line of task-specific code.
 
 Order is learned the same way: where an argument names one of a numbered family of nodes
 (`strip socket 0`, `strip socket 1`, ...) and at least `REQUIRED_SHARE` of a verb's training
@@ -32,6 +33,13 @@ name in every training use of its verb (at least `MIN_EXAMPLES` of them) must ho
 every other check let through, since the can is a node of its scene). A position that held
 two names or more is left open, so an object never seen in training (`pick(bottle)`) still
 passes.
+
+Argument roles are learned the same way: a node found in every training scene (the
+gripper, the dock, a socket of every strip) that a verb never took at a position is refused
+there (`insert(small charger, gripper)`, `grasp(dock)`: `never`). Names that come and go
+between scenes (the objects) are left open, so an unseen object still passes. The search
+enumerates the edges the filter allows (`consistent_edges`) when the LM's own proposals
+fail it, and without this a fixture would be proposed in every role.
 
 `<done>` is also refused while the scene shows what held at the start of most training
 episodes and at the end of none of the successful ones (`done_forbids`: plug insertion's
@@ -48,6 +56,7 @@ answered with an empty plan reported complete; now it has no plan to report.
 
 from __future__ import annotations
 
+import itertools
 import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -88,23 +97,54 @@ def canonical_edge(edge: str) -> str:
     return f"{verb}({', '.join(args)})"
 
 
+def node_name(line: str) -> str | None:
+    """The node a node line is of, without its state word (`gripper open at ...` ->
+    `gripper`); None for a relation line."""
+    match = _NODE_LINE.match(line)
+    if match is None:
+        return None
+    name = match.group(1)
+    for state in _NODE_STATES:
+        if name.endswith(f" {state}"):
+            return name[: -len(state) - 1]
+    return name
+
+
 def scene_entities(scene: str) -> frozenset[str]:
     """The node names of a scene-graph text (the `to_text` form of sim/scene_graph)."""
-    names = set()
-    for line in scene.splitlines():
-        match = _NODE_LINE.match(line)
-        if match is None:
-            continue
-        name = match.group(1)
-        for state in _NODE_STATES:
-            if name.endswith(f" {state}"):
-                name = name[: -len(state) - 1]
-        names.add(name)
-    return frozenset(names)
+    return frozenset(n for n in map(node_name, scene.splitlines()) if n is not None)
 
 
 def relation_lines(scene: str) -> set[str]:
     return {ln.strip() for ln in scene.splitlines() if ln.strip() and not _NODE_LINE.match(ln)}
+
+
+def node_states(scene: str) -> dict[str, str]:
+    """The nodes written with a state word (`gripper open at ...`): name -> state."""
+    out = {}
+    for line in scene.splitlines():
+        match = _NODE_LINE.match(line)
+        if match is None:
+            continue
+        for state in _NODE_STATES:
+            if match.group(1).endswith(f" {state}"):
+                out[match.group(1)[: -len(state) - 1]] = state
+    return out
+
+
+def _facts(scene: str) -> set[str]:
+    """What a precondition is read against: the relation lines and the node states written
+    as `gripper open`."""
+    return relation_lines(scene) | {f"{n} {s}" for n, s in node_states(scene).items()}
+
+
+def _state_templates(scene: str, args: tuple[str, ...]) -> set[str]:
+    """The node states as templates: an argument's as `{i} open`, another node's as itself
+    (`gripper closed`: no training grasp began with the gripper closed on something)."""
+    return {
+        f"{{{args.index(n)}}} {s}" if n in args else f"{n} {s}"
+        for n, s in node_states(scene).items()
+    }
 
 
 def _templates(scene: str, args: tuple[str, ...], anyone: bool = False) -> set[str]:
@@ -123,15 +163,30 @@ def _templates(scene: str, args: tuple[str, ...], anyone: bool = False) -> set[s
         out.add(template)
         if not anyone:
             continue
-        wild = template
-        for name in others:
-            wild = re.sub(rf"(?<![\w{{]){re.escape(name)}(?![\w}}])", WILDCARD, wild)
+        wild = _wild(template, others)
         out.add(wild)
         slots = [f"{{{i}}}" for i in range(len(args)) if f"{{{i}}}" in wild]
         if len(slots) > 1:  # `{0} inside {1}` also says `{*} inside {1}` and `{0} inside {*}`
             out.update(wild.replace(slot, WILDCARD) for slot in slots)
     out.discard(WILDCARD)
     return out
+
+
+def _wild(line: str, names: Sequence[str]) -> str:
+    """`line` with each of `names` (longest first) as {*}."""
+    for name in names:
+        line = re.sub(rf"(?<![\w{{]){re.escape(name)}(?![\w}}])", WILDCARD, line)
+    return line
+
+
+def _conditions(scene: str, args: tuple[str, ...]) -> set[str]:
+    """What a verb's preconditions are learned from and checked against: its relation
+    templates (with `{*}`), the node states, and every relation with one of its entities as
+    `{*}` (`gripper grasped {*}`: the gripper holds something, whatever the arguments;
+    never so before a training grasp, so a grasp is refused while the gripper holds
+    another charger, which the argument's own `gripper grasped {0}` did not say)."""
+    anyone = {t for t in _line_templates(scene) if WILDCARD in t}
+    return _templates(scene, args, anyone=True) | _state_templates(scene, args) | anyone
 
 
 def _lowest_allowed(
@@ -191,6 +246,17 @@ def _fixed(uses: Sequence[tuple[tuple[str, ...], str]]) -> dict[int, str]:
     return out
 
 
+def _never(uses: Sequence[tuple[tuple[str, ...], str]], fixtures: set[str]) -> list[list[str]]:
+    """Per argument position, the fixtures a verb's training uses (args, scene) never held
+    there (none where it was used fewer than `MIN_EXAMPLES` times)."""
+    if len(uses) < MIN_EXAMPLES:
+        return []
+    return [
+        sorted(fixtures - {args[position] for args, _ in uses})
+        for position in range(len(uses[0][0]))
+    ]
+
+
 def _line_templates(scene: str) -> set[str]:
     """A scene's relation lines, except spatial order, each also with one of its entities
     as {*} (`small charger inside dock` -> `{*} inside dock`, `small charger inside {*}`)."""
@@ -240,6 +306,7 @@ class SubgoalGrammar:
     ordered: dict[str, list[int]] = field(default_factory=dict)  # positions filled lowest first
     fixed: dict[str, dict[int, str]] = field(default_factory=dict)  # position -> its one name
     done_forbids: list[str] = field(default_factory=list)  # never so at a successful end
+    never: dict[str, list[list[str]]] = field(default_factory=dict)  # fixtures not in a role
 
     @classmethod
     def from_examples(
@@ -257,8 +324,11 @@ class SubgoalGrammar:
         before: dict[str, list[set[str]]] = {}
         after: dict[str, list[set[str]]] = {}
         uses: dict[str, list[tuple[tuple[str, ...], str]]] = {}
+        fixtures: set[str] | None = None  # the nodes of every training scene
         for example in examples:
             edge, scene = example[0], example[1]
+            fixtures = set(scene_entities(scene)) if fixtures is None else fixtures
+            fixtures &= scene_entities(scene)
             if edge == DONE_EDGE:
                 continue
             parsed = parse_edge(edge)
@@ -272,10 +342,10 @@ class SubgoalGrammar:
             for slot, arg in zip(slots, args, strict=True):
                 if arg not in present:
                     slot.add(arg)
-            before.setdefault(verb, []).append(_templates(scene, args, anyone=True))
+            before.setdefault(verb, []).append(_conditions(scene, args))
             uses.setdefault(verb, []).append((args, scene))
             if len(example) > 2:
-                after.setdefault(verb, []).append(_templates(example[2], args, anyone=True))
+                after.setdefault(verb, []).append(_conditions(example[2], args))
         requires: dict[str, list[str]] = {}
         forbids: dict[str, list[str]] = {}
         for verb, scenes in before.items():
@@ -300,6 +370,11 @@ class SubgoalGrammar:
             if (positions := _ordered_positions(used, forms[verb], forbids.get(verb, [])))
         }
         fixed = {verb: names for verb, used in uses.items() if (names := _fixed(used))}
+        never = {
+            verb: roles
+            for verb, used in uses.items()
+            if (roles := _never(used, fixtures or set())) and any(roles)
+        }
         return cls(
             forms,
             {v: [sorted(s) for s in slots] for v, slots in constants.items()},
@@ -309,6 +384,7 @@ class SubgoalGrammar:
             ordered,
             fixed,
             _done_forbidden(starts, goals),
+            never,
         )
 
     def check(self, edge: str, scene: str, edges_before: int | None = None) -> str | None:
@@ -337,15 +413,18 @@ class SubgoalGrammar:
         for position, name in self.fixed.get(verb, {}).items():
             if args[position] != name:
                 return f"template: {verb} takes {name!r} at argument {position}, as in training"
+        for position, names in enumerate(self.never.get(verb, [])):
+            if args[position] in names:
+                return f"template: {verb} never took {args[position]!r} at argument {position}"
         present = scene_entities(scene)
         for position, arg in enumerate(args):
             if arg not in present and arg not in self.constants[verb][position]:
                 return f"scene: {arg!r} is not in the scene graph"
-        relations = relation_lines(scene)
+        facts = _facts(scene)
         for template in self.requires.get(verb, []):
-            if _fill(template, args) not in relations:
+            if _fill(template, args) not in facts:
                 return f"scene: {verb} needs {_fill(template, args)!r}"
-        holding = _templates(scene, args, anyone=True)
+        holding = _conditions(scene, args)
         for template in self.forbids.get(verb, []):
             if template in holding:
                 what = _fill(template, args).replace(WILDCARD, "something")
@@ -355,6 +434,31 @@ class SubgoalGrammar:
             if lowest is not None and args[position] != lowest:
                 return f"order: {verb} takes {lowest!r} before {args[position]!r}"
         return None
+
+    def consistent_edges(self, scene: str, edges_before: int | None = None) -> list[str]:
+        """Every edge `check` lets through in `scene`: each known form with each argument
+        one of the scene's nodes or that position's training constants (its fixed name
+        where it has one), and `<done>`; in a stable order. The search draws on these when
+        the LM's own proposals from a node fail the filter (tree_search.py)."""
+        present = sorted(scene_entities(scene))
+        out = []
+        for verb, arity in sorted(self.forms.items()):
+            fixed = self.fixed.get(verb, {})
+            slots = [
+                [fixed[i]]
+                if i in fixed
+                else sorted({*present, *self.constants.get(verb, [[]] * arity)[i]})
+                for i in range(arity)
+            ]
+            for args in itertools.product(*slots):
+                if len(set(args)) < len(args):
+                    continue  # no training subgoal names one node twice
+                edge = f"{verb}({', '.join(args)})"
+                if self.check(edge, scene, edges_before) is None:
+                    out.append(edge)
+        if self.check(DONE_EDGE, scene, edges_before) is None:
+            out.append(DONE_EDGE)
+        return out
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -366,6 +470,7 @@ class SubgoalGrammar:
             "ordered": self.ordered,
             "fixed": {v: {str(k): n for k, n in p.items()} for v, p in self.fixed.items()},
             "done_forbids": self.done_forbids,
+            "never": self.never,
         }
 
     @classmethod
@@ -382,4 +487,8 @@ class SubgoalGrammar:
                 for v, p in data.get("fixed", {}).items()
             },
             list(map(str, data.get("done_forbids", []))),  # before it: no goal check
+            {  # grammars from before it: every node in every role
+                str(v): [list(map(str, names)) for names in roles]
+                for v, roles in data.get("never", {}).items()
+            },
         )

@@ -14,6 +14,15 @@ Choices where the seed is silent, all in SearchParams:
 - Proposals: the beam holds max(k * `overgenerate`, `min_beam`) edges (so a greedy chain
   still has alternatives when its best edge fails the filter); those failing the syntactic or
   scene-graph check (subgoal_grammar) are dropped, then the k most probable are proposed.
+  With `fill` (the default), a node none of whose beam proposals passes gets the k most
+  probable edges the filter allows instead (`SubgoalGrammar.consistent_edges`, each scored
+  by the LM: `score_edges`), marked `source: grammar`. The beam's most probable token
+  sequences are what the LM writes best, and off its training scenes (an unseen dock
+  placement) they can all be inconsistent while the edge that is wanted sits just below
+  them: the node was a dead end, which ends a greedy chain (41 of 45 unseen plug insertion
+  Chain searches ended without a plan in the eighth session). Only dead ends are filled:
+  topping up every node short of k doubled a Full search's time on held-out scenes and
+  changed none of its plans' outcomes there (services/planner/probe.py).
 - "Keep tops": within one parent alpha Q(n_p) is a constant, so S only ranks across parents;
   the `keep` best pairs of the batch by S are kept (default B * k, i.e. all of them).
 - Frontier: leaves that are not terminal (reached through <done>), not dead ends (no
@@ -61,6 +70,7 @@ class SearchParams:
     overgenerate: int = 2  # beam width = k * overgenerate, before the consistency filter
     min_beam: int = 4  # ... and at least this
     max_depth: int = 16
+    fill: bool = True  # top up a node's proposals from the filter's consistent edges
 
     def __post_init__(self) -> None:
         for name in ("beam", "proposals", "iterations", "overgenerate", "max_depth", "min_beam"):
@@ -81,6 +91,7 @@ class _Candidate:
     text: str
     probability: float
     score: float
+    source: str = "beam"
 
 
 def search(
@@ -141,7 +152,7 @@ def _propose(
         (PlanContext(base.instruction, base.scene, tuple(parent.history)), parent.scene)
         for parent in selected
     ]
-    out: list[_Candidate] = []
+    kept: list[list[_Candidate]] = []
     for parent, proposals in zip(selected, model.propose_edges(contexts, width), strict=True):
         mine: list[_Candidate] = []
         for proposal in proposals:
@@ -151,11 +162,47 @@ def _propose(
                     RejectedEdge(parent.id, proposal.text, proposal.probability, reason)
                 )
             elif len(mine) < p.proposals:
-                score = p.alpha * parent.q + (1.0 - p.alpha) * proposal.probability
-                mine.append(_Candidate(parent, proposal.text, proposal.probability, score))
+                mine.append(_candidate(parent, proposal.text, proposal.probability, p))
+        kept.append(mine)
+    if p.fill:
+        _fill(model, grammar, contexts, selected, kept, p)
+    for parent, mine in zip(selected, kept, strict=True):
         parent.dead_end = not mine
-        out += mine
-    return out
+    return [c for mine in kept for c in mine]
+
+
+def _candidate(
+    parent: TreeNode, text: str, probability: float, p: SearchParams, source: str = "beam"
+) -> _Candidate:
+    score = p.alpha * parent.q + (1.0 - p.alpha) * probability
+    return _Candidate(parent, text, probability, score, source)
+
+
+def _fill(
+    model: SearchModel,
+    grammar: SubgoalGrammar,
+    contexts: list[tuple[PlanContext, str]],
+    selected: list[TreeNode],
+    kept: list[list[_Candidate]],
+    p: SearchParams,
+) -> None:
+    """Give the nodes left without a proposal the k most probable edges the filter allows
+    there (all of them scored in one batch)."""
+    short = [i for i, mine in enumerate(kept) if not mine]
+    others = {
+        i: [
+            e
+            for e in grammar.consistent_edges(selected[i].scene, len(selected[i].history))
+            if e not in {c.text for c in kept[i]}
+        ]
+        for i in short
+    }
+    asked = [i for i in short if others[i]]
+    scored = model.score_edges([(*contexts[i], others[i]) for i in asked]) if asked else []
+    for i, probabilities in zip(asked, scored, strict=True):
+        ranked = sorted(zip(others[i], probabilities, strict=True), key=lambda ep: (-ep[1], ep[0]))
+        for text, probability in ranked[: p.proposals - len(kept[i])]:
+            kept[i].append(_candidate(selected[i], text, probability, p, "grammar"))
 
 
 def _expand(
@@ -190,7 +237,7 @@ def _expand(
         )
         tree.nodes.append(node)
         c.parent.children.append(node.id)
-        tree.edges.append(TreeEdge(c.parent.id, node.id, c.text, c.probability, c.score))
+        tree.edges.append(TreeEdge(c.parent.id, node.id, c.text, c.probability, c.score, c.source))
         children.append(node)
     for node, value in zip(children, _leaf_values(model, base, tree, children, spec), strict=True):
         node.value = value

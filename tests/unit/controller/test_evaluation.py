@@ -6,7 +6,7 @@ from pathlib import Path
 
 from services.controller.evaluation.__main__ import cell_specs
 from services.controller.evaluation.report import summarise, write_results
-from sim.demos.plans import DEFAULT_EPISODES, EVALUATION_SEED_BASE
+from sim.demos.plans import DEFAULT_EPISODES, DEVELOPMENT_SEED_BASE, EVALUATION_SEED_BASE
 
 
 def test_cells_are_paired_and_their_seeds_disjoint_from_training() -> None:
@@ -25,6 +25,18 @@ def test_cells_are_paired_and_their_seeds_disjoint_from_training() -> None:
     seen = cell_specs("plug_insertion", "seen", 6, ["flat"])
     assert not {s.seed for s in seen} & {seed for _, seed in flat}
     assert all(not c.config.startswith("unseen") for c in seen)
+    # the development block: the same configs, seeds of neither training nor evaluation
+    every = [
+        s.seed
+        for task in ("plug_insertion", "drawer_packing")
+        for split in ("seen", "unseen")
+        for s in cell_specs(task, split, 1000, ["flat"])
+    ]
+    development = cell_specs("plug_insertion", "unseen", 6, ["flat"], seeds="development")
+    assert [s.config for s in development] == [c for c, _ in flat]
+    assert min(s.seed for s in development) >= DEVELOPMENT_SEED_BASE > max(every)
+    beam_only = cell_specs("plug_insertion", "unseen", 1, ["full"], fill=False)[0]
+    assert beam_only.key.split("/")[3] == "K3-beam-only" and not beam_only.fill
 
 
 def _record(method: str, success: bool, k: int = 3, split: str = "unseen") -> dict:

@@ -117,6 +117,43 @@ def test_batched_beam_searches_propose_what_each_proposes_alone() -> None:
     assert all(together)  # an untrained model still proposes
 
 
+def test_scored_edges_are_the_product_of_their_token_probabilities_with_the_terminator() -> None:
+    """score_edges (the search's fill) on the kept prompts, batched, equals a plain forward
+    over the node query and the edge: the first token's terminators masked as in the beam,
+    an edge ended by <node>, <done> by <eos>."""
+    model, tok = _model()
+    search = LearnedSearchModel(model, tok, value_batch_size=2)  # rows over several batches
+    ctx = PlanContext(synthetic.INSTRUCTION, synthetic.START)
+    blue = ctx.then("grasp(blue block)")
+    items = [
+        (ctx, synthetic.START, ["grasp(red block)", "grasp(blue block)", "<done>"]),
+        (blue, synthetic.holding("blue"), ["place(blue block, bowl)"]),
+        (ctx, synthetic.START, []),
+    ]
+    scored = search.score_edges(items)
+    assert [len(s) for s in scored] == [3, 1, 0]
+    for (c, node, edges), probabilities in zip(items, scored, strict=True):
+        query = node_query(tok, c, node, model.context_length)
+        for edge, probability in zip(edges, probabilities, strict=True):
+            end = tok.eos_id if edge == "<done>" else tok.node_id
+            target = [*tok.encode(edge), end]
+            ids = torch.tensor([query + target[:-1]])
+            with torch.no_grad():
+                logits = model.forward_planner(ids).logits[0].float()
+            logp = torch.log_softmax(logits, dim=-1)
+            first = logp[len(query) - 1].clone()
+            first[[tok.node_id, tok.eos_id]] = -torch.inf
+            total = float(first[target[0]]) + sum(
+                float(logp[len(query) - 1 + j, t]) for j, t in enumerate(target[1:], start=1)
+            )
+            assert math.isclose(probability, math.exp(total), rel_tol=1e-4)
+    # the beam's own proposals, where the text is its one spelling, score as the beam did
+    (proposals,) = search.propose_edges([(ctx, synthetic.START)], 4)
+    again = search.score_edges([(ctx, synthetic.START, [p.text for p in proposals])])[0]
+    for proposal, probability in zip(proposals, again, strict=True):
+        assert probability <= proposal.probability * (1 + 1e-4)
+
+
 def test_spellings_of_one_edge_are_one_proposal_with_their_mass_added() -> None:
     model, tok = _model()
     search = LearnedSearchModel(model, tok)

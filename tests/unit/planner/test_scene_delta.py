@@ -34,11 +34,30 @@ def test_an_unchanged_scene_has_an_empty_delta() -> None:
 
 
 def test_malformed_or_impossible_deltas_still_give_a_node() -> None:
-    out = apply_delta(PARENT, "- no such line\nrubbish\n+ \n+ bowl at (1, 2)")
+    out = apply_delta(PARENT, "- no such line\nrubbish\n+ \n+ small charger on table")
     lines = out.splitlines()
-    assert "bowl at (1, 2)" in lines and "rubbish" not in out
+    assert "small charger on table" in lines and "rubbish" not in out
     assert lines[0].startswith("gripper")  # canonical order: the gripper, nodes, relations
-    assert lines[-1] == "small charger inside dock"
+    assert lines[-1] == "small charger on table"
+
+
+def test_a_child_keeps_the_parent_s_nodes_one_line_each() -> None:
+    """A second gripper written without removing the first, a node the parent lacks, a
+    node removed and not written again: the child has the parent's nodes, each once."""
+    delta = "\n".join(
+        [
+            "+ gripper closed at (107, 60)",  # `- gripper open` forgotten
+            "+ bowl at (1, 2)",  # no bowl in the parent
+            "- dock",  # removed, never written again
+            "+ gripper grasped small charger",
+        ]
+    )
+    lines = apply_delta(PARENT, delta).splitlines()
+    assert [ln for ln in lines if ln.startswith("gripper ") and " at (" in ln] == [
+        "gripper closed at (107, 60)"
+    ]
+    assert "dock at (132, 103)" in lines and not [ln for ln in lines if "bowl" in ln]
+    assert "gripper grasped small charger" in lines
 
 
 def test_canonical_is_idempotent_and_drops_blank_lines() -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from services.planner.engine.dataset import (
     grammar_examples,
     shortest_success,
@@ -102,12 +104,29 @@ def test_preconditions_are_learned_from_the_scenes_around_each_verb() -> None:
             (f"place({colour} block, bowl)", held, placed),
         ]
     grammar = SubgoalGrammar.from_examples(examples)
-    assert grammar.requires == {"grasp": ["{0} on table"], "place": ["gripper grasped {0}"]}
-    assert grammar.forbids["grasp"] == ["gripper grasped {0}", "{*} grasped {0}"]
+    assert grammar.requires == {  # node states too: every grasp began with the gripper open
+        "grasp": ["gripper open", "{0} on table"],
+        "place": ["gripper closed", "gripper grasped {0}"],
+    }
+    assert {"gripper closed", "gripper grasped {0}", "gripper grasped {*}"} <= set(
+        grammar.forbids["grasp"]
+    )
+    holding_blue = (
+        "gripper closed at (2, 2)\nred block at (2, 2)\nblue block at (5, 5)\n"
+        "red block on table\ngripper grasped blue block"
+    )
+    assert "needs 'gripper open'" in str(grammar.check("grasp(red block)", holding_blue))
+    # the world model can leave the gripper open in a node where it holds a block
+    open_holding = holding_blue.replace("gripper closed", "gripper open")
+    assert "while 'gripper grasped something'" in str(
+        grammar.check("grasp(red block)", open_holding)
+    )
     scene = "gripper open at (1, 1)\nred block at (2, 2)\nblue block at (5, 5)\nred block on table"
     assert grammar.check("grasp(red block)", scene) is None
+    assert "needs 'gripper closed'" in str(grammar.check("place(red block, bowl)", scene))
+    closed_on_nothing = scene.replace("gripper open", "gripper closed")
     assert "needs 'gripper grasped red block'" in str(
-        grammar.check("place(red block, bowl)", scene)
+        grammar.check("place(red block, bowl)", closed_on_nothing)
     )
     assert "needs 'blue block on table'" in str(grammar.check("grasp(blue block)", scene))
     assert SubgoalGrammar.from_json(grammar.to_json()) == grammar
@@ -212,3 +231,46 @@ def test_done_is_refused_while_what_no_successful_episode_ended_with_holds() -> 
     old = {k: v for k, v in grammar.to_json().items() if k != "done_forbids"}
     assert SubgoalGrammar.from_json(old).done_forbids == []  # grammars from before: no check
     assert SubgoalGrammar.from_examples([], 0, [start] * 10, [goal] * 3).done_forbids == []
+
+
+def test_consistent_edges_are_every_edge_the_check_lets_through() -> None:
+    """The socket grammar, holding the round charger with socket 0 taken: the only
+    consistent insert is into socket 1 (the lowest free one), of the charger held; and every
+    edge listed passes `check`, every other form-and-argument pairing fails it."""
+    grammar = SubgoalGrammar.from_examples(_socket_examples((0, 1, 2)))
+    scene = _strip({0: "small"}, "round")
+    edges = grammar.consistent_edges(scene)
+    assert edges == ["insert(round charger, strip socket 1)", DONE_EDGE]
+    names = sorted(scene_entities(scene))
+    every = [f"insert({a}, {b})" for a in names for b in names if a != b]
+    assert [e for e in every if grammar.check(e, scene) is None] == edges[:-1]
+    # a fixed argument is only tried with its one name; a constant (not a node) is tried too
+    drawer = SubgoalGrammar.from_examples(
+        [("close(drawer)", SIM_SCENE)] * 10 + [("place(box, table)", SIM_SCENE)] * 10
+    )
+    assert drawer.consistent_edges(SIM_SCENE) == [
+        "close(drawer)",
+        "place(box, table)",
+        DONE_EDGE,
+    ]
+    # <done> follows the length check
+    assert DONE_EDGE not in replace(drawer, shortest_plan=2).consistent_edges(SIM_SCENE, 1)
+
+
+def test_a_node_of_every_scene_is_refused_in_a_role_training_never_gave_it() -> None:
+    """The gripper and the sockets are in every socket scene and were never inserted:
+    `insert(gripper, ...)` and `insert(round charger, gripper)` are refused, while the
+    chargers, which come and go between scenes, stay open in both roles."""
+    grammar = SubgoalGrammar.from_examples(_socket_examples((0, 1, 2)))
+    assert "gripper" in grammar.never["insert"][0] and "gripper" in grammar.never["insert"][1]
+    assert "strip socket 0" in grammar.never["insert"][0]
+    assert "strip socket 0" not in grammar.never["insert"][1]
+    scene = _strip({}, "round")
+    assert "never took 'gripper' at argument 1" in str(
+        grammar.check("insert(round charger, gripper)", scene)
+    )
+    oval = scene.replace("round", "oval")  # a charger never seen: still allowed
+    assert grammar.check("insert(oval charger, strip socket 0)", oval) is None
+    assert SubgoalGrammar.from_json(grammar.to_json()) == grammar
+    old = {k: v for k, v in grammar.to_json().items() if k != "never"}
+    assert SubgoalGrammar.from_json(old).never == {}  # grammars from before: no role check

@@ -53,6 +53,8 @@ class ScriptedModel:
             fallen("blue"): 0.0,
             placed("red"): 1.0,
         }
+        self.scores: dict[str, float] = {}  # P(e | n) of edges the beam did not propose
+        self.scored: list[list[tuple[str, tuple[str, ...]]]] = []
         self.calls: list[tuple[str, int]] = []
         self.value_batches: list[int] = []
 
@@ -64,6 +66,12 @@ class ScriptedModel:
 
     def predict_nodes(self, items: Sequence[tuple[PlanContext, str, str]]) -> list[str]:
         return [self.next.get(edge, node) for _, node, edge in items]
+
+    def score_edges(
+        self, items: Sequence[tuple[PlanContext, str, Sequence[str]]]
+    ) -> list[list[float]]:
+        self.scored.append([(node, tuple(edges)) for _, node, edges in items])
+        return [[self.scores.get(e, 0.001) for e in edges] for _, _, edges in items]
 
     def values(self, items: Sequence[tuple[PlanContext, str]]) -> list[float]:
         self.value_batches.append(len(items))
@@ -182,7 +190,9 @@ def test_full_on_a_tiny_trained_model_prefers_the_branch_that_succeeded(tmp_path
         synthetic.INSTRUCTION,
         START,
         variant="full",
-        params=SearchParams(beam=2, proposals=2, iterations=3),
+        # the beam's proposals only: from 6 episodes (fewer than MIN_EXAMPLES) the grammar
+        # learns no preconditions or roles, so a dead end's fill would take any pairing
+        params=SearchParams(beam=2, proposals=2, iterations=3, fill=False),
     )
     assert result.plan[0] == START and len(result.plan) == 2 * len(result.edges) + 1
     assert result.edges[0] == "grasp(red block)"
@@ -222,11 +232,13 @@ def test_a_done_the_lm_barely_proposes_does_not_end_a_plan_where_v_is_flat() -> 
 def test_a_done_before_the_shortest_training_plan_is_refused_so_no_empty_plan_is_complete() -> None:
     """The LM can write nothing consistent at the root but <done> (as where a scene holds an
     object it cannot name): the search has no plan, where it used to return an empty plan
-    reported complete. The same <done> after the shortest training plan's length is kept."""
+    reported complete. The same <done> after the shortest training plan's length is kept.
+    (The beam's proposals only: filled from the grammar, the root would get a grasp.)"""
     model = ScriptedModel()
     model.proposals[START] = [EdgeProposal("fly(red block)", 0.5), EdgeProposal(DONE_EDGE, 0.1)]
     strict = replace(GRAMMAR, shortest_plan=2)
-    result = search(model, strict, synthetic.INSTRUCTION, START, variant="full")
+    beam_only = SearchParams(fill=False)
+    result = search(model, strict, synthetic.INSTRUCTION, START, variant="full", params=beam_only)
     assert (result.edges, result.complete) == ([], False)
     assert [r.text for r in result.tree.rejected if r.reason.startswith("plan:")] == [DONE_EDGE]
     # two edges executed before this search: <done> is consistent again
@@ -236,6 +248,58 @@ def test_a_done_before_the_shortest_training_plan_is_refused_so_no_empty_plan_is
         synthetic.INSTRUCTION,
         START,
         variant="full",
+        params=beam_only,
         history=["grasp(red block)", "place(red block, bowl)"],
     )
     assert later.complete
+
+
+def test_a_node_whose_beam_fails_the_filter_is_filled_with_the_most_probable_consistent_edges() -> (
+    None
+):
+    """Off its training scenes the LM can write only inconsistent edges from a node (here a
+    grasp of a block that is not there, and a non-subgoal): without the fill the chain stops
+    at a dead end; with it the node gets the consistent edges the beam missed, the most
+    probable first by the LM's own score, marked as the grammar's."""
+    grammar = replace(GRAMMAR, requires={"place": ["gripper grasped {0}"]})
+    model = ScriptedModel()
+    model.proposals[START] = [
+        EdgeProposal("grasp(purple block)", 0.6),
+        EdgeProposal("fly(red block)", 0.3),
+    ]
+    model.scores = {"grasp(red block)": 0.04, "grasp(blue block)": 0.02}
+    stuck = search(
+        model,
+        grammar,
+        synthetic.INSTRUCTION,
+        START,
+        variant="chain",
+        params=SearchParams(fill=False),
+    )
+    assert stuck.edges == [] and stuck.tree.nodes[0].dead_end
+    chain = search(model, grammar, synthetic.INSTRUCTION, START, variant="chain")
+    assert chain.edges == ["grasp(red block)", "place(red block, bowl)"] and chain.complete
+    first = chain.tree.edges[0]
+    assert (first.source, first.probability) == ("grammar", pytest.approx(0.04))
+    assert [e.source for e in chain.tree.edges[1:]] == ["beam", "beam"]
+    # only the consistent edges were scored: never place before a grasp, never a fly
+    (asked,) = model.scored[0]
+    assert asked[0] == START
+    assert "grasp(red block)" in asked[1] and "grasp(blue block)" in asked[1]
+    assert not [e for e in asked[1] if e.startswith(("place", "fly"))]
+    # k = 2: the root keeps its two most probable consistent edges
+    tree = search(
+        model,
+        grammar,
+        synthetic.INSTRUCTION,
+        START,
+        variant="full",
+        params=SearchParams(beam=1, proposals=2, iterations=1),
+    )
+    assert [e.text for e in tree.tree.edges] == ["grasp(red block)", "grasp(blue block)"]
+
+
+def test_the_fill_leaves_a_node_alone_whose_beam_gives_k_consistent_edges() -> None:
+    model, result = _run("full", iterations=1)
+    assert model.scored == []
+    assert {e.source for e in result.tree.edges} == {"beam"}
