@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import torch
@@ -50,8 +51,10 @@ def main() -> None:
 
 def plan_latency(args: argparse.Namespace) -> None:
     """Per K, the search as the service runs it (the world model's nodes drafted,
-    drafter.py) beside the same search decoding a token per forward; the plans and trees of
-    the two should be the same (`same`: scenes where they are)."""
+    drafter.py; dead ends filled from the filter) beside the same search decoding a token
+    per forward, whose plans and trees should be the same (`same`: scenes where they are),
+    and beside the search with the LM's beam proposals only (`beam only`: SearchParams.fill
+    off, the search before the ninth session)."""
     planner = load_checkpoint(args.checkpoints / f"{args.task}-{args.variant}")
     rows = read_transitions(args.data / args.task / "sys2.jsonl")
     training = planner.manifest["training"]
@@ -66,12 +69,16 @@ def plan_latency(args: argparse.Namespace) -> None:
         print("  (this checkpoint has no drafter.json: `make train` adds one)")
     print(
         f"  {'K':>2}{'p50 (s)':>10}{'p90 (s)':>10}{'p50 token':>11}{'speed-up':>10}"
-        f"{'same':>6}{'complete':>10}{'edges':>8}"
+        f"{'same':>6}{'complete':>10}{'edges':>8}{'beam only p50':>15}{'complete':>10}"
     )
     for k in range(1, 6):
         params = SearchParams(beam=args.beam, proposals=k, iterations=args.iterations)
         runs = {}
-        for name, draft in (("drafted", drafter), ("token", None)):
+        for name, draft, fill in (
+            ("drafted", drafter, True),
+            ("token", None, True),
+            ("beam only", drafter, False),
+        ):
             times, outcomes = [], []
             for root in roots:
                 model = planner.search_model()  # as the service does for each request
@@ -83,7 +90,7 @@ def plan_latency(args: argparse.Namespace) -> None:
                     root.instruction,
                     root.node,
                     variant=args.variant,
-                    params=params,
+                    params=replace(params, fill=fill),
                 )
                 times.append(time.perf_counter() - started)
                 scenes = [n.scene for n in result.tree.nodes]
@@ -95,10 +102,13 @@ def plan_latency(args: argparse.Namespace) -> None:
         p90 = sorted(times)[max(0, int(0.9 * len(times)) - 1)]
         complete = sum(done for _, _, done in outcomes)
         edges = sum(len(e) for e, _, _ in outcomes)
+        beam_times, beam_outcomes = runs["beam only"]
+        beam_complete = sum(done for _, _, done in beam_outcomes)
         print(
             f"  {k:>2}{statistics.median(times):>10.2f}{p90:>10.2f}{token_p50:>11.2f}"
             f"{token_p50 / statistics.median(times):>9.2f}x{same:>6}"
             f"{complete / len(roots):>10.2f}{edges / len(roots):>8.1f}"
+            f"{statistics.median(beam_times):>15.2f}{beam_complete / len(roots):>10.2f}"
         )
     print("  (target: K=4 p50 <= 1 s on 2 CPU cores)")
 
