@@ -97,17 +97,24 @@ def canonical_edge(edge: str) -> str:
     return f"{verb}({', '.join(args)})"
 
 
-def node_name(line: str) -> str | None:
-    """The node a node line is of, without its state word (`gripper open at ...` ->
-    `gripper`); None for a relation line."""
+def _node_and_state(line: str) -> tuple[str, str | None] | None:
+    """A node line's node and its state word (`gripper open at ...` -> (`gripper`,
+    `open`)); None for a relation line."""
     match = _NODE_LINE.match(line)
     if match is None:
         return None
     name = match.group(1)
     for state in _NODE_STATES:
         if name.endswith(f" {state}"):
-            return name[: -len(state) - 1]
-    return name
+            return name[: -len(state) - 1], state
+    return name, None
+
+
+def node_name(line: str) -> str | None:
+    """The node a node line is of, without its state word (`gripper open at ...` ->
+    `gripper`); None for a relation line."""
+    parsed = _node_and_state(line)
+    return parsed[0] if parsed is not None else None
 
 
 def scene_entities(scene: str) -> frozenset[str]:
@@ -121,15 +128,8 @@ def relation_lines(scene: str) -> set[str]:
 
 def node_states(scene: str) -> dict[str, str]:
     """The nodes written with a state word (`gripper open at ...`): name -> state."""
-    out = {}
-    for line in scene.splitlines():
-        match = _NODE_LINE.match(line)
-        if match is None:
-            continue
-        for state in _NODE_STATES:
-            if match.group(1).endswith(f" {state}"):
-                out[match.group(1)[: -len(state) - 1]] = state
-    return out
+    parsed = (_node_and_state(line) for line in scene.splitlines())
+    return {p[0]: p[1] for p in parsed if p is not None and p[1] is not None}
 
 
 def _facts(scene: str) -> set[str]:
@@ -267,7 +267,7 @@ def _line_templates(scene: str) -> set[str]:
             continue
         out.add(line)
         for name in names:
-            wild = re.sub(rf"(?<![\w{{]){re.escape(name)}(?![\w}}])", WILDCARD, line)
+            wild = _wild(line, [name])
             if wild != line:
                 out.add(wild)
     return out

@@ -70,7 +70,7 @@ class SearchParams:
     overgenerate: int = 2  # beam width = k * overgenerate, before the consistency filter
     min_beam: int = 4  # ... and at least this
     max_depth: int = 16
-    fill: bool = True  # top up a node's proposals from the filter's consistent edges
+    fill: bool = True  # a dead end gets the k most probable edges the filter allows
 
     def __post_init__(self) -> None:
         for name in ("beam", "proposals", "iterations", "overgenerate", "max_depth", "min_beam"):
@@ -188,20 +188,16 @@ def _fill(
 ) -> None:
     """Give the nodes left without a proposal the k most probable edges the filter allows
     there (all of them scored in one batch)."""
-    short = [i for i, mine in enumerate(kept) if not mine]
-    others = {
-        i: [
-            e
-            for e in grammar.consistent_edges(selected[i].scene, len(selected[i].history))
-            if e not in {c.text for c in kept[i]}
-        ]
-        for i in short
+    allowed = {
+        i: grammar.consistent_edges(selected[i].scene, len(selected[i].history))
+        for i, mine in enumerate(kept)
+        if not mine
     }
-    asked = [i for i in short if others[i]]
-    scored = model.score_edges([(*contexts[i], others[i]) for i in asked]) if asked else []
+    asked = [i for i, edges in allowed.items() if edges]
+    scored = model.score_edges([(*contexts[i], allowed[i]) for i in asked]) if asked else []
     for i, probabilities in zip(asked, scored, strict=True):
-        ranked = sorted(zip(others[i], probabilities, strict=True), key=lambda ep: (-ep[1], ep[0]))
-        for text, probability in ranked[: p.proposals - len(kept[i])]:
+        ranked = sorted(zip(allowed[i], probabilities, strict=True), key=lambda ep: (-ep[1], ep[0]))
+        for text, probability in ranked[: p.proposals]:
             kept[i].append(_candidate(selected[i], text, probability, p, "grammar"))
 
 

@@ -92,6 +92,13 @@ def _run(variant: str, **params: object) -> tuple[ScriptedModel, SearchResult]:
     return model, result
 
 
+def _plan(
+    model: ScriptedModel, grammar: SubgoalGrammar, variant: str, **kwargs: object
+) -> SearchResult:
+    """Search from START with the given model and grammar (`params`, `history` passed on)."""
+    return search(model, grammar, synthetic.INSTRUCTION, START, variant=variant, **kwargs)  # type: ignore[arg-type]
+
+
 def test_the_plan_alternates_nodes_and_edges_and_the_tree_serialises() -> None:
     _, result = _run("full")
     plan = result.plan
@@ -212,14 +219,7 @@ def test_a_done_the_lm_barely_proposes_does_not_end_a_plan_where_v_is_flat() -> 
         EdgeProposal(DONE_EDGE, 0.05),
     ]
     model.value[holding("red")] = 1.0
-    result = search(
-        model,
-        GRAMMAR,
-        synthetic.INSTRUCTION,
-        START,
-        variant="full",
-        params=SearchParams(beam=2, proposals=2, iterations=4),
-    )
+    result = _plan(model, GRAMMAR, "full", params=SearchParams(beam=2, proposals=2, iterations=4))
     assert result.edges == ["grasp(red block)", "place(red block, bowl)"]
     done_leaves = [
         n
@@ -238,16 +238,14 @@ def test_a_done_before_the_shortest_training_plan_is_refused_so_no_empty_plan_is
     model.proposals[START] = [EdgeProposal("fly(red block)", 0.5), EdgeProposal(DONE_EDGE, 0.1)]
     strict = replace(GRAMMAR, shortest_plan=2)
     beam_only = SearchParams(fill=False)
-    result = search(model, strict, synthetic.INSTRUCTION, START, variant="full", params=beam_only)
+    result = _plan(model, strict, "full", params=beam_only)
     assert (result.edges, result.complete) == ([], False)
     assert [r.text for r in result.tree.rejected if r.reason.startswith("plan:")] == [DONE_EDGE]
     # two edges executed before this search: <done> is consistent again
-    later = search(
+    later = _plan(
         model,
         strict,
-        synthetic.INSTRUCTION,
-        START,
-        variant="full",
+        "full",
         params=beam_only,
         history=["grasp(red block)", "place(red block, bowl)"],
     )
@@ -268,16 +266,9 @@ def test_a_node_whose_beam_fails_the_filter_is_filled_with_the_most_probable_con
         EdgeProposal("fly(red block)", 0.3),
     ]
     model.scores = {"grasp(red block)": 0.04, "grasp(blue block)": 0.02}
-    stuck = search(
-        model,
-        grammar,
-        synthetic.INSTRUCTION,
-        START,
-        variant="chain",
-        params=SearchParams(fill=False),
-    )
+    stuck = _plan(model, grammar, "chain", params=SearchParams(fill=False))
     assert stuck.edges == [] and stuck.tree.nodes[0].dead_end
-    chain = search(model, grammar, synthetic.INSTRUCTION, START, variant="chain")
+    chain = _plan(model, grammar, "chain")
     assert chain.edges == ["grasp(red block)", "place(red block, bowl)"] and chain.complete
     first = chain.tree.edges[0]
     assert (first.source, first.probability) == ("grammar", pytest.approx(0.04))
@@ -288,14 +279,7 @@ def test_a_node_whose_beam_fails_the_filter_is_filled_with_the_most_probable_con
     assert "grasp(red block)" in asked[1] and "grasp(blue block)" in asked[1]
     assert not [e for e in asked[1] if e.startswith(("place", "fly"))]
     # k = 2: the root keeps its two most probable consistent edges
-    tree = search(
-        model,
-        grammar,
-        synthetic.INSTRUCTION,
-        START,
-        variant="full",
-        params=SearchParams(beam=1, proposals=2, iterations=1),
-    )
+    tree = _plan(model, grammar, "full", params=SearchParams(beam=1, proposals=2, iterations=1))
     assert [e.text for e in tree.tree.edges] == ["grasp(red block)", "grasp(blue block)"]
 
 
