@@ -9,7 +9,8 @@ without touching the closed-loop evaluation. Per split it reports plans complete
 config (any episode of the dataset: a plan that a scripted operator carried out to the goal
 there; none exist for unseen configs), searches that met a dead end, edges and latency.
 
-    python -m services.planner.probe --task plug_insertion --checkpoint DIR [--no-fill]
+    python -m services.planner.probe --task plug_insertion --checkpoint DIR [--no-fill] \
+        [--effects auto|fail|repair|prune|off]
     python -m services.planner.probe --task plug_insertion --checkpoint DIR \
         --scenes development --limit 15
 """
@@ -27,6 +28,7 @@ from typing import Any
 import torch
 
 from services.planner.engine.checkpoint import load_checkpoint
+from services.planner.engine.child_effects import AUTO, EFFECT_POLICIES
 from services.planner.engine.dataset import read_transitions, split_episodes
 from services.planner.engine.tree_search import SearchParams, search
 from services.planner.train import DATA_DIR
@@ -133,6 +135,7 @@ def probe(
                 "demonstrated": result.complete and demonstrated,
                 "dead_ends": sum(n.dead_end for n in result.tree.nodes),
                 "filled": sum(e.source == "grammar" for e in result.tree.edges),
+                "effects_missed": sum(bool(n.effects_missed) for n in result.tree.nodes),
                 "latency_s": round(time.perf_counter() - began, 3),
             }
         )
@@ -148,6 +151,7 @@ def summary(records: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
             "complete": sum(r["complete"] for r in rs),
             "demonstrated": sum(r["demonstrated"] for r in rs),
             "with_dead_end": sum(r["dead_ends"] > 0 for r in rs),
+            "nodes_missing_effects": sum(r.get("effects_missed", 0) for r in rs),
             "mean_edges": round(sum(len(r["edges"]) for r in rs) / len(rs), 2),
             "mean_latency_s": round(sum(r["latency_s"] for r in rs) / len(rs), 3),
         }
@@ -173,6 +177,12 @@ def main() -> None:
     parser.add_argument("--proposals", type=int, default=SearchParams.proposals)
     parser.add_argument("--iterations", type=int, default=SearchParams.iterations)
     parser.add_argument("--no-fill", action="store_true", help="the LM's beam proposals only")
+    parser.add_argument(
+        "--effects",
+        choices=[AUTO, *EFFECT_POLICIES],
+        default=SearchParams.effects,
+        help="what the search does with a child missing its edge's effects (child_effects.py)",
+    )
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--out", type=Path, default=None, help="write the records (JSON lines)")
     args = parser.parse_args()
@@ -182,6 +192,7 @@ def main() -> None:
         proposals=args.proposals,
         iterations=args.iterations,
         fill=not args.no_fill,
+        effects=args.effects,
     )
     data = args.data / args.task / "sys2.jsonl"
     if args.scenes == "heldout":

@@ -31,6 +31,14 @@ class SearchParamsIn(BaseModel):
         "propose the k most probable edges the filter allows there (each scored by the LM) "
         "instead of ending the branch.",
     )
+    effects: Literal["auto", "fail", "repair", "prune", "off"] = Field(
+        default="auto",
+        description="A predicted child that misses its edge's learned effects (e.g. no "
+        "`x inside y` after `insert(x, y)`): fail reads it as a failure (V = 0, not "
+        "expanded), repair rewrites it to hold them (the changed lines are the node's "
+        "`corrected`), prune drops it, off keeps it as predicted. auto: fail for full "
+        "(trained on failures), repair for chain and tree. The response gives the one used.",
+    )
 
 
 class PlanRequest(BaseModel):
@@ -73,7 +81,20 @@ class TreeNodePublic(BaseModel):
     visits: int = Field(description="N(n).")
     q: float = Field(description="Q(n) = W(n) / N(n), backed up from the leaves.")
     terminal: bool = Field(description="Reached through <done>: the goal is reached.")
-    dead_end: bool = Field(description="No proposal passed the consistency filter.")
+    dead_end: bool = Field(
+        description="Not expanded further: no proposal passed the consistency filter, every "
+        "child was pruned, or the node was read as a failure (search.effects)."
+    )
+    effects_missed: list[str] = Field(
+        default_factory=list,
+        description="Where the world model's prediction of this node missed its edge's "
+        "learned effects, e.g. `missing 'small charger inside strip socket 0'`.",
+    )
+    corrected: list[str] = Field(
+        default_factory=list,
+        description="`- line` / `+ line`: what search.effects=repair changed in the world "
+        "model's prediction of this node.",
+    )
 
 
 class TreeEdgePublic(BaseModel):

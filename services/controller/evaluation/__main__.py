@@ -29,6 +29,7 @@ from pathlib import Path
 
 from services.controller.evaluation.episodes import METHODS, EpisodeSpec, init_worker, run_in_worker
 from services.controller.evaluation.report import write_results
+from services.planner.engine.child_effects import AUTO, EFFECT_POLICIES
 from sim.demos.plans import DEVELOPMENT_SEED_BASE, EVALUATION_SEED_BASE
 from sim.tasks import load_task
 
@@ -49,6 +50,7 @@ def cell_specs(
     proposals: int = 3,
     seeds: str = "evaluation",
     fill: bool = True,
+    effects: str = "auto",
 ) -> list[EpisodeSpec]:
     configs = sorted(
         c.name
@@ -59,7 +61,14 @@ def cell_specs(
     base = SEED_BLOCKS[seeds] + (zlib.crc32(f"{task}/{split}".encode()) % 1000) * 1000
     return [
         EpisodeSpec(
-            task, split, configs[i % len(configs)], base + i, m, proposals=proposals, fill=fill
+            task,
+            split,
+            configs[i % len(configs)],
+            base + i,
+            m,
+            proposals=proposals,
+            fill=fill,
+            effects=effects,
         )
         for i in range(episodes)
         for m in methods
@@ -105,6 +114,12 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="the planner's dead ends stay dead ends (SearchParams.fill off)",
     )
+    parser.add_argument(
+        "--effects",
+        choices=[AUTO, *EFFECT_POLICIES],
+        default=AUTO,
+        help="what the planner does with a child missing its edge's effects (SearchParams)",
+    )
     args = parser.parse_args(argv)
     for task in args.tasks:
         for name in {METHODS[m].policy for m in args.methods}:
@@ -115,7 +130,13 @@ def main(argv: list[str] | None = None) -> int:
         for task in args.tasks
         for split in SPLITS
         for s in cell_specs(
-            task, split, args.episodes, args.methods, seeds=args.seeds, fill=not args.no_fill
+            task,
+            split,
+            args.episodes,
+            args.methods,
+            seeds=args.seeds,
+            fill=not args.no_fill,
+            effects=args.effects,
         )
     ]
     k_episodes = args.episodes if args.k_episodes is None else args.k_episodes
@@ -131,6 +152,7 @@ def main(argv: list[str] | None = None) -> int:
                     proposals=k,
                     seeds=args.seeds,
                     fill=not args.no_fill,
+                    effects=args.effects,
                 )
                 if k != 3  # K = 3 is the table's own Full row
             ]

@@ -57,10 +57,12 @@ class EpisodeSpec:
     beam: int = 3
     iterations: int = 8
     fill: bool = True  # SearchParams.fill: dead ends get the filter's consistent edges
+    effects: str = "auto"  # SearchParams.effects: a child missing its edge's effects
 
     @property
     def key(self) -> str:
         search = f"K{self.proposals}" + ("" if self.fill else "-beam-only")
+        search += "" if self.effects == "auto" else f"-effects-{self.effects}"
         return f"{self.task}/{self.split}/{self.method}/{search}/{self.config}/{self.seed}"
 
 
@@ -94,7 +96,11 @@ def run_episode(spec: EpisodeSpec, checkpoints: Path) -> dict[str, Any]:
         planner = _planner(str(checkpoints), spec.task, method.planner)
         scene = link.scene_text("segmentation")  # what the planner was trained on
         params = SearchParams(
-            beam=spec.beam, proposals=spec.proposals, iterations=spec.iterations, fill=spec.fill
+            beam=spec.beam,
+            proposals=spec.proposals,
+            iterations=spec.iterations,
+            fill=spec.fill,
+            effects=spec.effects,
         )
         began = time.perf_counter()
         result = search(
@@ -109,6 +115,8 @@ def run_episode(spec: EpisodeSpec, checkpoints: Path) -> dict[str, Any]:
             plan=result.edges,
             plan_latency_s=round(time.perf_counter() - began, 3),
             plan_complete=result.complete,
+            plan_effects=result.params["effects"],
+            plan_nodes_missing_effects=sum(bool(n.effects_missed) for n in result.tree.nodes),
         )
         steps = plan_steps(result.plan)
         if method.replan:

@@ -122,10 +122,10 @@ def successful_only(transitions: Iterable[Transition]) -> list[Transition]:
     return [t for t in transitions if t.succeeded]
 
 
-def grammar_examples(transitions: Iterable[Transition]) -> list[tuple[str, str, str]]:
-    """(edge, scene it left, scene it led to): what subgoal_grammar learns its forms and
-    preconditions from."""
-    return [(t.edge, t.node, t.next_node) for t in transitions]
+def grammar_examples(transitions: Iterable[Transition]) -> list[tuple[str, str, str, bool]]:
+    """(edge, scene it left, scene it led to, whether it entered failure): what
+    subgoal_grammar learns its forms, preconditions and effects from."""
+    return [(t.edge, t.node, t.next_node, t.outcome == "failure") for t in transitions]
 
 
 def shortest_success(transitions: Iterable[Transition]) -> int:

@@ -25,8 +25,13 @@ class TreeNode:
     total: float = 0.0  # W(n)
     q: float = 0.0  # Q(n) = W(n) / N(n)
     terminal: bool = False  # reached through <done>: the planner says the goal is reached
-    dead_end: bool = False  # expanded once and no proposal passed the consistency filter
+    # expanded once and no proposal (or no child) was kept; or read as a failure (effects)
+    dead_end: bool = False
     children: list[int] = field(default_factory=list)
+    # where the world model's prediction missed its edge's learned effects (child_effects.py)
+    effects_missed: list[str] = field(default_factory=list)
+    # `- line` / `+ line`: what the repair changed in the prediction
+    corrected: list[str] = field(default_factory=list)
 
 
 @dataclass

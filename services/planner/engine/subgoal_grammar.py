@@ -41,11 +41,35 @@ between scenes (the objects) are left open, so an unseen object still passes. Th
 enumerates the edges the filter allows (`consistent_edges`) when the LM's own proposals
 fail it, and without this a fixture would be proposed in every role.
 
+Families are learned the same way: an argument position that held a member of one
+numbered family in every training use of its verb (`insert`'s socket: `strip socket N`)
+must hold one (`family`); a filled search had planned `insert(small charger, round
+charger)`, a node of the scene that every other check let through.
+
+`<done>` also needs what held at the end of at least `REQUIRED_SHARE` of the successful
+training episodes (`done_requires`: plug insertion's `gripper open`, `{*} inside strip
+socket 1`), checked where the scene has every node such a template names: a filled search
+had ended plans holding the last charger, `grasp(rectangular charger)` then `<done>`.
+
 `<done>` is also refused while the scene shows what held at the start of most training
 episodes and at the end of none of the successful ones (`done_forbids`: plug insertion's
 `{*} inside dock`, a charger still in its dock): a Full planner had ended 11 of its 28
 complete seen plans with a charger left over, since the length check below only knows the
 shortest episode (2 chargers). Spatial order (`left of`) is left out, as it shifts with every move.
+
+Effects are learned the same way, to check the world model rather than the LM: a template
+over a verb's arguments (no `{*}`) true after at least `REQUIRED_SHARE` of its training uses
+is an effect it adds (`insert`: `{0} inside {1}`, `gripper open`), and one true before at
+least `REQUIRED_SHARE` of them and after at most `1 - REQUIRED_SHARE` an effect it clears
+(`grasp`: `{0} inside dock`). A verb whose uses left every relation of the other objects
+as it was (spatial order aside) in at least that share keeps them (`keeps`: every verb of
+both tasks, in every use that did not fail; a failed insert knocked a charger out of its
+socket). They are learned from the uses that did not enter failure. `effect_errors` says
+where a predicted child misses them and `with_effects` rewrites it to hold them
+(tree_search.py, `SearchParams.effects`): off its training scenes the world model had
+written an insert's child without the charger in its socket, and a grasp's child without
+another charger in the dock, and the search then planned the same insert again, or ended
+a plan with a charger left over.
 
 `<done>` is learned the same way, as a length: no plan in training reached its goal in
 fewer edges than its shortest successful episode (`shortest_plan`), so `<done>` after fewer
@@ -286,10 +310,113 @@ def _done_forbidden(starts: Sequence[str], goals: Sequence[str]) -> list[str]:
     )
 
 
+def _effects(
+    moves: dict[str, list[tuple[set[str], set[str]]]],
+) -> tuple[dict[str, list[str]], dict[str, list[str]]]:
+    """Per verb (seen at least `MIN_EXAMPLES` times with its next scene), the templates true
+    after at least `REQUIRED_SHARE` of its uses, and those true before at least that share
+    and after at most `1 - REQUIRED_SHARE` of them."""
+    adds: dict[str, list[str]] = {}
+    clears: dict[str, list[str]] = {}
+    for verb, pairs in moves.items():
+        if len(pairs) < MIN_EXAMPLES:
+            continue
+        need = REQUIRED_SHARE * len(pairs)
+        after = set().union(*(a for _, a in pairs))
+        before = set().union(*(b for b, _ in pairs))
+        if added := sorted(t for t in after if sum(t in a for _, a in pairs) >= need):
+            adds[verb] = added
+        cleared = sorted(
+            t
+            for t in before
+            if sum(t in b for b, _ in pairs) >= need
+            and sum(t in a for _, a in pairs) <= (1.0 - REQUIRED_SHARE) * len(pairs)
+            and not _is_state(t)  # a state is cleared by the one it is replaced with
+        )
+        if cleared:
+            clears[verb] = cleared
+    return adds, clears
+
+
+def _families(uses: Sequence[tuple[tuple[str, ...], str]]) -> dict[int, str]:
+    """Position -> family, where every one of a verb's training uses held a member of that
+    one numbered family there (`strip socket` for `strip socket 0`, `strip socket 2`)."""
+    if len(uses) < MIN_EXAMPLES:
+        return {}
+    out = {}
+    for position in range(len(uses[0][0])):
+        matches = [_NUMBERED.match(args[position]) for args, _ in uses]
+        families = {m.group(1) if m is not None else None for m in matches}
+        if len(families) == 1 and (family := families.pop()) is not None:
+            out[position] = family
+    return out
+
+
+def _goal_facts(scene: str) -> set[str]:
+    return _facts(scene) | _line_templates(scene)
+
+
+def _names_in(template: str, names: Iterable[str]) -> list[str]:
+    return sorted(n for n in names if re.search(rf"(?<![\w{{]){re.escape(n)}(?![\w}}])", template))
+
+
+def _done_required(goals: Sequence[str]) -> list[tuple[str, list[str]]]:
+    """(template, the nodes it names) for the facts and relation templates true in at
+    least `REQUIRED_SHARE` of the successful episodes' last scenes (at least
+    `MIN_EXAMPLES` of them)."""
+    if len(goals) < MIN_EXAMPLES:
+        return []
+    per_goal = [_goal_facts(g) for g in goals]
+    names = set().union(*(scene_entities(g) for g in goals))
+    held = set().union(*per_goal)
+    return [
+        (t, _names_in(t, names))
+        for t in sorted(held)
+        if sum(t in f for f in per_goal) >= REQUIRED_SHARE * len(goals)
+    ]
+
+
 def _fill(template: str, args: tuple[str, ...]) -> str:
     for i, arg in enumerate(args):
         template = template.replace(f"{{{i}}}", arg)
     return template
+
+
+def _effect_templates(scene: str, args: tuple[str, ...]) -> set[str]:
+    """What an effect is learned from and checked against: the relation templates over the
+    arguments and the node states, without `{*}` (an effect is about the arguments)."""
+    return _templates(scene, args) | _state_templates(scene, args)
+
+
+def _other_relations(scene: str, args: tuple[str, ...]) -> set[str]:
+    """The relation lines that mention none of `args`, spatial order aside (it shifts with
+    every move): what a verb that `keeps` them leaves as it was."""
+    out = set()
+    for line in relation_lines(scene):
+        if " left of " in line or " right of " in line:
+            continue
+        if not any(re.search(rf"(?<![\w]){re.escape(a)}(?![\w])", line) for a in args):
+            out.add(line)
+    return out
+
+
+def _is_state(template: str) -> bool:
+    """`gripper open`, `{0} closed`: a node's state word, not a relation line."""
+    return any(template.endswith(f" {state}") for state in _NODE_STATES) and not any(
+        f" {state} " in template for state in _NODE_STATES
+    )
+
+
+def _set_state(scene: str, node: str, state: str) -> str:
+    """`scene` with `node`'s line written in `state` (`gripper open at ...` -> `gripper
+    closed at ...`); unchanged when the node has no state word or is not there."""
+    out = []
+    for line in scene.splitlines():
+        parsed = _node_and_state(line)
+        if parsed is not None and parsed[0] == node and parsed[1] not in (None, state):
+            line = f"{node} {state}{line[len(node) + len(parsed[1] or '') + 1 :]}"
+        out.append(line)
+    return "\n".join(out)
 
 
 @dataclass
@@ -307,23 +434,32 @@ class SubgoalGrammar:
     fixed: dict[str, dict[int, str]] = field(default_factory=dict)  # position -> its one name
     done_forbids: list[str] = field(default_factory=list)  # never so at a successful end
     never: dict[str, list[list[str]]] = field(default_factory=dict)  # fixtures not in a role
+    adds: dict[str, list[str]] = field(default_factory=dict)  # true after a verb
+    clears: dict[str, list[str]] = field(default_factory=dict)  # true before it, not after
+    keeps: list[str] = field(default_factory=list)  # verbs that leave the others' relations
+    family: dict[str, dict[int, str]] = field(default_factory=dict)  # position -> `strip socket`
+    # what held at (almost) every successful end, with the nodes each template names
+    done_requires: list[tuple[str, list[str]]] = field(default_factory=list)
 
     @classmethod
     def from_examples(
         cls,
-        examples: Iterable[tuple[str, str] | tuple[str, str, str]],
+        examples: Iterable[tuple[str, str] | tuple[str, str, str] | tuple[str, str, str, bool]],
         shortest_plan: int = 0,
         starts: Sequence[str] = (),
         goals: Sequence[str] = (),
     ) -> SubgoalGrammar:
-        """Learn from (edge, scene it left[, scene it led to]) of the training set, the
-        fewest edges of its successful episodes, and its episodes' first scenes and its
-        successful episodes' last ones."""
+        """Learn from (edge, scene it left[, scene it led to[, whether it entered
+        failure]]) of the training set, the fewest edges of its successful episodes, and
+        its episodes' first scenes and its successful episodes' last ones. Effects are
+        learned from the edges that did not fail: a failed insert left its charger out."""
         forms: dict[str, int] = {}
         constants: dict[str, list[set[str]]] = {}
         before: dict[str, list[set[str]]] = {}
         after: dict[str, list[set[str]]] = {}
         uses: dict[str, list[tuple[tuple[str, ...], str]]] = {}
+        moves: dict[str, list[tuple[set[str], set[str]]]] = {}  # effect templates before, after
+        frames: dict[str, list[bool]] = {}  # whether a use left the others' relations
         fixtures: set[str] | None = None  # the nodes of every training scene
         for example in examples:
             edge, scene = example[0], example[1]
@@ -346,6 +482,13 @@ class SubgoalGrammar:
             uses.setdefault(verb, []).append((args, scene))
             if len(example) > 2:
                 after.setdefault(verb, []).append(_conditions(example[2], args))
+                if not (len(example) > 3 and example[3]):
+                    moves.setdefault(verb, []).append(
+                        (_effect_templates(scene, args), _effect_templates(example[2], args))
+                    )
+                    frames.setdefault(verb, []).append(
+                        _other_relations(scene, args) == _other_relations(example[2], args)
+                    )
         requires: dict[str, list[str]] = {}
         forbids: dict[str, list[str]] = {}
         for verb, scenes in before.items():
@@ -375,6 +518,7 @@ class SubgoalGrammar:
             for verb, used in uses.items()
             if (roles := _never(used, fixtures or set())) and any(roles)
         }
+        adds, clears = _effects(moves)
         return cls(
             forms,
             {v: [sorted(s) for s in slots] for v, slots in constants.items()},
@@ -385,6 +529,15 @@ class SubgoalGrammar:
             fixed,
             _done_forbidden(starts, goals),
             never,
+            adds,
+            clears,
+            sorted(
+                verb
+                for verb, kept in frames.items()
+                if len(kept) >= MIN_EXAMPLES and sum(kept) >= REQUIRED_SHARE * len(kept)
+            ),
+            {verb: names for verb, used in uses.items() if (names := _families(used))},
+            _done_required(goals),
         )
 
     def check(self, edge: str, scene: str, edges_before: int | None = None) -> str | None:
@@ -401,6 +554,10 @@ class SubgoalGrammar:
             for template in self.done_forbids:
                 if template in holding:
                     return f"goal: <done> while {template!r}; no successful episode ended so"
+            facts, present = _goal_facts(scene), scene_entities(scene)
+            for template, names in self.done_requires:
+                if template not in facts and set(names) <= present:
+                    return f"goal: <done> before {template!r}; every successful episode ended so"
             return None
         parsed = parse_edge(edge)
         if parsed is None:
@@ -416,6 +573,10 @@ class SubgoalGrammar:
         for position, names in enumerate(self.never.get(verb, [])):
             if args[position] in names:
                 return f"template: {verb} never took {args[position]!r} at argument {position}"
+        for position, family in self.family.get(verb, {}).items():
+            match = _NUMBERED.match(args[position])
+            if match is None or match.group(1) != family:
+                return f"template: {verb} takes a {family} N at argument {position}, as in training"
         present = scene_entities(scene)
         for position, arg in enumerate(args):
             if arg not in present and arg not in self.constants[verb][position]:
@@ -460,6 +621,53 @@ class SubgoalGrammar:
             out.append(DONE_EDGE)
         return out
 
+    def effect_errors(self, edge: str, parent: str, child: str) -> list[str]:
+        """Where `child`, predicted for `edge` from `parent`, misses the edge's learned
+        effects: each added template it lacks and each cleared one it still holds, filled
+        with the arguments (`missing 'small charger inside strip socket 0'` after an
+        insert), and, for a verb that `keeps` them, the other objects' relations it lost or
+        gained. Empty for `<done>`, an edge of no known form, or a verb with none learned."""
+        parsed = parse_edge(edge)
+        if parsed is None or parsed[0] not in self.forms:
+            return []
+        verb, args = parsed
+        holding = _effect_templates(child, args)
+        out = [f"missing {_fill(t, args)!r}" for t in self.adds.get(verb, []) if t not in holding]
+        out += [f"still {_fill(t, args)!r}" for t in self.clears.get(verb, []) if t in holding]
+        if verb in self.keeps:
+            before, after = _other_relations(parent, args), _other_relations(child, args)
+            out += [f"lost {line!r}" for line in sorted(before - after)]
+            out += [f"gained {line!r}" for line in sorted(after - before)]
+        return out
+
+    def with_effects(self, edge: str, parent: str, child: str) -> str:
+        """`child` rewritten to hold `edge`'s learned effects: a cleared relation line
+        removed, a missing one added, a missing state written on its node's line, and for
+        a verb that `keeps` them the other objects' relations put back as in `parent`. The
+        node lines' positions are the world model's and stay as written."""
+        parsed = parse_edge(edge)
+        if parsed is None or parsed[0] not in self.forms:
+            return child
+        verb, args = parsed
+        drop = {_fill(t, args) for t in self.clears.get(verb, [])}
+        if verb in self.keeps:
+            drop |= _other_relations(child, args) - _other_relations(parent, args)
+        lines = [ln for ln in child.splitlines() if ln.strip() not in drop]
+        if verb in self.keeps:
+            lost = _other_relations(parent, args) - _other_relations(child, args)
+            lines += sorted(lost)
+        holding = _effect_templates("\n".join(lines), args)
+        for template in self.adds.get(verb, []):
+            if template in holding:
+                continue
+            filled = _fill(template, args)
+            if _is_state(template):
+                node, state = filled.rsplit(" ", 1)
+                lines = _set_state("\n".join(lines), node, state).splitlines()
+            else:
+                lines.append(filled)
+        return "\n".join(lines)
+
     def to_json(self) -> dict[str, Any]:
         return {
             "forms": dict(sorted(self.forms.items())),
@@ -471,6 +679,11 @@ class SubgoalGrammar:
             "fixed": {v: {str(k): n for k, n in p.items()} for v, p in self.fixed.items()},
             "done_forbids": self.done_forbids,
             "never": self.never,
+            "adds": self.adds,
+            "clears": self.clears,
+            "keeps": self.keeps,
+            "family": {v: {str(k): n for k, n in p.items()} for v, p in self.family.items()},
+            "done_requires": [[t, names] for t, names in self.done_requires],
         }
 
     @classmethod
@@ -491,4 +704,12 @@ class SubgoalGrammar:
                 str(v): [list(map(str, names)) for names in roles]
                 for v, roles in data.get("never", {}).items()
             },
+            {str(k): list(map(str, v)) for k, v in data.get("adds", {}).items()},  # before
+            {str(k): list(map(str, v)) for k, v in data.get("clears", {}).items()},  # them: none
+            list(map(str, data.get("keeps", []))),
+            {
+                str(v): {int(k): str(n) for k, n in p.items()}
+                for v, p in data.get("family", {}).items()
+            },
+            [(str(t), list(map(str, names))) for t, names in data.get("done_requires", [])],
         )

@@ -18,7 +18,10 @@ import re
 from collections import Counter
 from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
+
+if TYPE_CHECKING:
+    from services.planner.engine.coordinate_shift import CoordinateShift
 
 PAD, UNK, BOS, EOS, SEP, NODE, EDGE = (
     "<pad>",
@@ -102,10 +105,18 @@ class PlannerTokenizer:
         return cls(vocabulary)
 
     @classmethod
-    def from_sys2_rows(cls, rows: Iterable[dict[str, Any]], **kwargs: Any) -> PlannerTokenizer:
+    def from_sys2_rows(
+        cls,
+        rows: Iterable[dict[str, Any]],
+        *,
+        numbers: CoordinateShift | None = None,
+        **kwargs: Any,
+    ) -> PlannerTokenizer:
         """Vocabulary of the D_sys2 text fields (instruction, node, next_node, edge); the
-        done edge is added so the planner can always say it is finished, and the
-        placeholders of unseen names so that it can write those."""
+        done edge is added so the planner can always say it is finished, the placeholders
+        of unseen names so that it can write those, and with `numbers` every coordinate of
+        its image, which shifted training scenes (coordinate_shift.py) may hold."""
+        from services.planner.engine.coordinate_shift import number_texts
         from services.planner.engine.novel_names import PLACEHOLDERS
         from services.planner.engine.subgoal_grammar import DONE_EDGE
 
@@ -114,6 +125,8 @@ class PlannerTokenizer:
             yield "\n- \n+ "  # the markers of scene deltas (scene_delta.py)
             # the stand-ins of unseen names (novel_names.py), at a line's start and after a space
             yield "\n".join(PLACEHOLDERS) + "\n " + " ".join(PLACEHOLDERS)
+            if numbers is not None:
+                yield number_texts(max(numbers.width, numbers.height))
             for row in rows:
                 for name in SYS2_TEXT_FIELDS:
                     if name in row:  # "delta" (the world model's output) is derived

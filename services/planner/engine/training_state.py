@@ -18,6 +18,7 @@ import torch
 
 from services.planner.engine import checkpoint as ckpt
 from services.planner.engine.backbones import PlannerNetwork, get_backbone
+from services.planner.engine.coordinate_shift import CoordinateShift
 from services.planner.engine.dataset import (
     Transition,
     end_scenes,
@@ -59,7 +60,8 @@ def start_run(out: Path, config: TrainingConfig, train: Sequence[Transition]) ->
     if state is not None and state["identity"] != identity:
         raise ValueError(f"{out} holds a run with another config or data; use a new directory")
     if state is None:
-        tok = PlannerTokenizer.from_sys2_rows(text_rows(train))
+        numbers = CoordinateShift(config.coordinate_shift) if config.coordinate_shift else None
+        tok = PlannerTokenizer.from_sys2_rows(text_rows(train), numbers=numbers)
         grammar = SubgoalGrammar.from_examples(
             grammar_examples(train), shortest_success(train), *end_scenes(train)
         )

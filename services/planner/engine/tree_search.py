@@ -23,6 +23,12 @@ Choices where the seed is silent, all in SearchParams:
   Chain searches ended without a plan in the eighth session). Only dead ends are filled:
   topping up every node short of k doubled a Full search's time on held-out scenes and
   changed none of its plans' outcomes there (services/planner/probe.py).
+- Children that miss their edge's learned effects (`effects`, child_effects.py): `fail`
+  reads them as failures (V = 0, not expanded), `repair` rewrites them to hold the
+  effects, `prune` drops them, `off` keeps them as predicted; `auto` (the default) is
+  `fail` for Full, trained on failures, and `repair` for Chain and Tree. The world model
+  had written an insert's child without the charger in its socket, and the search planned
+  the same insert again.
 - "Keep tops": within one parent alpha Q(n_p) is a constant, so S only ranks across parents;
   the `keep` best pairs of the batch by S are kept (default B * k, i.e. all of them).
 - Frontier: leaves that are not terminal (reached through <done>), not dead ends (no
@@ -46,6 +52,12 @@ import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
 
+from services.planner.engine.child_effects import (
+    AUTO,
+    ChildVerdict,
+    get_effect_policy,
+    policy_for,
+)
 from services.planner.engine.scene_delta import canonical
 from services.planner.engine.search_model import SearchModel
 from services.planner.engine.search_tree import (
@@ -71,6 +83,7 @@ class SearchParams:
     min_beam: int = 4  # ... and at least this
     max_depth: int = 16
     fill: bool = True  # a dead end gets the k most probable edges the filter allows
+    effects: str = AUTO  # a child missing its edge's effects: auto|fail|repair|prune|off
 
     def __post_init__(self) -> None:
         for name in ("beam", "proposals", "iterations", "overgenerate", "max_depth", "min_beam"):
@@ -80,9 +93,12 @@ class SearchParams:
             raise ValueError(f"alpha must be in [0, 1], got {self.alpha}")
         if self.keep is not None and self.keep < 1:
             raise ValueError(f"keep must be at least 1, got {self.keep}")
+        if self.effects != AUTO:
+            get_effect_policy(self.effects)
 
     def for_variant(self, variant: Variant) -> SearchParams:
-        return replace(self, beam=1, proposals=1, keep=1) if variant.greedy else self
+        resolved = replace(self, effects=policy_for(self.effects, variant.train_on_failures))
+        return replace(resolved, beam=1, proposals=1, keep=1) if variant.greedy else resolved
 
 
 @dataclass(frozen=True)
@@ -125,7 +141,7 @@ def search(
         tree.iterations += 1
         candidates = _propose(model, grammar, base, tree, selected, p)
         kept = sorted(candidates, key=lambda c: (-c.score, c.parent.id))[:keep]
-        for child in _expand(model, base, tree, kept, spec):
+        for child in _expand(model, grammar, base, tree, kept, spec, p):
             _backup(tree, child)
     return _result(tree, spec, p)
 
@@ -202,9 +218,17 @@ def _fill(
 
 
 def _expand(
-    model: SearchModel, base: PlanContext, tree: SearchTree, kept: list[_Candidate], spec: Variant
+    model: SearchModel,
+    grammar: SubgoalGrammar,
+    base: PlanContext,
+    tree: SearchTree,
+    kept: list[_Candidate],
+    spec: Variant,
+    p: SearchParams,
 ) -> list[TreeNode]:
-    """Line 6: the children of the kept pairs (greedy next nodes) and their V, batched."""
+    """Line 6: the children of the kept pairs (greedy next nodes, checked against their
+    edges' effects) and their V, batched."""
+    policy = get_effect_policy(p.effects)
     moving = [c for c in kept if c.text != DONE_EDGE]
     predicted = iter(
         model.predict_nodes(
@@ -219,24 +243,40 @@ def _expand(
         )
     )
     children = []
+    failed: set[int] = set()
     for c in kept:
         done = c.text == DONE_EDGE
-        scene = c.parent.scene if done else next(predicted)
+        verdict = (
+            ChildVerdict(c.parent.scene)
+            if done
+            else policy(grammar, c.text, c.parent.scene, next(predicted))
+        )
+        if verdict.scene is None:
+            reason = "effect: the predicted child has " + "; ".join(verdict.errors)
+            tree.rejected.append(RejectedEdge(c.parent.id, c.text, c.probability, reason))
+            continue
         node = TreeNode(
             len(tree.nodes),
             c.parent.id,
             c.parent.depth + 1,
-            scene,
+            verdict.scene,
             [*c.parent.history, c.text],
             0.0,
             terminal=done,
+            dead_end=verdict.failed,
+            effects_missed=list(verdict.errors),
+            corrected=list(verdict.corrected),
         )
         tree.nodes.append(node)
+        if verdict.failed:
+            failed.add(node.id)
         c.parent.children.append(node.id)
         tree.edges.append(TreeEdge(c.parent.id, node.id, c.text, c.probability, c.score, c.source))
         children.append(node)
+    for c in kept:  # every child dropped: nothing left to expand from this parent
+        c.parent.dead_end = c.parent.dead_end or not c.parent.children
     for node, value in zip(children, _leaf_values(model, base, tree, children, spec), strict=True):
-        node.value = value
+        node.value = 0.0 if node.id in failed else value  # entering F: V = 0 (App. B)
     return children
 
 

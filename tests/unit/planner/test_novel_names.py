@@ -21,6 +21,7 @@ from services.planner.engine.novel_names import (
     vocabulary_knows,
 )
 from services.planner.engine.scene_delta import canonical
+from services.planner.engine.search_tree import SearchResult
 from services.planner.engine.tokenizer import PlannerTokenizer, pieces
 from services.planner.engine.training import EpochItems, TrainingConfig, train_planner
 from services.planner.engine.tree_search import SearchParams, search
@@ -190,14 +191,19 @@ def test_a_planner_trained_with_name_dropout_plans_for_a_colour_it_never_saw(
     tmp_path: Path, name_dropout: float
 ) -> None:
     planner = load_checkpoint(_train(tmp_path, name_dropout))
-    result = search(
-        planner.search_model(max_node_tokens=64),
-        planner.grammar,
-        INSTRUCTION,
-        start("purple"),
-        variant="chain",
-        params=SearchParams(iterations=3),
-    )
+
+    def plan(**params: object) -> SearchResult:
+        return search(
+            planner.search_model(max_node_tokens=64),
+            planner.grammar,
+            INSTRUCTION,
+            start("purple"),
+            variant="chain",
+            params=SearchParams(iterations=3, **params),  # type: ignore[arg-type]
+        )
+
+    # the LM alone: its own proposals, its own predicted nodes
+    result = plan(fill=False, effects="off")
     wanted = ["grasp(purple block)", "place(purple block, bowl)"]
     if name_dropout > 0:
         assert result.edges == wanted and result.complete

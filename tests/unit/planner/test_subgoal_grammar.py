@@ -274,3 +274,91 @@ def test_a_node_of_every_scene_is_refused_in_a_role_training_never_gave_it() -> 
     assert SubgoalGrammar.from_json(grammar.to_json()) == grammar
     old = {k: v for k, v in grammar.to_json().items() if k != "never"}
     assert SubgoalGrammar.from_json(old).never == {}  # grammars from before: no role check
+
+
+def _insert_examples() -> list[tuple[str, str, str]]:
+    """Twelve inserts: the gripper, closed on a charger, leaves it open in the socket; the
+    other charger stays in its dock."""
+    examples = []
+    for name, other in (("small", "round"), ("round", "small")) * 6:
+        rest = f"{other} charger at (5, 5)\n{other} charger inside dock"
+        held = f"gripper closed at (1, 1)\n{name} charger at (1, 1)\n{rest}\n"
+        held += f"gripper grasped {name} charger"
+        done = f"gripper open at (2, 2)\n{name} charger at (2, 2)\n{rest}\n"
+        done += f"{name} charger inside socket 0"
+        examples.append((f"insert({name} charger, socket 0)", held, done))
+    return examples
+
+
+HELD = _insert_examples()[0][1]  # the small charger held, the round one in the dock
+
+
+def test_effects_are_learned_from_what_a_verb_made_true_and_false() -> None:
+    grammar = SubgoalGrammar.from_examples(_insert_examples())
+    assert grammar.adds["insert"] == ["gripper open", "{0} inside {1}"]
+    assert grammar.clears["insert"] == ["gripper grasped {0}"]  # a state goes by its opposite
+    assert grammar.keeps == ["insert"]
+    assert SubgoalGrammar.from_json(grammar.to_json()) == grammar
+    # one insert in twelve that left the charger out and knocked the other one out of its
+    # dock: neither is learned any more, unless that use is known to have failed
+    examples: list[tuple[str, str, str] | tuple[str, str, str, bool]] = []
+    examples += _insert_examples()
+    edge, held, done = _insert_examples()[0]
+    knocked = done.replace("small charger inside socket 0", "small charger on table")
+    knocked = knocked.replace("round charger inside dock", "round charger on table")
+    examples[0] = (edge, held, knocked)
+    loose = SubgoalGrammar.from_examples(examples)
+    assert "{0} inside {1}" not in loose.adds["insert"] and loose.keeps == []
+    examples[0] = (edge, held, knocked, True)
+    assert SubgoalGrammar.from_examples(examples).adds == grammar.adds
+
+
+def test_a_child_that_misses_its_edge_s_effects_is_named_and_repaired() -> None:
+    grammar = SubgoalGrammar.from_examples(_insert_examples())
+    edge, _, right = _insert_examples()[0]
+    assert grammar.effect_errors(edge, HELD, right) == []
+    assert grammar.with_effects(edge, HELD, right) == right
+    wrong = "gripper closed at (2, 2)\nsmall charger at (2, 2)\nround charger at (5, 5)\n"
+    wrong += "gripper grasped small charger\nround charger on table"
+    assert grammar.effect_errors(edge, HELD, wrong) == [
+        "missing 'gripper open'",
+        "missing 'small charger inside socket 0'",
+        "still 'gripper grasped small charger'",
+        "lost 'round charger inside dock'",
+        "gained 'round charger on table'",
+    ]
+    fixed = grammar.with_effects(edge, HELD, wrong)
+    assert sorted(fixed.splitlines()) == sorted(right.splitlines())  # positions as written
+    assert grammar.effect_errors(edge, HELD, fixed) == []
+    # nothing is learned or checked for <done>, an unknown verb, or a grammar from before
+    assert grammar.effect_errors(DONE_EDGE, HELD, wrong) == []
+    assert grammar.effect_errors("fly(x)", HELD, wrong) == []
+    assert SubgoalGrammar(forms={"insert": 2}).effect_errors(edge, HELD, wrong) == []
+
+
+def test_a_position_that_always_held_a_numbered_family_must_hold_one() -> None:
+    grammar = SubgoalGrammar.from_examples(_socket_examples((0, 1, 2)))
+    assert grammar.family == {"insert": {1: "strip socket"}}
+    scene = _strip({}, "small")
+    assert "takes a strip socket N at argument 1" in str(
+        grammar.check("insert(small charger, round charger)", scene + "\nround charger at (3, 3)")
+    )
+    assert grammar.check("insert(small charger, strip socket 0)", scene) is None
+    assert SubgoalGrammar.from_json(grammar.to_json()) == grammar
+
+
+def test_done_needs_what_every_successful_end_held_where_its_nodes_are_there() -> None:
+    ends = [
+        f"gripper open at (2, 2)\n{c} charger at (2, 2)\nsocket 0 at (2, 2)\n"
+        f"{c} charger inside socket 0"
+        for c in ("small", "round")
+    ] * 6
+    grammar = SubgoalGrammar.from_examples([], goals=ends)
+    assert ("gripper open", ["gripper"]) in grammar.done_requires
+    assert ("{*} inside socket 0", ["socket 0"]) in grammar.done_requires
+    holding = ends[0].replace("gripper open", "gripper closed")
+    assert "before 'gripper open'" in str(grammar.check(DONE_EDGE, holding))
+    assert grammar.check(DONE_EDGE, ends[0]) is None
+    # a scene without socket 0 is not held to `{*} inside socket 0`
+    assert grammar.check(DONE_EDGE, "gripper open at (1, 1)\nsmall charger at (1, 1)") is None
+    assert SubgoalGrammar.from_json(grammar.to_json()) == grammar

@@ -21,6 +21,8 @@ from tests.unit.planner import synthetic
 from tests.unit.planner.synthetic import START, fallen, holding, placed
 
 GRAMMAR = SubgoalGrammar.from_examples(grammar_examples(transitions_from_rows(synthetic.rows(4))))
+# enough episodes for preconditions and effects (subgoal_grammar.MIN_EXAMPLES uses of a verb)
+LEARNED = SubgoalGrammar.from_examples(grammar_examples(transitions_from_rows(synthetic.rows(20))))
 
 
 class ScriptedModel:
@@ -287,3 +289,52 @@ def test_the_fill_leaves_a_node_alone_whose_beam_gives_k_consistent_edges() -> N
     model, result = _run("full", iterations=1)
     assert model.scored == []
     assert {e.source for e in result.tree.edges} == {"beam"}
+
+
+def _mispredicting() -> ScriptedModel:
+    """The world model writes the red block's place as if nothing happened: the gripper
+    still holds it, and it is not in the bowl. The LM proposes the red block first."""
+    model = ScriptedModel()
+    model.proposals[START] = [EdgeProposal("grasp(red block)", 0.6)]
+    model.next["place(red block, bowl)"] = holding("red")
+    return model
+
+
+def test_auto_effects_read_a_missed_effect_as_failure_for_full_and_repair_it_otherwise() -> None:
+    assert LEARNED.adds["place"] == ["gripper open", "{0} inside {1}"]  # from the successes
+    for variant, policy in (("full", "fail"), ("tree", "repair"), ("chain", "repair")):
+        assert _plan(ScriptedModel(), LEARNED, variant).params["effects"] == policy
+    with pytest.raises(ValueError, match="effects"):
+        SearchParams(effects="hope")
+
+
+def test_a_repaired_child_holds_its_edge_s_effects_and_says_what_changed() -> None:
+    chain = _plan(_mispredicting(), LEARNED, "chain", params=SearchParams(iterations=3))
+    assert chain.edges[:2] == ["grasp(red block)", "place(red block, bowl)"]
+    placed_node = chain.tree.nodes[2]
+    assert "red block inside bowl" in placed_node.scene.splitlines()
+    assert "gripper open at (20, 12)" in placed_node.scene.splitlines()  # its position kept
+    assert placed_node.effects_missed == [
+        "missing 'gripper open'",
+        "missing 'red block inside bowl'",
+        "still 'gripper grasped red block'",
+    ]
+    assert "+ red block inside bowl" in placed_node.corrected
+    assert "- gripper grasped red block" in placed_node.corrected
+    # as predicted, the node still holds the block, and the chain places it again
+    off = _plan(_mispredicting(), LEARNED, "chain", params=SearchParams(effects="off"))
+    assert off.tree.nodes[2].scene == holding("red") and off.tree.nodes[2].corrected == []
+
+
+def test_a_child_missing_its_effects_is_a_failure_under_fail_and_gone_under_prune() -> None:
+    params = {"beam": 1, "proposals": 1, "iterations": 3}
+    failed = _plan(_mispredicting(), LEARNED, "full", params=SearchParams(**params, effects="fail"))
+    node = failed.tree.nodes[2]
+    assert (node.value, node.dead_end, node.scene) == (0.0, True, holding("red"))
+    assert not failed.complete and failed.tree.iterations == 2  # nothing left to expand
+    pruned = _plan(
+        _mispredicting(), LEARNED, "full", params=SearchParams(**params, effects="prune")
+    )
+    assert len(pruned.tree.nodes) == 2 and pruned.tree.nodes[1].dead_end
+    (reason,) = [r.reason for r in pruned.tree.rejected if r.text == "place(red block, bowl)"]
+    assert reason.startswith("effect: the predicted child has missing 'gripper open'")
