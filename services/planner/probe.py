@@ -10,7 +10,7 @@ config (any episode of the dataset: a plan that a scripted operator carried out 
 there; none exist for unseen configs), searches that met a dead end, edges and latency.
 
     python -m services.planner.probe --task plug_insertion --checkpoint DIR [--no-fill] \
-        [--effects auto|fail|repair|prune|off]
+        [--effects repair|fail|prune|off]
     python -m services.planner.probe --task plug_insertion --checkpoint DIR \
         --scenes development --limit 15
 """
@@ -28,7 +28,7 @@ from typing import Any
 import torch
 
 from services.planner.engine.checkpoint import load_checkpoint
-from services.planner.engine.child_effects import AUTO, EFFECT_POLICIES
+from services.planner.engine.child_effects import EFFECT_POLICIES
 from services.planner.engine.dataset import read_transitions, split_episodes
 from services.planner.engine.tree_search import SearchParams, search
 from services.planner.train import DATA_DIR
@@ -179,7 +179,7 @@ def main() -> None:
     parser.add_argument("--no-fill", action="store_true", help="the LM's beam proposals only")
     parser.add_argument(
         "--effects",
-        choices=[AUTO, *EFFECT_POLICIES],
+        choices=list(EFFECT_POLICIES),
         default=SearchParams.effects,
         help="what the search does with a child missing its edge's effects (child_effects.py)",
     )

@@ -183,6 +183,7 @@ def train_one(task: str, variant: str, args: argparse.Namespace) -> dict[str, An
         device=args.device,
         name_dropout=args.name_dropout,
         coordinate_shift=args.coordinate_shift,
+        coordinate_shift_rate=args.coordinate_shift_rate,
         **({"batch_size": args.batch_size} if args.batch_size else {}),
     )
     print(f"{task}/{variant}: training into {out}", flush=True)
@@ -225,6 +226,12 @@ def main() -> None:
         default=TrainingConfig.coordinate_shift,
         help="pixels (per axis) a training transition's positions may be moved by, redrawn "
         "every epoch (coordinate_shift.py; 0: off)",
+    )
+    parser.add_argument(
+        "--coordinate-shift-rate",
+        type=float,
+        default=TrainingConfig.coordinate_shift_rate,
+        help="the share of transitions moved each epoch (the rest keep their positions)",
     )
     parser.add_argument(
         "--refresh-grammar",

@@ -31,13 +31,12 @@ class SearchParamsIn(BaseModel):
         "propose the k most probable edges the filter allows there (each scored by the LM) "
         "instead of ending the branch.",
     )
-    effects: Literal["auto", "fail", "repair", "prune", "off"] = Field(
-        default="auto",
+    effects: Literal["repair", "fail", "prune", "off"] = Field(
+        default="repair",
         description="A predicted child that misses its edge's learned effects (e.g. no "
-        "`x inside y` after `insert(x, y)`): fail reads it as a failure (V = 0, not "
-        "expanded), repair rewrites it to hold them (the changed lines are the node's "
-        "`corrected`), prune drops it, off keeps it as predicted. auto: fail for full "
-        "(trained on failures), repair for chain and tree. The response gives the one used.",
+        "`x inside y` after `insert(x, y)`): repair rewrites it to hold them (the changed "
+        "lines are the node's `corrected`), fail reads it as a failure (V = 0, not "
+        "expanded), prune drops it, off keeps it as predicted.",
     )
 
 

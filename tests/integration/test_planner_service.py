@@ -41,6 +41,16 @@ def test_chain_is_greedy(gateway_url: str) -> None:
     plan = _plan(gateway_url, variant="chain", search={"beam": 3, "proposals": 3}).json()
     assert (plan["search"]["beam"], plan["search"]["proposals"]) == (1, 1)
     assert all(len(n["scene"]) > 0 for n in plan["tree"]["nodes"])
+    assert plan["search"]["effects"] == "repair"  # the default
+    assert all(isinstance(n["corrected"], list) for n in plan["tree"]["nodes"])
+
+
+def test_the_effects_policy_is_a_request_field(gateway_url: str) -> None:
+    failing = _plan(gateway_url, search={"effects": "fail"}).json()
+    assert failing["search"]["effects"] == "fail"
+    chosen = _plan(gateway_url, search={"effects": "off"}).json()
+    assert chosen["search"]["effects"] == "off"
+    assert all(n["effects_missed"] == [] for n in chosen["tree"]["nodes"])
 
 
 def test_trained_planners_are_listed(gateway_url: str) -> None:
@@ -76,6 +86,7 @@ def test_a_plan_from_a_live_simulator_session(gateway_url: str) -> None:
         ({"instruction": ""}, "body.instruction"),
         ({"search": {"beam": 0}}, "body.search.beam"),
         ({"search": {"alpha": 1.5}}, "body.search.alpha"),
+        ({"search": {"effects": "hope"}}, "body.search.effects"),
         ({"variant": "forest"}, "body.variant"),
         ({"scene_graph": synthetic.START, "session_id": "0" * 32}, "body"),
         ({"session_id": "not-hex"}, "body.session_id"),

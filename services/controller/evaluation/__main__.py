@@ -29,7 +29,7 @@ from pathlib import Path
 
 from services.controller.evaluation.episodes import METHODS, EpisodeSpec, init_worker, run_in_worker
 from services.controller.evaluation.report import write_results
-from services.planner.engine.child_effects import AUTO, EFFECT_POLICIES
+from services.planner.engine.child_effects import EFFECT_POLICIES
 from sim.demos.plans import DEVELOPMENT_SEED_BASE, EVALUATION_SEED_BASE
 from sim.tasks import load_task
 
@@ -50,7 +50,7 @@ def cell_specs(
     proposals: int = 3,
     seeds: str = "evaluation",
     fill: bool = True,
-    effects: str = "auto",
+    effects: str = "repair",
 ) -> list[EpisodeSpec]:
     configs = sorted(
         c.name
@@ -116,8 +116,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--effects",
-        choices=[AUTO, *EFFECT_POLICIES],
-        default=AUTO,
+        choices=list(EFFECT_POLICIES),
+        default="repair",
         help="what the planner does with a child missing its edge's effects (SearchParams)",
     )
     args = parser.parse_args(argv)

@@ -57,12 +57,12 @@ class EpisodeSpec:
     beam: int = 3
     iterations: int = 8
     fill: bool = True  # SearchParams.fill: dead ends get the filter's consistent edges
-    effects: str = "auto"  # SearchParams.effects: a child missing its edge's effects
+    effects: str = "repair"  # SearchParams.effects: a child missing its edge's effects
 
     @property
     def key(self) -> str:
         search = f"K{self.proposals}" + ("" if self.fill else "-beam-only")
-        search += "" if self.effects == "auto" else f"-effects-{self.effects}"
+        search += "" if self.effects == "repair" else f"-effects-{self.effects}"
         return f"{self.task}/{self.split}/{self.method}/{search}/{self.config}/{self.seed}"
 
 

@@ -11,17 +11,17 @@ scene, seed 1,000,003, in the ninth session). The effects are learned from the t
 transitions (`SubgoalGrammar.adds`, `clears` and `keeps`), so no task-specific code says
 what an insert does.
 
-Policies, by name (`auto`, the default, takes `fail` for a planner trained on failures
-and `repair` for one trained on successes only):
+Policies, by name:
+- `repair` (the default): the child is rewritten to hold the effects
+  (`SubgoalGrammar.with_effects`); the lines changed are kept on the node
+  (`TreeNode.corrected`). The object positions stay the world model's.
 - `fail`: the child is kept as predicted and read as a failure, the first-exit set F of
   App. B: V = 0, not expanded. Full's world model learned from failed demonstrations too,
   whose failed inserts left the charger out (137 of the plug training split's inserts),
-  so a child without the effect may be what it predicts will go wrong; V is trained to 0
-  on such nodes, and this makes it so whatever V reads there.
-- `repair`: the child is rewritten to hold the effects (`SubgoalGrammar.with_effects`);
-  the lines changed are kept on the node (`TreeNode.corrected`). The object positions stay
-  the world model's. Chain's and Tree's world model saw successes only, so a child that
-  misses an effect is a mistake of the prediction, not a failure it foresees.
+  so a child without the effect may be what it predicts will go wrong. On 15 unseen
+  development plug scenes the committed Full planner completed 4 plans with `fail` and 9
+  with `repair` (seen: 12 and 12), and `repair` plans the demo's scene right, so `repair`
+  is every variant's default (docs/planner.md).
 - `prune`: the child is dropped and its edge listed among the rejected ones with the
   effects it missed; a parent left with no child is a dead end.
 - `off`: the child is kept as predicted (the search before this module).
@@ -80,14 +80,6 @@ EFFECT_POLICIES: dict[str, EffectPolicy] = {
     "prune": _prune,
     "off": _off,
 }
-AUTO = "auto"
-
-
-def policy_for(name: str, trained_on_failures: bool) -> str:
-    """`auto` resolved for a variant; any other name as it is."""
-    if name != AUTO:
-        return name
-    return "fail" if trained_on_failures else "repair"
 
 
 def get_effect_policy(name: str) -> EffectPolicy:

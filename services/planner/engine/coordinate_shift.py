@@ -11,7 +11,11 @@ in a child (the ninth session's evaluation, docs/vine-eval.md).
 So each training transition is moved, every epoch, by one random pixel offset (du, dv)
 applied to every position and box of its texts (s0, the node, the next node): the
 relations (`inside`, `grasped`, `left of`) do not change under a common shift, and so the
-transition stays a true one of a scene placed elsewhere. The offset is bounded by
+transition stays a true one of a scene placed elsewhere. With `rate` < 1 only that share of
+the transitions is moved in a draw, and the rest keep the recorded positions: System 1 aims
+at the positions the world model writes (the inserted charger's), and a planner trained on
+shifted transitions only wrote them 16.5 px off (median, held-out plug inserts) against 1 px
+without the shift. The offset is bounded by
 `max_shift` and by the image (no coordinate leaves the `width` x `height` camera image, 320 x
 240 as sim/scene_graph builds it), and the vocabulary holds every number of the image
 (`number_texts`) so that a shifted scene reads as whole
@@ -74,6 +78,7 @@ class CoordinateShift:
     max_shift: int  # pixels on each axis; 0 turns the augmentation off
     width: int = 320  # the camera image the positions are in (sim/scene_graph/builder.py)
     height: int = 240
+    rate: float = 1.0  # the share of transitions moved in a draw; the rest stay as recorded
 
     def draw(self, texts: Iterable[str], rng: random.Random) -> tuple[int, int]:
         """An offset, uniform over what keeps every coordinate of `texts` in the image and
@@ -97,6 +102,9 @@ class CoordinateShift:
         out = []
         for t in transitions:
             du, dv = self.draw((t.scene, t.node, t.next_node), rng)
+            if rng.random() >= self.rate:
+                out.append(t)
+                continue
             out.append(
                 replace(
                     t,

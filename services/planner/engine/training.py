@@ -76,7 +76,7 @@ class EpochItems:
         knows = vocabulary_knows(tok.vocabulary)
         rate = config.name_dropout if knows is not None else 0.0
         self.dropout = NameDropout.from_scenes({t.scene for t in train}, rate)
-        self.shift = CoordinateShift(config.coordinate_shift)
+        self.shift = CoordinateShift(config.coordinate_shift, rate=config.coordinate_shift_rate)
         self._epoch, self._items = -1, build_items(train, tok, config.context_length)
 
     def __len__(self) -> int:

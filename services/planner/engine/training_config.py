@@ -45,6 +45,7 @@ class TrainingConfig:
     # axis, redrawn every epoch, every number of the image in the vocabulary
     # (coordinate_shift.py: how the planner reads a scene placed where training never was)
     coordinate_shift: int = 0
+    coordinate_shift_rate: float = 1.0  # the share of transitions moved each epoch
     seed: int = 0
     d_model: int = 128
     n_layers: int = 4
@@ -69,6 +70,10 @@ class TrainingConfig:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
         if self.epochs <= 0 and self.steps is None:
             raise ValueError(f"epochs must be positive, got {self.epochs}")
+        if not 0.0 < self.coordinate_shift_rate <= 1.0:
+            raise ValueError(
+                f"coordinate_shift_rate must be in (0, 1], got {self.coordinate_shift_rate}"
+            )
         if self.coordinate_shift < 0:
             raise ValueError(f"coordinate_shift must be at least 0, got {self.coordinate_shift}")
         if not 0.0 <= self.name_dropout < 1.0:
@@ -104,6 +109,8 @@ class TrainingConfig:
         skipped = set(_BOOKKEEPING)
         if self.backbone_kind == "tiny":
             skipped |= set(_PRETRAINED_ONLY)
-        if self.coordinate_shift == 0:
-            skipped.add("coordinate_shift")  # runs from before it resume
+        if self.coordinate_shift == 0:  # runs from before it resume
+            skipped |= {"coordinate_shift", "coordinate_shift_rate"}
+        elif self.coordinate_shift_rate == 1.0:
+            skipped.add("coordinate_shift_rate")
         return {k: v for k, v in asdict(self).items() if k not in skipped}

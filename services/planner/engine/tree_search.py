@@ -23,12 +23,11 @@ Choices where the seed is silent, all in SearchParams:
   Chain searches ended without a plan in the eighth session). Only dead ends are filled:
   topping up every node short of k doubled a Full search's time on held-out scenes and
   changed none of its plans' outcomes there (services/planner/probe.py).
-- Children that miss their edge's learned effects (`effects`, child_effects.py): `fail`
-  reads them as failures (V = 0, not expanded), `repair` rewrites them to hold the
-  effects, `prune` drops them, `off` keeps them as predicted; `auto` (the default) is
-  `fail` for Full, trained on failures, and `repair` for Chain and Tree. The world model
-  had written an insert's child without the charger in its socket, and the search planned
-  the same insert again.
+- Children that miss their edge's learned effects (`effects`, child_effects.py): `repair`
+  (the default) rewrites them to hold the effects, `fail` reads them as failures (V = 0,
+  not expanded), `prune` drops them, `off` keeps them as predicted. The world model had
+  written an insert's child without the charger in its socket, and the search planned the
+  same insert again.
 - "Keep tops": within one parent alpha Q(n_p) is a constant, so S only ranks across parents;
   the `keep` best pairs of the batch by S are kept (default B * k, i.e. all of them).
 - Frontier: leaves that are not terminal (reached through <done>), not dead ends (no
@@ -52,12 +51,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
 
-from services.planner.engine.child_effects import (
-    AUTO,
-    ChildVerdict,
-    get_effect_policy,
-    policy_for,
-)
+from services.planner.engine.child_effects import ChildVerdict, get_effect_policy
 from services.planner.engine.scene_delta import canonical
 from services.planner.engine.search_model import SearchModel
 from services.planner.engine.search_tree import (
@@ -83,7 +77,7 @@ class SearchParams:
     min_beam: int = 4  # ... and at least this
     max_depth: int = 16
     fill: bool = True  # a dead end gets the k most probable edges the filter allows
-    effects: str = AUTO  # a child missing its edge's effects: auto|fail|repair|prune|off
+    effects: str = "repair"  # a child missing its edge's effects: repair|fail|prune|off
 
     def __post_init__(self) -> None:
         for name in ("beam", "proposals", "iterations", "overgenerate", "max_depth", "min_beam"):
@@ -93,12 +87,10 @@ class SearchParams:
             raise ValueError(f"alpha must be in [0, 1], got {self.alpha}")
         if self.keep is not None and self.keep < 1:
             raise ValueError(f"keep must be at least 1, got {self.keep}")
-        if self.effects != AUTO:
-            get_effect_policy(self.effects)
+        get_effect_policy(self.effects)
 
     def for_variant(self, variant: Variant) -> SearchParams:
-        resolved = replace(self, effects=policy_for(self.effects, variant.train_on_failures))
-        return replace(resolved, beam=1, proposals=1, keep=1) if variant.greedy else resolved
+        return replace(self, beam=1, proposals=1, keep=1) if variant.greedy else self
 
 
 @dataclass(frozen=True)

@@ -80,3 +80,13 @@ def test_training_items_are_shifted_per_epoch_only_when_asked() -> None:
     assert [i.sequence.ids for i in zero] != [i.sequence.ids for i in one]
     with pytest.raises(ValueError, match="coordinate_shift"):
         TrainingConfig(coordinate_shift=-1)
+
+
+def test_a_rate_below_one_moves_that_share_of_the_transitions() -> None:
+    train = transitions_from_rows(synthetic.rows(40))
+    half = CoordinateShift(max_shift=20, rate=0.5).apply(train, 3)
+    kept = sum(a == b for a, b in zip(train, half, strict=True))
+    assert 0.3 * len(train) < kept < 0.7 * len(train)
+    assert CoordinateShift(max_shift=20, rate=1.0).apply(train, 3) != train
+    with pytest.raises(ValueError, match="coordinate_shift_rate"):
+        TrainingConfig(coordinate_shift=10, coordinate_shift_rate=0.0)

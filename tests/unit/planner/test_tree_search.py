@@ -300,10 +300,10 @@ def _mispredicting() -> ScriptedModel:
     return model
 
 
-def test_auto_effects_read_a_missed_effect_as_failure_for_full_and_repair_it_otherwise() -> None:
-    assert LEARNED.adds["place"] == ["gripper open", "{0} inside {1}"]  # from the successes
-    for variant, policy in (("full", "fail"), ("tree", "repair"), ("chain", "repair")):
-        assert _plan(ScriptedModel(), LEARNED, variant).params["effects"] == policy
+def test_effects_are_learned_from_the_successes_and_the_policy_is_validated() -> None:
+    assert LEARNED.adds["place"] == ["gripper open", "{0} inside {1}"]  # failures left out
+    for variant in ("full", "tree", "chain"):
+        assert _plan(ScriptedModel(), LEARNED, variant).params["effects"] == "repair"
     with pytest.raises(ValueError, match="effects"):
         SearchParams(effects="hope")
 
