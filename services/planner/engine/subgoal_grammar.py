@@ -121,6 +121,12 @@ def canonical_edge(edge: str) -> str:
     return f"{verb}({', '.join(args)})"
 
 
+def _name(name: str, in_template: bool = False) -> re.Pattern[str]:
+    """`name` as a whole name in a line; `in_template`: also not inside a `{...}` slot."""
+    edge = r"\w{}" if in_template else r"\w"
+    return re.compile(rf"(?<![{edge}]){re.escape(name)}(?![{edge}])")
+
+
 def _node_and_state(line: str) -> tuple[str, str | None] | None:
     """A node line's node and its state word (`gripper open at ...` -> (`gripper`,
     `open`)); None for a relation line."""
@@ -181,7 +187,7 @@ def _templates(scene: str, args: tuple[str, ...], anyone: bool = False) -> set[s
     for line in relation_lines(scene):
         template = line
         for i in order:
-            template = re.sub(rf"(?<![\w]){re.escape(args[i])}(?![\w])", f"{{{i}}}", template)
+            template = _name(args[i]).sub(f"{{{i}}}", template)
         if template == line:
             continue
         out.add(template)
@@ -199,7 +205,7 @@ def _templates(scene: str, args: tuple[str, ...], anyone: bool = False) -> set[s
 def _wild(line: str, names: Sequence[str]) -> str:
     """`line` with each of `names` (longest first) as {*}."""
     for name in names:
-        line = re.sub(rf"(?<![\w{{]){re.escape(name)}(?![\w}}])", WILDCARD, line)
+        line = _name(name, in_template=True).sub(WILDCARD, line)
     return line
 
 
@@ -357,7 +363,7 @@ def _goal_facts(scene: str) -> set[str]:
 
 
 def _names_in(template: str, names: Iterable[str]) -> list[str]:
-    return sorted(n for n in names if re.search(rf"(?<![\w{{]){re.escape(n)}(?![\w}}])", template))
+    return sorted(n for n in names if _name(n, in_template=True).search(template))
 
 
 def _done_required(goals: Sequence[str]) -> list[tuple[str, list[str]]]:
@@ -395,7 +401,7 @@ def _other_relations(scene: str, args: tuple[str, ...]) -> set[str]:
     for line in relation_lines(scene):
         if " left of " in line or " right of " in line:
             continue
-        if not any(re.search(rf"(?<![\w]){re.escape(a)}(?![\w])", line) for a in args):
+        if not any(_name(a).search(line) for a in args):
             out.add(line)
     return out
 
