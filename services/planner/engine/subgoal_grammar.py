@@ -86,6 +86,8 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from services.planner.engine.position_effects import PositionEffects
+
 DONE_EDGE = "<done>"  # the seed's terminal edge: "terminal in G (e_k = <done>)"
 _FORM = re.compile(r"^([A-Za-z_]+)\((.*)\)$")
 # A node line of the scene-graph text form: "<name>[ <state>] at (u, v)[ box [...]]..."
@@ -406,6 +408,39 @@ def _other_relations(scene: str, args: tuple[str, ...]) -> set[str]:
     return out
 
 
+def _form(line: str, names: Iterable[str]) -> str:
+    """A relation line with each node name as `{}` (`{} inside {}`, `{} on table`, `{} is
+    closed`), longer names first (`strip socket 1` before `strip`)."""
+    for name in sorted(names, key=len, reverse=True):
+        line = _name(name).sub("{}", line)
+    return line
+
+
+def _unreadable(scene: str, forms: Sequence[str]) -> list[str]:
+    """The relation lines of `scene` of no form of training (the world model also writes a
+    bare `rectangular charger`, `{}`, which the executor would then wait to see)."""
+    if not forms:  # a grammar from before forms were learned
+        return []
+    names = scene_entities(scene)
+    return sorted(line for line in relation_lines(scene) if _form(line, names) not in forms)
+
+
+def _about(scene: str, args: tuple[str, ...]) -> dict[str, str]:
+    """The relation lines of `scene` that mention an argument -> their template, with the
+    arguments as {i} and every other node as {*} (`{*} left of {0}`, `{0} on table`), so an
+    unseen name reads as a seen one."""
+    order = sorted(range(len(args)), key=lambda i: -len(args[i]))
+    others = sorted(scene_entities(scene) - set(args), key=len, reverse=True)
+    out = {}
+    for line in relation_lines(scene):
+        template = line
+        for i in order:
+            template = _name(args[i]).sub(f"{{{i}}}", template)
+        if template != line:
+            out[line] = _wild(template, others)
+    return out
+
+
 def _is_state(template: str) -> bool:
     """`gripper open`, `{0} closed`: a node's state word, not a relation line."""
     return any(template.endswith(f" {state}") for state in _NODE_STATES) and not any(
@@ -446,6 +481,12 @@ class SubgoalGrammar:
     family: dict[str, dict[int, str]] = field(default_factory=dict)  # position -> `strip socket`
     # what held at (almost) every successful end, with the nodes each template names
     done_requires: list[tuple[str, list[str]]] = field(default_factory=list)
+    # where each verb leaves its first argument (position_effects.py)
+    positions: PositionEffects = field(default_factory=PositionEffects)
+    # the form of every relation line of training (`{} inside {}`, `{} is closed`)
+    relation_forms: list[str] = field(default_factory=list)
+    # per verb, the relations of its arguments true after any use that did not fail
+    results: dict[str, list[str]] = field(default_factory=dict)
 
     @classmethod
     def from_examples(
@@ -465,10 +506,17 @@ class SubgoalGrammar:
         after: dict[str, list[set[str]]] = {}
         uses: dict[str, list[tuple[tuple[str, ...], str]]] = {}
         moves: dict[str, list[tuple[set[str], set[str]]]] = {}  # effect templates before, after
+        placed: list[tuple[str, tuple[str, ...], str, str]] = []  # for the positions' effects
+        relation_forms: set[str] = set()
+        outcomes: dict[str, list[set[str]]] = {}  # what the uses that did not fail left
         frames: dict[str, list[bool]] = {}  # whether a use left the others' relations
         fixtures: set[str] | None = None  # the nodes of every training scene
         for example in examples:
             edge, scene = example[0], example[1]
+            for text in example[1:3]:
+                if isinstance(text, str):
+                    nodes = scene_entities(text)
+                    relation_forms.update(_form(ln, nodes) for ln in relation_lines(text))
             fixtures = set(scene_entities(scene)) if fixtures is None else fixtures
             fixtures &= scene_entities(scene)
             if edge == DONE_EDGE:
@@ -495,6 +543,8 @@ class SubgoalGrammar:
                     frames.setdefault(verb, []).append(
                         _other_relations(scene, args) == _other_relations(example[2], args)
                     )
+                    placed.append((verb, args, scene, example[2]))
+                    outcomes.setdefault(verb, []).append(set(_about(example[2], args).values()))
         requires: dict[str, list[str]] = {}
         forbids: dict[str, list[str]] = {}
         for verb, scenes in before.items():
@@ -525,6 +575,11 @@ class SubgoalGrammar:
             if (roles := _never(used, fixtures or set())) and any(roles)
         }
         adds, clears = _effects(moves)
+        left_after = {
+            verb: sorted(set().union(*left))
+            for verb, left in outcomes.items()
+            if len(left) >= MIN_EXAMPLES
+        }
         return cls(
             forms,
             {v: [sorted(s) for s in slots] for v, slots in constants.items()},
@@ -544,6 +599,9 @@ class SubgoalGrammar:
             ),
             {verb: names for verb, used in uses.items() if (names := _families(used))},
             _done_required(goals),
+            PositionEffects.learn(placed),
+            sorted(relation_forms),
+            left_after,
         )
 
     def check(self, edge: str, scene: str, edges_before: int | None = None) -> str | None:
@@ -640,22 +698,38 @@ class SubgoalGrammar:
         holding = _effect_templates(child, args)
         out = [f"missing {_fill(t, args)!r}" for t in self.adds.get(verb, []) if t not in holding]
         out += [f"still {_fill(t, args)!r}" for t in self.clears.get(verb, []) if t in holding]
+        unreadable = _unreadable(child, self.relation_forms)
         if verb in self.keeps:
             before, after = _other_relations(parent, args), _other_relations(child, args)
             out += [f"lost {line!r}" for line in sorted(before - after)]
-            out += [f"gained {line!r}" for line in sorted(after - before)]
-        return out
+            out += [f"gained {line!r}" for line in sorted(after - before) if line not in unreadable]
+        out += [f"unreadable {line!r}" for line in unreadable]
+        named = {_fill(t, args) for t in self.clears.get(verb, [])} | set(unreadable)
+        out += [f"unlike {ln!r}" for ln in self._unlike(verb, args, child) if ln not in named]
+        return out + self.positions.errors(verb, args, parent, child)
+
+    def _unlike(self, verb: str, args: tuple[str, ...], child: str) -> list[str]:
+        """`child`'s relation lines about the arguments that followed no use of `verb` that
+        did not fail (a charger `on table` after an insert): what a failure leaves."""
+        if verb not in self.results:
+            return []
+        known = set(self.results[verb])
+        return sorted(line for line, t in _about(child, args).items() if t not in known)
 
     def with_effects(self, edge: str, parent: str, child: str) -> str:
         """`child` rewritten to hold `edge`'s learned effects: a cleared relation line
         removed, a missing one added, a missing state written on its node's line, and for
-        a verb that `keeps` them the other objects' relations put back as in `parent`. The
-        node lines' positions are the world model's and stay as written."""
+        a verb that `keeps` them the other objects' relations put back as in `parent`, and
+        a relation line of no training form, or one about the arguments that followed no
+        use of the verb that did not fail, dropped (the executor would wait for it). The
+        node lines' positions are the world model's, except the first argument's where it
+        is written beyond its learned place's tolerance (`positions`): it is moved there."""
         parsed = parse_edge(edge)
         if parsed is None or parsed[0] not in self.forms:
             return child
         verb, args = parsed
         drop = {_fill(t, args) for t in self.clears.get(verb, [])}
+        drop |= set(_unreadable(child, self.relation_forms)) | set(self._unlike(verb, args, child))
         if verb in self.keeps:
             drop |= _other_relations(child, args) - _other_relations(parent, args)
         lines = [ln for ln in child.splitlines() if ln.strip() not in drop]
@@ -672,7 +746,7 @@ class SubgoalGrammar:
                 lines = _set_state("\n".join(lines), node, state).splitlines()
             else:
                 lines.append(filled)
-        return "\n".join(lines)
+        return self.positions.apply(verb, args, parent, "\n".join(lines))
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -690,6 +764,9 @@ class SubgoalGrammar:
             "keeps": self.keeps,
             "family": {v: {str(k): n for k, n in p.items()} for v, p in self.family.items()},
             "done_requires": [[t, names] for t, names in self.done_requires],
+            "positions": self.positions.to_json(),
+            "relation_forms": self.relation_forms,
+            "results": self.results,
         }
 
     @classmethod
@@ -718,4 +795,7 @@ class SubgoalGrammar:
                 for v, p in data.get("family", {}).items()
             },
             [(str(t), list(map(str, names))) for t, names in data.get("done_requires", [])],
+            PositionEffects.from_json(data.get("positions", {})),  # before them: none
+            list(map(str, data.get("relation_forms", []))),  # before them: every line is read
+            {str(k): list(map(str, v)) for k, v in data.get("results", {}).items()},
         )

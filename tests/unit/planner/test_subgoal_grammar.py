@@ -325,7 +325,7 @@ def test_a_child_that_misses_its_edge_s_effects_is_named_and_repaired() -> None:
         "missing 'small charger inside socket 0'",
         "still 'gripper grasped small charger'",
         "lost 'round charger inside dock'",
-        "gained 'round charger on table'",
+        "unreadable 'round charger on table'",  # of no relation form these examples had
     ]
     fixed = grammar.with_effects(edge, HELD, wrong)
     assert sorted(fixed.splitlines()) == sorted(right.splitlines())  # positions as written
@@ -362,3 +362,25 @@ def test_done_needs_what_every_successful_end_held_where_its_nodes_are_there() -
     # a scene without socket 0 is not held to `{*} inside socket 0`
     assert grammar.check(DONE_EDGE, "gripper open at (1, 1)\nsmall charger at (1, 1)") is None
     assert SubgoalGrammar.from_json(grammar.to_json()) == grammar
+
+
+def test_lines_of_no_training_form_and_what_only_a_failure_leaves_are_named_and_dropped() -> None:
+    examples: list[tuple[str, str, str] | tuple[str, str, str, bool]] = []
+    examples += _insert_examples()
+    edge, held, done = examples[0][:3]
+    examples.append((edge, held, done.replace("inside socket 0", "on table"), True))  # failed
+    grammar = SubgoalGrammar.from_examples(examples)
+    # forms are syntax, learned from every scene; what an edge leaves, from its successes
+    assert "{} on table" in grammar.relation_forms and "{} grasped {}" in grammar.relation_forms
+    assert grammar.results["insert"] == ["{0} inside {1}"]  # about its arguments
+    assert SubgoalGrammar.from_json(grammar.to_json()) == grammar
+    written = done + "\nsmall charger\nsmall charger on table"  # as the world model wrote it
+    assert grammar.effect_errors(edge, held, written) == [
+        "unreadable 'small charger'",
+        "unlike 'small charger on table'",
+    ]
+    assert grammar.with_effects(edge, held, written).splitlines() == done.splitlines()
+    # a grammar from before either was learned reads every line
+    saved = grammar.to_json()
+    del saved["relation_forms"], saved["results"]
+    assert SubgoalGrammar.from_json(saved).effect_errors(edge, held, written) == []

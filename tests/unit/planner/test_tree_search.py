@@ -314,10 +314,13 @@ def test_a_repaired_child_holds_its_edge_s_effects_and_says_what_changed() -> No
     placed_node = chain.tree.nodes[2]
     assert "red block inside bowl" in placed_node.scene.splitlines()
     assert "gripper open at (20, 12)" in placed_node.scene.splitlines()  # its position kept
+    # the block itself goes where every training place left it (position_effects.py)
+    assert "red block at (60, 30) box [55 25 65 35]" in placed_node.scene.splitlines()
     assert placed_node.effects_missed == [
         "missing 'gripper open'",
         "missing 'red block inside bowl'",
         "still 'gripper grasped red block'",
+        "moved 'red block' to (20, 12), learned (60, 30) within 0 px",
     ]
     assert "+ red block inside bowl" in placed_node.corrected
     assert "- gripper grasped red block" in placed_node.corrected

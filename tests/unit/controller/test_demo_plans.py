@@ -1,0 +1,68 @@
+"""demo_plans with a planner's next nodes: the demonstration's edges, each child written
+from the previous written one and checked against its edge's effects, as the search does."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from services.controller.evaluation.demo_plans import node_error_px, planner_steps
+from services.planner.engine.dataset import grammar_examples, transitions_from_rows
+from services.planner.engine.sequences import PlanContext
+from services.planner.engine.subgoal_grammar import SubgoalGrammar
+from tests.unit.planner import synthetic
+from tests.unit.planner.synthetic import INSTRUCTION, START, holding, placed
+
+GRAMMAR = SubgoalGrammar.from_examples(grammar_examples(transitions_from_rows(synthetic.rows(20))))
+EDGES = ["grasp(red block)", "place(red block, bowl)"]
+EPISODE: dict[str, Any] = {
+    "instruction": INSTRUCTION,
+    "keyframes": [{"text": START}, {"text": holding("red")}, {"text": placed("red")}],
+    "subgoals": [{"label": e} for e in EDGES],
+}
+
+
+@dataclass
+class WorldModel:
+    """Writes the grasp's child 5 px off and the place's child as if nothing happened."""
+
+    calls: list[tuple[tuple[str, ...], str, str]] = field(default_factory=list)
+
+    def predict_nodes(self, items: Sequence[tuple[PlanContext, str, str]]) -> list[str]:
+        self.calls += [(ctx.history, node, edge) for ctx, node, edge in items]
+        written = {
+            EDGES[0]: holding("red").replace("(20, 12)", "(25, 12)"),
+            EDGES[1]: holding("red"),
+        }
+        return [written[edge] for _, _, edge in items]
+
+
+@dataclass
+class Planner:
+    model: WorldModel
+    grammar: SubgoalGrammar
+
+    def search_model(self) -> WorldModel:
+        return self.model
+
+
+def test_nodes_are_chained_from_the_written_ones_and_repaired() -> None:
+    model = WorldModel()
+    steps = planner_steps(Planner(model, GRAMMAR), EPISODE, "repair")  # type: ignore[arg-type]
+    assert [s.edge for s in steps] == EDGES
+    # the second child is predicted from the first written one, not the recorded one
+    assert model.calls[1] == ((EDGES[0],), steps[0].next_node, EDGES[1])
+    assert steps[0].next_node != holding("red")
+    lines = steps[1].next_node.splitlines()
+    assert "red block inside bowl" in lines and "gripper grasped red block" not in lines
+    off = planner_steps(Planner(WorldModel(), GRAMMAR), EPISODE, "off")  # type: ignore[arg-type]
+    assert off[1].next_node == holding("red")
+
+
+def test_node_error_is_the_larger_axis_of_the_edge_s_object() -> None:
+    written = holding("red").replace("(20, 12)", "(25, 9)")
+    assert node_error_px("grasp(red block)", written, holding("red")) == 5
+    assert node_error_px("grasp(red block)", holding("red"), holding("red")) == 0
+    assert node_error_px("grasp(green block)", written, holding("red")) is None
+    assert node_error_px("<done>", written, holding("red")) is None
