@@ -14,7 +14,10 @@ what an insert does.
 Policies, by name:
 - `repair` (the default): the child is rewritten to hold the effects
   (`SubgoalGrammar.with_effects`); the lines changed are kept on the node
-  (`TreeNode.corrected`). The object positions stay the world model's.
+  (`TreeNode.corrected`). The object positions stay the world model's, except where the
+  grammar's learned position effects say otherwise (position_effects.py: the edge's
+  object written beyond its learned place, another object moved by a verb that leaves
+  them be), and lines of no training form, or that only a failure left, are dropped.
 - `fail`: the child is kept as predicted and read as a failure, the first-exit set F of
   App. B: V = 0, not expanded. Full's world model learned from failed demonstrations too,
   whose failed inserts left the charger out (137 of the plug training split's inserts),
