@@ -34,7 +34,9 @@ class SearchParamsIn(BaseModel):
     effects: Literal["repair", "fail", "prune", "off"] = Field(
         default="repair",
         description="A predicted child that misses its edge's learned effects (e.g. no "
-        "`x inside y` after `insert(x, y)`): repair rewrites it to hold them (the changed "
+        "`x inside y` after `insert(x, y)`, x written away from where inserts leave it, "
+        "another object moved, a line of no learned form): repair rewrites it to hold "
+        "them (the changed "
         "lines are the node's `corrected`), fail reads it as a failure (V = 0, not "
         "expanded), prune drops it, off keeps it as predicted.",
     )
@@ -87,7 +89,9 @@ class TreeNodePublic(BaseModel):
     effects_missed: list[str] = Field(
         default_factory=list,
         description="Where the world model's prediction of this node missed its edge's "
-        "learned effects, e.g. `missing 'small charger inside strip socket 0'`.",
+        "learned effects, e.g. `missing 'small charger inside strip socket 0'`, `moved "
+        "'round charger' to (128, 60), learned (148, 49) within 10 px`, `unreadable "
+        "'rectangular charger'`.",
     )
     corrected: list[str] = Field(
         default_factory=list,
