@@ -51,6 +51,7 @@ def cell_specs(
     seeds: str = "evaluation",
     fill: bool = True,
     effects: str = "repair",
+    draw: int = 0,
 ) -> list[EpisodeSpec]:
     configs = sorted(
         c.name
@@ -69,6 +70,7 @@ def cell_specs(
             proposals=proposals,
             fill=fill,
             effects=effects,
+            draw=draw,
         )
         for i in range(episodes)
         for m in methods
@@ -120,7 +122,16 @@ def main(argv: list[str] | None = None) -> int:
         default="repair",
         help="what the planner does with a child missing its edge's effects (SearchParams)",
     )
+    parser.add_argument(
+        "--draw",
+        type=int,
+        default=0,
+        help="another draw of System 1's noise on the same episodes and plans (keys -draw-N;"
+        " give it its own --out, as the tables pool a folder's records per method)",
+    )
     args = parser.parse_args(argv)
+    if args.draw < 0:
+        parser.error("--draw must be >= 0")
     for task in args.tasks:
         for name in {METHODS[m].policy for m in args.methods}:
             if not (args.checkpoints / "controller" / f"{task}-{name}" / "manifest.json").exists():
@@ -137,6 +148,7 @@ def main(argv: list[str] | None = None) -> int:
             seeds=args.seeds,
             fill=not args.no_fill,
             effects=args.effects,
+            draw=args.draw,
         )
     ]
     k_episodes = args.episodes if args.k_episodes is None else args.k_episodes
@@ -153,6 +165,7 @@ def main(argv: list[str] | None = None) -> int:
                     seeds=args.seeds,
                     fill=not args.no_fill,
                     effects=args.effects,
+                    draw=args.draw,
                 )
                 if k != 3  # K = 3 is the table's own Full row
             ]

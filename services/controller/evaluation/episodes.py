@@ -46,6 +46,9 @@ METHODS = {
 }
 
 
+DRAW_STRIDE = 100_000_000  # above every episode seed, so no two draws share a stream
+
+
 @dataclass(frozen=True)
 class EpisodeSpec:
     task: str
@@ -58,12 +61,20 @@ class EpisodeSpec:
     iterations: int = 8
     fill: bool = True  # SearchParams.fill: dead ends get the filter's consistent edges
     effects: str = "repair"  # SearchParams.effects: a child missing its edge's effects
+    # Which draw of System 1's noise (the executor's random stream): 0 is seeded with the
+    # episode's seed; another draw runs the same scene and plan with other chunks.
+    draw: int = 0
 
     @property
     def key(self) -> str:
         search = f"K{self.proposals}" + ("" if self.fill else "-beam-only")
         search += "" if self.effects == "repair" else f"-effects-{self.effects}"
+        search += f"-draw-{self.draw}" if self.draw else ""
         return f"{self.task}/{self.split}/{self.method}/{search}/{self.config}/{self.seed}"
+
+    @property
+    def execution_seed(self) -> int:
+        return self.seed + DRAW_STRIDE * self.draw
 
 
 @cache
@@ -83,7 +94,7 @@ def run_episode(spec: EpisodeSpec, checkpoints: Path) -> dict[str, Any]:
     link = LocalLink(task, state)
     policy = _policy(str(checkpoints), spec.task, method.policy)
     record: dict[str, Any] = {"key": spec.key, **spec.__dict__}
-    options = ExecutionOptions(replan=method.replan, seed=spec.seed)
+    options = ExecutionOptions(replan=method.replan, seed=spec.execution_seed)
     replanner = None
     if method.planner is None:
         steps = [PlanStep("", "")]

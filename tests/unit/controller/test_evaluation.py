@@ -70,3 +70,14 @@ def test_the_summary_counts_successes_per_cell_and_the_k_curve(tmp_path: Path) -
     table = write_results(records, out)
     assert "| full |" in table and (tmp_path / "vine_eval.json").exists()
     assert (out / "k_curve.png").stat().st_size > 0
+
+
+def test_another_draw_keeps_the_episode_and_changes_only_system_1_s_stream() -> None:
+    first = cell_specs("drawer_packing", "unseen", 2, ["full"])
+    again = cell_specs("drawer_packing", "unseen", 2, ["full"], draw=1)
+    assert [(s.config, s.seed) for s in again] == [(s.config, s.seed) for s in first]
+    assert all(s.execution_seed == s.seed for s in first)  # the default: as before
+    pairs = zip(first, again, strict=True)
+    assert all(a.key == f.key.replace("/K3/", "/K3-draw-1/") for f, a in pairs)
+    streams = {s.execution_seed for s in first} | {s.execution_seed for s in again}
+    assert len(streams) == 4  # no two draws of any episode share a stream
