@@ -232,12 +232,15 @@ class PositionEffects:
         out = []
         if self._misplaced(verb, args, parent, child):
             found = self.expected(verb, args, parent)
-            assert found is not None
+            assert found is not None  # _misplaced found it
             (u, v), move = found
             written = centres(child)[args[0]]
-            out.append(
-                f"moved {args[0]!r} to {written}, learned ({u}, {v}) within {move.tolerance} px"
-            )
+            if _distance(written, (u, v)) > move.tolerance:
+                out.append(
+                    f"moved {args[0]!r} to {written}, learned ({u}, {v}) within {move.tolerance} px"
+                )
+            else:  # near its place, but what follows the centre is not a box
+                out.append(f"broken line of {args[0]!r}")
         now, then = centres(parent), centres(child)
         out += [
             f"moved {name!r} from {now[name]} to {then[name]}"

@@ -53,6 +53,13 @@ def test_a_child_written_beyond_the_tolerance_is_named_and_moved_with_its_box() 
     fixed = effects.apply("grasp", ("red block",), parent, far)
     assert "red block at (55, 52) box [50 47 60 57]" in fixed.splitlines()
     assert "gripper closed at (30, 60)" in fixed.splitlines()  # only the edge's object moves
+    # a line broken after its centre is rewritten at the learned place, the parent's box size
+    broken = near.replace("(54, 53) box [49 48 59 58]", "(54, 53) box [49 48) box [ left of")
+    assert broken != near
+    assert effects.errors("grasp", ("red block",), parent, broken) == ["broken line of 'red block'"]
+    assert "red block at (55, 52) box [50 47 60 57]" in (
+        effects.apply("grasp", ("red block",), parent, broken).splitlines()
+    )
 
 
 def test_the_anchor_is_the_argument_whose_offsets_spread_least_and_wide_motions_are_not_used() -> (
