@@ -39,28 +39,27 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from services.planner.engine.scene_lines import NODE_LINE, split_state
+
 MAX_SPREAD_PX = 16
 MIN_EXAMPLES = 10  # as the grammar's: nothing is learned from fewer uses
 STILL_PX = 2
 STILL_SHARE = 0.95  # the grammar's REQUIRED_SHARE
 ANY = "*"
-_NODE = re.compile(r"^(?P<head>.+?) at \((?P<u>-?\d+), (?P<v>-?\d+)\)(?P<rest>.*)$")
 _WELL_FORMED = re.compile(r"^(?: box \[(-?\d+) (-?\d+) (-?\d+) (-?\d+)\])?$")
-_STATES = ("open", "closed")  # a state word after a node's name (`gripper open`)
 
 Point = tuple[int, int]
 
 
 def _name(head: str) -> str:
-    name, _, state = head.rpartition(" ")
-    return name if name and state in _STATES else head
+    return split_state(head)[0]
 
 
 def _nodes(scene: str) -> dict[str, re.Match[str]]:
     """Node name -> its (first) node line of a scene-graph text, parsed."""
     out: dict[str, re.Match[str]] = {}
     for line in scene.splitlines():
-        match = _NODE.match(line.strip())
+        match = NODE_LINE.match(line.strip())
         if match:
             out.setdefault(_name(match["head"]), match)
     return out
@@ -87,7 +86,7 @@ def _moved(scene: str, name: str, to: Point, parent: str) -> str:
     old = _nodes(parent)
     lines = []
     for line in scene.splitlines():
-        match = _NODE.match(line.strip())
+        match = NODE_LINE.match(line.strip())
         if match and _name(match["head"]) == name:
             at, box = (int(match["u"]), int(match["v"])), _box_in(match["rest"])
             if box is None and name in old:
@@ -128,7 +127,7 @@ def _others(now: dict[str, Point], args: Sequence[str]) -> list[str]:
 
 
 def _line_name(line: str) -> str | None:
-    match = _NODE.match(line.strip())
+    match = NODE_LINE.match(line.strip())
     return _name(match["head"]) if match else None
 
 

@@ -87,12 +87,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from services.planner.engine.position_effects import PositionEffects
+from services.planner.engine.scene_lines import NODE_LINE, NODE_STATES, split_state
 
 DONE_EDGE = "<done>"  # the seed's terminal edge: "terminal in G (e_k = <done>)"
 _FORM = re.compile(r"^([A-Za-z_]+)\((.*)\)$")
-# A node line of the scene-graph text form: "<name>[ <state>] at (u, v)[ box [...]]..."
-_NODE_LINE = re.compile(r"^(.+?) at \(-?\d+, -?\d+\)")
-_NODE_STATES = ("open", "closed")  # the gripper's state word, written after its name
 REQUIRED_SHARE = 0.95
 EFFECT_SHARE = 0.5
 MIN_EXAMPLES = 10  # no precondition is learned for a verb seen fewer times
@@ -132,14 +130,8 @@ def _name(name: str, in_template: bool = False) -> re.Pattern[str]:
 def _node_and_state(line: str) -> tuple[str, str | None] | None:
     """A node line's node and its state word (`gripper open at ...` -> (`gripper`,
     `open`)); None for a relation line."""
-    match = _NODE_LINE.match(line)
-    if match is None:
-        return None
-    name = match.group(1)
-    for state in _NODE_STATES:
-        if name.endswith(f" {state}"):
-            return name[: -len(state) - 1], state
-    return name, None
+    match = NODE_LINE.match(line)
+    return None if match is None else split_state(match["head"])
 
 
 def node_name(line: str) -> str | None:
@@ -155,7 +147,7 @@ def scene_entities(scene: str) -> frozenset[str]:
 
 
 def relation_lines(scene: str) -> set[str]:
-    return {ln.strip() for ln in scene.splitlines() if ln.strip() and not _NODE_LINE.match(ln)}
+    return {ln.strip() for ln in scene.splitlines() if ln.strip() and not NODE_LINE.match(ln)}
 
 
 def node_states(scene: str) -> dict[str, str]:
@@ -184,12 +176,9 @@ def _templates(scene: str, args: tuple[str, ...], anyone: bool = False) -> set[s
     `anyone`, also each such line with the other entities as {*} (`{*} inside {1}`: something
     is already in the socket)."""
     out = set()
-    order = sorted(range(len(args)), key=lambda i: -len(args[i]))  # longest name first
     others = sorted(scene_entities(scene) - set(args), key=len, reverse=True) if anyone else []
     for line in relation_lines(scene):
-        template = line
-        for i in order:
-            template = _name(args[i]).sub(f"{{{i}}}", template)
+        template = _slotted(line, args)
         if template == line:
             continue
         out.add(template)
@@ -202,6 +191,13 @@ def _templates(scene: str, args: tuple[str, ...], anyone: bool = False) -> set[s
             out.update(wild.replace(slot, WILDCARD) for slot in slots)
     out.discard(WILDCARD)
     return out
+
+
+def _slotted(line: str, args: tuple[str, ...]) -> str:
+    """`line` with each argument as its slot `{i}`, the longest name first."""
+    for i in sorted(range(len(args)), key=lambda i: -len(args[i])):
+        line = _name(args[i]).sub(f"{{{i}}}", line)
+    return line
 
 
 def _wild(line: str, names: Sequence[str]) -> str:
@@ -429,13 +425,10 @@ def _about(scene: str, args: tuple[str, ...]) -> dict[str, str]:
     """The relation lines of `scene` that mention an argument -> their template, with the
     arguments as {i} and every other node as {*} (`{*} left of {0}`, `{0} on table`), so an
     unseen name reads as a seen one."""
-    order = sorted(range(len(args)), key=lambda i: -len(args[i]))
     others = sorted(scene_entities(scene) - set(args), key=len, reverse=True)
     out = {}
     for line in relation_lines(scene):
-        template = line
-        for i in order:
-            template = _name(args[i]).sub(f"{{{i}}}", template)
+        template = _slotted(line, args)
         if template != line:
             out[line] = _wild(template, others)
     return out
@@ -443,8 +436,8 @@ def _about(scene: str, args: tuple[str, ...]) -> dict[str, str]:
 
 def _is_state(template: str) -> bool:
     """`gripper open`, `{0} closed`: a node's state word, not a relation line."""
-    return any(template.endswith(f" {state}") for state in _NODE_STATES) and not any(
-        f" {state} " in template for state in _NODE_STATES
+    return any(template.endswith(f" {state}") for state in NODE_STATES) and not any(
+        f" {state} " in template for state in NODE_STATES
     )
 
 
