@@ -10,7 +10,7 @@ config (any episode of the dataset: a plan that a scripted operator carried out 
 there; none exist for unseen configs), searches that met a dead end, edges and latency.
 
     python -m services.planner.probe --task plug_insertion --checkpoint DIR [--no-fill] \
-        [--effects repair|fail|prune|off]
+        [--effects repair|fail|prune|off] [--selection q|weakest]
     python -m services.planner.probe --task plug_insertion --checkpoint DIR \
         --scenes development --limit 15
 """
@@ -30,6 +30,7 @@ import torch
 from services.planner.engine.checkpoint import load_checkpoint
 from services.planner.engine.child_effects import EFFECT_POLICIES
 from services.planner.engine.dataset import read_transitions, split_episodes
+from services.planner.engine.plan_selection import SELECTIONS
 from services.planner.engine.tree_search import SearchParams, search
 from services.planner.train import DATA_DIR
 
@@ -183,6 +184,12 @@ def main() -> None:
         default=SearchParams.effects,
         help="what the search does with a child missing its edge's effects (child_effects.py)",
     )
+    parser.add_argument(
+        "--selection",
+        choices=list(SELECTIONS),
+        default=SearchParams.selection,
+        help="the leaf the plan is traced from (plan_selection.py)",
+    )
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--out", type=Path, default=None, help="write the records (JSON lines)")
     args = parser.parse_args()
@@ -193,6 +200,7 @@ def main() -> None:
         iterations=args.iterations,
         fill=not args.no_fill,
         effects=args.effects,
+        selection=args.selection,
     )
     data = args.data / args.task / "sys2.jsonl"
     if args.scenes == "heldout":

@@ -40,6 +40,13 @@ class SearchParamsIn(BaseModel):
         "lines are the node's `corrected`), fail reads it as a failure (V = 0, not "
         "expanded), prune drops it, off keeps it as predicted.",
     )
+    selection: Literal["q", "weakest"] = Field(
+        default="q",
+        description="The leaf the plan is traced from. q: Algorithm 1 line 8, the leaf with "
+        "the highest Q (its own V). weakest: the leaf whose path's least node value (V; "
+        "LM confidence for the tree variant) is highest, so a plan through a node the value "
+        "reads as doomed loses to one without. The search and its tree are the same.",
+    )
 
 
 class PlanRequest(BaseModel):

@@ -53,6 +53,14 @@ def test_the_effects_policy_is_a_request_field(gateway_url: str) -> None:
     assert all(n["effects_missed"] == [] for n in chosen["tree"]["nodes"])
 
 
+def test_the_plan_selection_is_a_request_field(gateway_url: str) -> None:
+    default = _plan(gateway_url).json()
+    assert default["search"]["selection"] == "q"  # Algorithm 1, line 8
+    weakest = _plan(gateway_url, search={"selection": "weakest"}).json()
+    assert weakest["search"]["selection"] == "weakest"
+    assert set(weakest["edges"]) <= {e["text"] for e in weakest["tree"]["edges"]}
+
+
 def test_trained_planners_are_listed(gateway_url: str) -> None:
     body = httpx.get(f"{gateway_url}/v1/planner/planners", headers=AUTH).json()
     assert {(p["task"], p["variant"]) for p in body["data"]} == {
@@ -87,6 +95,7 @@ def test_a_plan_from_a_live_simulator_session(gateway_url: str) -> None:
         ({"search": {"beam": 0}}, "body.search.beam"),
         ({"search": {"alpha": 1.5}}, "body.search.alpha"),
         ({"search": {"effects": "hope"}}, "body.search.effects"),
+        ({"search": {"selection": "best"}}, "body.search.selection"),
         ({"variant": "forest"}, "body.variant"),
         ({"scene_graph": synthetic.START, "session_id": "0" * 32}, "body"),
         ({"session_id": "not-hex"}, "body.session_id"),

@@ -30,6 +30,7 @@ from pathlib import Path
 from services.controller.evaluation.episodes import METHODS, EpisodeSpec, init_worker, run_in_worker
 from services.controller.evaluation.report import write_results
 from services.planner.engine.child_effects import EFFECT_POLICIES
+from services.planner.engine.plan_selection import SELECTIONS
 from sim.demos.plans import DEVELOPMENT_SEED_BASE, EVALUATION_SEED_BASE
 from sim.tasks import load_task
 
@@ -52,6 +53,7 @@ def cell_specs(
     fill: bool = True,
     effects: str = "repair",
     draw: int = 0,
+    selection: str = "q",
 ) -> list[EpisodeSpec]:
     configs = sorted(
         c.name
@@ -71,6 +73,7 @@ def cell_specs(
             fill=fill,
             effects=effects,
             draw=draw,
+            selection=selection,
         )
         for i in range(episodes)
         for m in methods
@@ -123,6 +126,12 @@ def main(argv: list[str] | None = None) -> int:
         help="what the planner does with a child missing its edge's effects (SearchParams)",
     )
     parser.add_argument(
+        "--selection",
+        choices=list(SELECTIONS),
+        default="q",
+        help="the leaf the planner traces its plan from (SearchParams; keys -select-NAME)",
+    )
+    parser.add_argument(
         "--draw",
         type=int,
         default=0,
@@ -149,6 +158,7 @@ def main(argv: list[str] | None = None) -> int:
             fill=not args.no_fill,
             effects=args.effects,
             draw=args.draw,
+            selection=args.selection,
         )
     ]
     k_episodes = args.episodes if args.k_episodes is None else args.k_episodes
@@ -166,6 +176,7 @@ def main(argv: list[str] | None = None) -> int:
                     fill=not args.no_fill,
                     effects=args.effects,
                     draw=args.draw,
+                    selection=args.selection,
                 )
                 if k != 3  # K = 3 is the table's own Full row
             ]

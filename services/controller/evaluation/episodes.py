@@ -61,6 +61,7 @@ class EpisodeSpec:
     iterations: int = 8
     fill: bool = True  # SearchParams.fill: dead ends get the filter's consistent edges
     effects: str = "repair"  # SearchParams.effects: a child missing its edge's effects
+    selection: str = "q"  # SearchParams.selection: the leaf the plan is traced from
     # Which draw of System 1's noise (the executor's random stream): 0 is seeded with the
     # episode's seed; another draw runs the same scene and plan with other chunks.
     draw: int = 0
@@ -69,6 +70,7 @@ class EpisodeSpec:
     def key(self) -> str:
         search = f"K{self.proposals}" + ("" if self.fill else "-beam-only")
         search += "" if self.effects == "repair" else f"-effects-{self.effects}"
+        search += "" if self.selection == "q" else f"-select-{self.selection}"
         search += f"-draw-{self.draw}" if self.draw else ""
         return f"{self.task}/{self.split}/{self.method}/{search}/{self.config}/{self.seed}"
 
@@ -112,6 +114,7 @@ def run_episode(spec: EpisodeSpec, checkpoints: Path) -> dict[str, Any]:
             iterations=spec.iterations,
             fill=spec.fill,
             effects=spec.effects,
+            selection=spec.selection,
         )
         began = time.perf_counter()
         result = search(

@@ -33,6 +33,9 @@ Choices where the seed is silent, all in SearchParams:
 - Frontier: leaves that are not terminal (reached through <done>), not dead ends (no
   proposal passed the filter) and above `max_depth` are expanded; the final argmax runs
   over all leaves, ties going to complete plans, then deeper ones, then the earlier node.
+- Which leaf is best (`selection`, plan_selection.py): `q` (the default) is line 8's
+  argmax Q; `weakest` takes the leaf whose path's least V is highest, since a plan is no
+  likelier to succeed than from any node it passes through. Only the pick differs.
 - A <done> child keeps its parent's scene and is terminal; under the learned V it gets the
   parent's V scaled by how the LM rates <done> there against its best proposal,
   min(1, P(<done> | n) / max_e P(e | n)): the LM learns <done> only on goal nodes, where it
@@ -52,6 +55,7 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
 
 from services.planner.engine.child_effects import ChildVerdict, get_effect_policy
+from services.planner.engine.plan_selection import best_leaf, get_selection
 from services.planner.engine.scene_delta import canonical
 from services.planner.engine.search_model import SearchModel
 from services.planner.engine.search_tree import (
@@ -78,6 +82,7 @@ class SearchParams:
     max_depth: int = 16
     fill: bool = True  # a dead end gets the k most probable edges the filter allows
     effects: str = "repair"  # a child missing its edge's effects: repair|fail|prune|off
+    selection: str = "q"  # the leaf the plan is traced from: q (line 8) | weakest
 
     def __post_init__(self) -> None:
         for name in ("beam", "proposals", "iterations", "overgenerate", "max_depth", "min_beam"):
@@ -88,6 +93,7 @@ class SearchParams:
         if self.keep is not None and self.keep < 1:
             raise ValueError(f"keep must be at least 1, got {self.keep}")
         get_effect_policy(self.effects)
+        get_selection(self.selection)
 
     def for_variant(self, variant: Variant) -> SearchParams:
         return replace(self, beam=1, proposals=1, keep=1) if variant.greedy else self
@@ -325,8 +331,8 @@ def _backup(tree: SearchTree, child: TreeNode) -> None:
 
 
 def _result(tree: SearchTree, spec: Variant, p: SearchParams) -> SearchResult:
-    """Line 8: the plan traced from the best leaf."""
-    best = max(tree.leaves(), key=lambda n: (n.q, n.terminal, n.depth, -n.id))
+    """Line 8: the plan traced from the best leaf (plan_selection.py says which is best)."""
+    best = best_leaf(tree, p.selection)
     path = tree.path(best.id)
     if best.terminal:
         path = path[:-1]

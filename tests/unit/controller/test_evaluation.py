@@ -81,3 +81,14 @@ def test_another_draw_keeps_the_episode_and_changes_only_system_1_s_stream() -> 
     assert all(a.key == f.key.replace("/K3/", "/K3-draw-1/") for f, a in pairs)
     streams = {s.execution_seed for s in first} | {s.execution_seed for s in again}
     assert len(streams) == 4  # no two draws of any episode share a stream
+
+
+def test_a_plan_selection_keeps_the_episodes_and_is_in_the_key() -> None:
+    first = cell_specs("plug_insertion", "seen", 2, ["full"])
+    weakest = cell_specs("plug_insertion", "seen", 2, ["full"], selection="weakest")
+    assert [(s.config, s.seed, s.execution_seed) for s in weakest] == [
+        (s.config, s.seed, s.execution_seed) for s in first
+    ]
+    pairs = zip(first, weakest, strict=True)
+    assert all(w.key == f.key.replace("/K3/", "/K3-select-weakest/") for f, w in pairs)
+    assert all(s.selection == "q" for s in first)  # the default: Algorithm 1's line 8

@@ -341,3 +341,18 @@ def test_a_child_missing_its_effects_is_a_failure_under_fail_and_gone_under_prun
     assert len(pruned.tree.nodes) == 2 and pruned.tree.nodes[1].dead_end
     (reason,) = [r.reason for r in pruned.tree.rejected if r.text == "place(red block, bowl)"]
     assert reason.startswith("effect: the predicted child has missing 'gripper open'")
+
+
+def test_weakest_selection_passes_over_a_goal_like_leaf_behind_a_doomed_node() -> None:
+    """V reads holding the blue block as doomed, yet the world model's end of that branch
+    looks like a goal: line 8's argmax Q traces the plan from it, `weakest` does not."""
+    model = ScriptedModel()
+    model.value.update({holding("blue"): 0.05, fallen("blue"): 0.95, placed("red"): 0.9})
+    params = SearchParams(beam=2, proposals=2, iterations=4)
+    by_q = _plan(model, GRAMMAR, "full", params=params)
+    assert by_q.edges == ["grasp(blue block)", "place(blue block, bowl)"]
+    weakest = _plan(model, GRAMMAR, "full", params=replace(params, selection="weakest"))
+    assert weakest.edges == ["grasp(red block)", "place(red block, bowl)"] and weakest.complete
+    assert weakest.params["selection"] == "weakest"
+    # the same search: only the pick differs
+    assert [n.scene for n in weakest.tree.nodes] == [n.scene for n in by_q.tree.nodes]
