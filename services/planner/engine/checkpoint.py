@@ -54,6 +54,7 @@ class LoadedPlanner:
         return str(self.manifest["variant"])
 
     def search_model(self, **options: Any) -> LearnedSearchModel:
+        options.setdefault("grammar", self.grammar)
         return LearnedSearchModel(self.model, self.tokenizer, drafter=self.drafter, **options)
 
 

@@ -6,7 +6,9 @@ the value head, batched.
 P(e | n) is the product of the edge's token probabilities including its terminator (the
 <node> that follows an ordinary edge, the <eos> after <done>), so the probabilities of all
 finite edges sum to at most one. Beam search stops once `width` edges have finished and no
-live beam can beat the worst of them (scores only fall as a beam grows).
+live beam can beat the worst of them (scores only fall as a beam grows), or when its beams
+are longer than any edge the filter could let through in that node (given a grammar:
+`SubgoalGrammar.longest_edge`, plus `EDGE_SLACK` tokens for stray spaces).
 """
 
 from __future__ import annotations
@@ -25,8 +27,17 @@ from services.planner.engine.novel_names import NameAliases, vocabulary_knows
 from services.planner.engine.scene_delta import apply_delta
 from services.planner.engine.search_model import EdgeProposal
 from services.planner.engine.sequences import PlanContext, child_query, node_query
-from services.planner.engine.subgoal_grammar import DONE_EDGE, canonical_edge
+from services.planner.engine.subgoal_grammar import (
+    DONE_EDGE,
+    SubgoalGrammar,
+    canonical_edge,
+    scene_entities,
+)
 from services.planner.engine.tokenizer import TokenCodec
+
+# Tokens a beam may run past the node's longest consistent edge: a spelling with stray
+# spaces (`insert( small charger, ...)`) is the same edge once canonical, a token longer.
+EDGE_SLACK = 2
 
 
 @torch.no_grad()
@@ -50,6 +61,10 @@ def batched_values(
 class LearnedSearchModel:
     """A `SearchModel` on a backbone (in eval mode: `load_checkpoint` returns it so) and its
     tokenizer. Edges are at most `max_edge_tokens` long, predicted nodes `max_node_tokens`.
+    With the checkpoint's `grammar`, a beam also ends once it is longer than any edge the
+    consistency filter could accept from its node: before, a quarter of the beam searches
+    of a K = 4 plug insertion search ran to `max_edge_tokens` (24) on beams the filter
+    would reject, twice the longest edge, and each batch runs as long as its longest.
     Its calls run in inference mode (its kept prompts are never trained through), which was
     7% of a K = 4 search against no_grad: a search is ~300 forwards of small ops."""
 
@@ -64,9 +79,12 @@ class LearnedSearchModel:
         prompt_cache_size: int = 128,
         drafter: NgramDrafter | None = None,
         draft_tokens: int = 6,
+        grammar: SubgoalGrammar | None = None,
     ) -> None:
         self.backbone = backbone
         self.tok = tokenizer
+        self.grammar = grammar
+        self._edge_budgets: dict[tuple[frozenset[str], NameAliases], int] = {}
         self.drafter = drafter
         self.draft_tokens = draft_tokens
         self.draft_context = drafter.order if drafter is not None else 1
@@ -119,7 +137,10 @@ class LearnedSearchModel:
             node_query(self.tok, a.hide_context(ctx), a.hide_scene(node), self.limit)
             for a, (ctx, node) in zip(aliases, items, strict=True)
         ]
-        budgets = [min(self.max_edge_tokens, self.limit - len(p) - 1) for p in prompts]
+        budgets = [
+            min(self.max_edge_tokens, self._edge_budget(a, node), self.limit - len(p) - 1)
+            for a, (_, node), p in zip(aliases, items, prompts, strict=True)
+        ]
         states = self._prompt_states(prompts)
         slots = torch.arange(len(prompts)).repeat_interleave(width)
         cache = self.backbone.share_prompts([s.cache for s in states], width)
@@ -167,6 +188,24 @@ class LearnedSearchModel:
             ]
             for a, s in zip(aliases, searches, strict=True)
         ]
+
+    def _edge_budget(self, aliases: NameAliases, node: str) -> int:
+        """Tokens of the longest edge the grammar could accept from `node`, as the beam
+        writes it (unseen names hidden), plus the slack; `max_edge_tokens` without a
+        grammar. Kept per set of names: the bound depends on them alone."""
+        if self.grammar is None:
+            return self.max_edge_tokens
+        key = (scene_entities(node), aliases)
+        if key not in self._edge_budgets:
+            longest = self.grammar.longest_edge(
+                node, lambda e: len(self.tok.encode(aliases.hide(e)))
+            )
+            self._edge_budgets[key] = (
+                self.max_edge_tokens
+                if longest is None
+                else len(self.tok.encode(aliases.hide(longest))) + EDGE_SLACK
+            )
+        return self._edge_budgets[key]
 
     @torch.inference_mode()
     def score_edges(

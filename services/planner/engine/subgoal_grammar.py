@@ -82,7 +82,7 @@ from __future__ import annotations
 
 import itertools
 import re
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -110,6 +110,10 @@ def parse_edge(edge: str) -> tuple[str, tuple[str, ...]] | None:
     return verb, args
 
 
+def _written(verb: str, args: Sequence[str]) -> str:
+    return f"{verb}({', '.join(args)})"
+
+
 def canonical_edge(edge: str) -> str:
     """The edge as the simulator writes it (`verb(a, b)`): the LM can spell one subgoal with
     stray spaces (`insert( small charger, ...)`), which the child-prediction prompt then
@@ -117,8 +121,7 @@ def canonical_edge(edge: str) -> str:
     parsed = parse_edge(edge)
     if parsed is None:
         return edge.strip()
-    verb, args = parsed
-    return f"{verb}({', '.join(args)})"
+    return _written(*parsed)
 
 
 def _name(name: str, in_template: bool = False) -> re.Pattern[str]:
@@ -653,6 +656,35 @@ class SubgoalGrammar:
                 return f"order: {verb} takes {lowest!r} before {args[position]!r}"
         return None
 
+    def longest_edge(self, scene: str, length: Callable[[str], int]) -> str | None:
+        """The longest edge by `length` (a tokenizer's count) that `check` could let through
+        in `scene`, found without checking any: each known form with each argument the
+        `length`-longest of that position's candidates (those of `consistent_edges`). That
+        is the longest where `length` adds up over the arguments, as a word-level or
+        GPT-2-style tokenizer's does (it cuts at `(`, `,` and spaces). None for a grammar
+        without forms. The beam search ends there (decoding.py): a longer edge could only
+        fail the filter."""
+        present = sorted(scene_entities(scene))
+        best: tuple[int, str] | None = None
+        for verb, arity in sorted(self.forms.items()):
+            fixed = self.fixed.get(verb, {})
+            slots = [
+                [fixed[i]]
+                if i in fixed
+                else sorted({*present, *self.constants.get(verb, [[]] * arity)[i]})
+                for i in range(arity)
+            ]
+            if not all(slots):
+                continue  # a position no name can fill: no edge of this form passes
+            args = [names[0] for names in slots]
+            for i, names in enumerate(slots):
+                sizes = [length(_written(verb, [*args[:i], n, *args[i + 1 :]])) for n in names]
+                args[i] = names[sizes.index(max(sizes))]
+            edge = _written(verb, args)
+            if best is None or length(edge) > best[0]:
+                best = (length(edge), edge)
+        return best[1] if best is not None else None
+
     def consistent_edges(self, scene: str, edges_before: int | None = None) -> list[str]:
         """Every edge `check` lets through in `scene`: each known form with each argument
         one of the scene's nodes or that position's training constants (its fixed name
@@ -671,7 +703,7 @@ class SubgoalGrammar:
             for args in itertools.product(*slots):
                 if len(set(args)) < len(args):
                     continue  # no training subgoal names one node twice
-                edge = f"{verb}({', '.join(args)})"
+                edge = _written(verb, args)
                 if self.check(edge, scene, edges_before) is None:
                     out.append(edge)
         if self.check(DONE_EDGE, scene, edges_before) is None:

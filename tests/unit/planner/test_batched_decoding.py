@@ -9,11 +9,13 @@ from typing import Any
 
 import torch
 
-from services.planner.engine.decoding import LearnedSearchModel
+from services.planner.engine.dataset import grammar_examples, transitions_from_rows
+from services.planner.engine.decoding import EDGE_SLACK, LearnedSearchModel
 from services.planner.engine.drafter import NgramDrafter
 from services.planner.engine.model import BackboneConfig, TinyCausalPlanner
 from services.planner.engine.scene_delta import apply_delta
 from services.planner.engine.sequences import PlanContext, child_query, node_query
+from services.planner.engine.subgoal_grammar import SubgoalGrammar
 from services.planner.engine.tokenizer import PlannerTokenizer
 from tests.unit.planner import synthetic
 
@@ -115,6 +117,29 @@ def test_batched_beam_searches_propose_what_each_proposes_alone() -> None:
         for a, b in zip(batched, single, strict=True):
             assert abs(a.probability - b.probability) < 1e-5
     assert all(together)  # an untrained model still proposes
+
+
+def test_a_grammar_ends_each_beam_search_at_its_node_s_longest_edge() -> None:
+    """With the grammar, each node's beam search is the one with `max_edge_tokens` set to
+    the tokens of the node's longest edge plus the slack; on this untrained model that cuts
+    beams the unbounded search would have finished."""
+    model, tok = _model()
+    grammar = SubgoalGrammar.from_examples(
+        grammar_examples(transitions_from_rows(synthetic.rows(4)))
+    )
+    ctx = PlanContext(synthetic.INSTRUCTION, synthetic.START)
+    items = [(ctx, synthetic.START), (ctx.then("grasp(blue block)"), synthetic.holding("blue"))]
+    bounded = LearnedSearchModel(model, tok, grammar=grammar).propose_edges(items, 6)
+    free = LearnedSearchModel(model, tok).propose_edges(items, 6)
+    assert bounded != free
+    for item, proposals in zip(items, bounded, strict=True):
+        longest = grammar.longest_edge(item[1], lambda e: len(tok.encode(e)))
+        assert longest is not None
+        budget = len(tok.encode(longest)) + EDGE_SLACK
+        alone = LearnedSearchModel(model, tok, max_edge_tokens=budget).propose_edges([item], 6)
+        assert [p.text for p in proposals] == [p.text for p in alone[0]]
+        for a, b in zip(proposals, alone[0], strict=True):
+            assert abs(a.probability - b.probability) < 1e-5
 
 
 def test_scored_edges_are_the_product_of_their_token_probabilities_with_the_terminator() -> None:

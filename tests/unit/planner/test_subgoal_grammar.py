@@ -257,6 +257,26 @@ def test_consistent_edges_are_every_edge_the_check_lets_through() -> None:
     assert DONE_EDGE not in replace(drawer, shortest_plan=2).consistent_edges(SIM_SCENE, 1)
 
 
+def test_the_longest_edge_bounds_every_edge_the_check_could_let_through() -> None:
+    """By a word count and by characters, no edge of a known form with the scene's names
+    in its free positions is longer than `longest_edge`, which is one of them; a position
+    that always held one name holds it."""
+    grammar = SubgoalGrammar.from_examples(_socket_examples((0, 1, 2)))
+    scene = _strip({0: "small"}, "round")
+    names = sorted(scene_entities(scene))
+    every = [f"insert({a}, {b})" for a in names for b in names]
+    for length in (lambda e: len(e.split()), len):
+        longest = grammar.longest_edge(scene, length)
+        assert longest in every
+        assert length(longest) == max(length(e) for e in every)
+        assert length(longest) >= max(length(e) for e in grammar.consistent_edges(scene))
+    drawer = SubgoalGrammar.from_examples(
+        [("close(drawer)", SIM_SCENE)] * 10 + [("place(box, table)", SIM_SCENE)] * 10
+    )
+    assert drawer.longest_edge(SIM_SCENE, len) == "place(box, table)"  # both fixed
+    assert SubgoalGrammar().longest_edge(SIM_SCENE, len) is None  # no forms learned
+
+
 def test_a_node_of_every_scene_is_refused_in_a_role_training_never_gave_it() -> None:
     """The gripper and the sockets are in every socket scene and were never inserted:
     `insert(gripper, ...)` and `insert(round charger, gripper)` are refused, while the

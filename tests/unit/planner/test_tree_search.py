@@ -186,6 +186,11 @@ def test_full_on_a_tiny_trained_model_prefers_the_branch_that_succeeded(tmp_path
     (proposals,) = model.propose_edges([(root, START)], 2)
     assert {p.text for p in proposals} == {"grasp(red block)", "grasp(blue block)"}
     assert sum(p.probability for p in proposals) <= 1.0 + 1e-6
+    # the grammar's bound on the beams (decoding.py) loses no proposal the filter keeps
+    (unbounded,) = planner.search_model(grammar=None).propose_edges([(root, START)], 2)
+    assert [(p.text, round(p.probability, 6)) for p in proposals] == [
+        (p.text, round(p.probability, 6)) for p in unbounded
+    ]
     red, blue = model.values(
         [
             (root.then("grasp(red block)"), holding("red")),
