@@ -16,8 +16,9 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import torch
 from _processes import LOG_DIR  # noqa: F401  (puts the repository on sys.path)
@@ -49,68 +50,111 @@ def main() -> None:
         chunk_latency(args)
 
 
+@dataclass(frozen=True)
+class _SearchSetup:
+    """One column of the latency table: how the search model and the search are set up."""
+
+    name: str
+    drafted: bool = True  # the world model checks the drafter's tokens (drafter.py)
+    bounded: bool = True  # beams end at the node's longest consistent edge (decoding.py)
+    fill: bool = True  # dead ends filled from the filter (tree_search.py)
+
+
+# The search as the service runs it first; each other column changes one thing, the search
+# before a change that made it faster (decoding token by token; beams running to
+# max_edge_tokens, before the thirteenth session) or cheaper (without the fill).
+SETUPS = (
+    _SearchSetup("service"),
+    _SearchSetup("token", drafted=False),
+    _SearchSetup("unbounded", bounded=False),
+    _SearchSetup("beam only", fill=False),
+)
+
+
+class _CountingBackbone:
+    """The backbone with a count of its forwards: the number a search's latency is made
+    of, which does not vary with the machine's load as its seconds do."""
+
+    def __init__(self, backbone: Any) -> None:
+        self._backbone = backbone
+        self.forwards = 0
+
+    def forward_planner(self, *args: Any, **kwargs: Any) -> Any:
+        self.forwards += 1
+        return self._backbone.forward_planner(*args, **kwargs)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._backbone, name)
+
+
 def plan_latency(args: argparse.Namespace) -> None:
-    """Per K, the search as the service runs it (the world model's nodes drafted,
-    drafter.py; dead ends filled from the filter) beside the same search decoding a token
-    per forward, whose plans and trees should be the same (`same`: scenes where they are),
-    and beside the search with the LM's beam proposals only (`beam only`: SearchParams.fill
-    off, the search before the ninth session)."""
+    """Per K, the search as the service runs it beside the same search with one of its
+    speed-ups off (SETUPS). The setups take turns on every scene, so a drift of the
+    machine's speed within the run reaches every column alike. `same`: scenes where a
+    setup's plan and tree nodes equal the service's (token by token and unbounded should:
+    they change the cost, not the search)."""
     planner = load_checkpoint(args.checkpoints / f"{args.task}-{args.variant}")
     rows = read_transitions(args.data / args.task / "sys2.jsonl")
     training = planner.manifest["training"]
     _, heldout = split_episodes(rows, training["holdout_fraction"], training["seed"])
     roots = [t for t in heldout if t.step == 0][: args.scenes]
-    drafter = planner.drafter
     print(
         f"planner {args.task}/{args.variant}: {len(roots)} held-out root scenes, B={args.beam}, "
         f"T={args.iterations}, {args.threads} threads, a fresh prompt store per search"
     )
-    if drafter is None:
+    if planner.drafter is None:
         print("  (this checkpoint has no drafter.json: `make train` adds one)")
-    print(
-        f"  {'K':>2}{'p50 (s)':>10}{'p90 (s)':>10}{'p50 token':>11}{'speed-up':>10}"
-        f"{'same':>6}{'complete':>10}{'edges':>8}{'beam only p50':>15}{'complete':>10}"
-    )
+    columns = "".join(f"{s.name + ' p50':>16}{'fwd':>6}{'same':>5}" for s in SETUPS[1:])
+    print(f"  {'K':>2}{'p50 (s)':>9}{'p90 (s)':>9}{'fwd':>6}{'complete':>9}{'edges':>7}{columns}")
     for k in range(1, 6):
         params = SearchParams(beam=args.beam, proposals=k, iterations=args.iterations)
-        runs = {}
-        for name, draft, fill in (
-            ("drafted", drafter, True),
-            ("token", None, True),
-            ("beam only", drafter, False),
-        ):
-            times, outcomes = [], []
-            for root in roots:
-                model = planner.search_model()  # as the service does for each request
-                model.drafter = draft
-                started = time.perf_counter()
-                result = search(
-                    model,
-                    planner.grammar,
-                    root.instruction,
-                    root.node,
-                    variant=args.variant,
-                    params=replace(params, fill=fill),
-                )
-                times.append(time.perf_counter() - started)
-                scenes = [n.scene for n in result.tree.nodes]
-                outcomes.append((result.edges, scenes, result.complete))
-            runs[name] = (times, outcomes)
-        times, outcomes = runs["drafted"]
-        token_p50 = statistics.median(runs["token"][0])
-        same = sum(a == b for a, b in zip(outcomes, runs["token"][1], strict=True))
+        runs: dict[str, list[tuple[float, int, Any]]] = {s.name: [] for s in SETUPS}
+        for root in roots:
+            for setup in SETUPS:
+                runs[setup.name].append(_timed_search(planner, root, params, setup, args))
+        service = runs["service"]
+        times = [t for t, _, _ in service]
         p90 = sorted(times)[max(0, int(0.9 * len(times)) - 1)]
-        complete = sum(done for _, _, done in outcomes)
-        edges = sum(len(e) for e, _, _ in outcomes)
-        beam_times, beam_outcomes = runs["beam only"]
-        beam_complete = sum(done for _, _, done in beam_outcomes)
-        print(
-            f"  {k:>2}{statistics.median(times):>10.2f}{p90:>10.2f}{token_p50:>11.2f}"
-            f"{token_p50 / statistics.median(times):>9.2f}x{same:>6}"
-            f"{complete / len(roots):>10.2f}{edges / len(roots):>8.1f}"
-            f"{statistics.median(beam_times):>15.2f}{beam_complete / len(roots):>10.2f}"
+        complete = sum(result.complete for _, _, result in service) / len(roots)
+        edges = sum(len(result.edges) for _, _, result in service) / len(roots)
+        line = (
+            f"  {k:>2}{statistics.median(times):>9.2f}{p90:>9.2f}{_mean_forwards(service):>6.0f}"
+            f"{complete:>9.2f}{edges:>7.1f}"
         )
-    print("  (target: K=4 p50 <= 1 s on 2 CPU cores)")
+        for setup in SETUPS[1:]:
+            other = runs[setup.name]
+            same = sum(_same(a, b) for (_, _, a), (_, _, b) in zip(service, other, strict=True))
+            line += f"{statistics.median(t for t, _, _ in other):>16.2f}"
+            line += f"{_mean_forwards(other):>6.0f}{same:>5}"
+        print(line)
+    print("  (fwd: backbone forwards per search, mean; target: K=4 p50 <= 1 s on 2 CPU cores)")
+
+
+def _timed_search(
+    planner: Any, root: Any, params: SearchParams, setup: _SearchSetup, args: argparse.Namespace
+) -> tuple[float, int, Any]:
+    model = planner.search_model(grammar=planner.grammar if setup.bounded else None)
+    model.drafter = planner.drafter if setup.drafted else None
+    counting = _CountingBackbone(model.backbone)
+    model.backbone = counting
+    started = time.perf_counter()
+    result = search(
+        model,
+        planner.grammar,
+        root.instruction,
+        root.node,
+        variant=args.variant,
+        params=replace(params, fill=setup.fill),
+    )
+    return time.perf_counter() - started, counting.forwards, result
+
+
+def _mean_forwards(runs: list[tuple[float, int, Any]]) -> float:
+    return statistics.mean(forwards for _, forwards, _ in runs)
+
+
+def _same(a: Any, b: Any) -> bool:
+    return a.edges == b.edges and [n.scene for n in a.tree.nodes] == [n.scene for n in b.tree.nodes]
 
 
 def chunk_latency(args: argparse.Namespace) -> None:

@@ -16,7 +16,7 @@ import abc
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from typing import Any, NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol, cast
 
 import torch
 import torch.nn.functional as F
@@ -316,12 +316,12 @@ class CausalSelfAttention(nn.Module):
         b, length, d = x.shape
         q, k, v = (
             t.view(b, length, self.n_heads, d // self.n_heads).transpose(1, 2)
-            for t in self.qkv(x).split(d, dim=2)
+            for t in _linear(self.qkv, x).split(d, dim=2)
         )
         out, present = cached_attention(
             q, k, v, past, mask, capacity, dropout=self.dropout if self.training else 0.0
         )
-        return self.proj(out.transpose(1, 2).reshape(b, length, d)), present
+        return _linear(self.proj, out.transpose(1, 2).reshape(b, length, d)), present
 
 
 def attention_mask(
@@ -357,6 +357,7 @@ class Block(nn.Module):
             nn.Linear(hidden, config.d_model),
             nn.Dropout(config.dropout),
         )
+        self.dropout = config.dropout  # the mlp's, applied functionally in forward
 
     def forward(
         self,
@@ -365,9 +366,22 @@ class Block(nn.Module):
         mask: torch.Tensor | None = None,
         capacity: int = 0,
     ) -> tuple[torch.Tensor, LayerState | None]:
-        attended, present = self.attn(self.ln1(x), past, mask, capacity)
+        attended, present = self.attn.forward(_norm(self.ln1, x), past, mask, capacity)
         x = x + attended
-        return x + self.mlp(self.ln2(x)), present
+        up, down = cast(nn.Linear, self.mlp[0]), cast(nn.Linear, self.mlp[2])
+        hidden = _linear(down, F.gelu(_linear(up, _norm(self.ln2, x))))
+        return x + F.dropout(hidden, self.dropout, self.training), present
+
+
+# The layers' modules are called through their functional ops: a search runs ~300 forwards
+# of small ops, where nn.Module's per-call overhead was 6-9% of a K = 4 plug insertion
+# search (the same weights, the same arithmetic, the same plans).
+def _linear(layer: nn.Linear, x: torch.Tensor) -> torch.Tensor:
+    return F.linear(x, layer.weight, layer.bias)
+
+
+def _norm(layer: nn.LayerNorm, x: torch.Tensor) -> torch.Tensor:
+    return F.layer_norm(x, layer.normalized_shape, layer.weight, layer.bias, layer.eps)
 
 
 class CachedBackbone(abc.ABC):
