@@ -1,8 +1,9 @@
 """VINE's planner (System 2): plan latency against the per-step expansion width K (Fig. 3.8;
 the search's k), side by side for K = 1..5 in one run, in process on a trained checkpoint
 (`make train`), over the root scenes of episodes the checkpoint did not train on (its own
-held-out split, from the manifest's seed and fraction). Also how often the
-plan reaches <done> and whether its first subgoal matches a successful demonstration's.
+held-out split, from the manifest's seed and fraction). Also how often the plan reaches
+<done>, its edges and the backbone's forwards per search; beside it, the same search with
+one of its speed-ups off (SETUPS), taking turns on every scene.
 
     .venv/bin/python bench/vine.py [--task plug_insertion] [--scenes 10] [--iterations 8]
 
