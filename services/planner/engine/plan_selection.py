@@ -14,6 +14,14 @@ Rules, by name:
   insert fails, yet the child it writes at the end has all three chargers in. On 45 seen
   development scenes the committed Full planner traced a successful demonstration's
   order 35 times with `q` and 43 with `weakest`, from the same trees (docs/planner.md).
+
+Under LM confidence (the Tree and Chain variants) complete plans come first
+(`complete_first`): a confidence says how sure the LM is of the steps taken, not whether
+the rest can be done, so a plan that stops short is not comparable with one that reaches
+`<done>` by it. Ranked by confidence alone, Tree traced plans that stop short in 8 of 45
+seen and 14 of 45 unseen plug insertion episodes (twelfth session), of which one
+succeeded; Chain's plans were all complete. A learned V is a success probability at any
+node, so Full compares every leaf by it.
 """
 
 from __future__ import annotations
@@ -46,6 +54,11 @@ def get_selection(name: str) -> LeafScore:
         raise ValueError(f"unknown selection {name!r}; known: {known}") from None
 
 
-def best_leaf(tree: SearchTree, selection: str = "q") -> TreeNode:
+def best_leaf(tree: SearchTree, selection: str = "q", *, complete_first: bool = False) -> TreeNode:
+    """The leaf the plan is traced from; with `complete_first`, among the terminal leaves
+    when there are any."""
     score = get_selection(selection)
-    return max(tree.leaves(), key=lambda n: (score(tree, n), n.terminal, n.depth, -n.id))
+    return max(
+        tree.leaves(),
+        key=lambda n: (complete_first and n.terminal, score(tree, n), n.terminal, n.depth, -n.id),
+    )

@@ -35,7 +35,9 @@ Choices where the seed is silent, all in SearchParams:
   over all leaves, ties going to complete plans, then deeper ones, then the earlier node.
 - Which leaf is best (`selection`, plan_selection.py): `q` (the default) is line 8's
   argmax Q; `weakest` takes the leaf whose path's least V is highest, since a plan is no
-  likelier to succeed than from any node it passes through. Only the pick differs.
+  likelier to succeed than from any node it passes through. Only the pick differs. Under
+  LM confidence (Tree, Chain) a complete plan comes before one that stops short: a
+  confidence does not say whether the rest can be done.
 - A <done> child keeps its parent's scene and is terminal; under the learned V it gets the
   parent's V scaled by how the LM rates <done> there against its best proposal,
   min(1, P(<done> | n) / max_e P(e | n)): the LM learns <done> only on goal nodes, where it
@@ -332,7 +334,7 @@ def _backup(tree: SearchTree, child: TreeNode) -> None:
 
 def _result(tree: SearchTree, spec: Variant, p: SearchParams) -> SearchResult:
     """Line 8: the plan traced from the best leaf (plan_selection.py says which is best)."""
-    best = best_leaf(tree, p.selection)
+    best = best_leaf(tree, p.selection, complete_first=spec.leaf_score == "confidence")
     path = tree.path(best.id)
     if best.terminal:
         path = path[:-1]

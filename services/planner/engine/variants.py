@@ -9,7 +9,9 @@
 
 For `tree` the seed does not define "confidence"; here it is the geometric mean of the edge
 probabilities P(e | n) along the path from the root (a length-normalised plan likelihood,
-so deeper leaves are not penalised merely for being deeper).
+so deeper leaves are not penalised merely for being deeper). It does not say whether the
+rest of a plan can be done, so the plan is traced from a complete leaf when the tree holds
+one (plan_selection.py).
 """
 
 from __future__ import annotations

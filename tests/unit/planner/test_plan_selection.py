@@ -56,6 +56,15 @@ def test_ties_go_to_complete_then_deeper_plans() -> None:
     assert best_leaf(tree, "q").id == 4 and best_leaf(tree, "weakest").id == 4
 
 
+def test_complete_first_takes_a_terminal_leaf_over_a_higher_scored_one_that_stops_short() -> None:
+    tree = _tree()
+    assert best_leaf(tree, "q", complete_first=True).id == 3  # no terminal leaf: as before
+    tree.nodes[4].terminal = True
+    assert best_leaf(tree, "q").id == 3
+    assert best_leaf(tree, "q", complete_first=True).id == 4
+    assert best_leaf(tree, "weakest", complete_first=True).id == 4
+
+
 def test_an_unknown_selection_is_refused() -> None:
     with pytest.raises(ValueError, match="unknown selection 'best'"):
         get_selection("best")

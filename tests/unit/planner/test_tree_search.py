@@ -361,3 +361,19 @@ def test_weakest_selection_passes_over_a_goal_like_leaf_behind_a_doomed_node() -
     assert weakest.params["selection"] == "weakest"
     # the same search: only the pick differs
     assert [n.scene for n in weakest.tree.nodes] == [n.scene for n in by_q.tree.nodes]
+
+
+def test_tree_traces_a_complete_plan_over_a_more_confident_one_that_stops_short() -> None:
+    """The LM is surer of the blue branch, which ends where nothing can follow (no
+    proposal, no fill); the red one reaches <done>. A confidence says nothing of the steps
+    not taken, so Tree plans the red one; Full still compares every leaf by V."""
+    model = ScriptedModel()
+    model.proposals[fallen("blue")] = []
+    model.value.update({fallen("blue"): 0.9, placed("red"): 0.7})
+    params = SearchParams(beam=2, proposals=2, iterations=4, fill=False)
+    tree = _plan(model, GRAMMAR, "tree", params=params)
+    assert tree.complete and tree.edges == ["grasp(red block)", "place(red block, bowl)"]
+    blue = next(n for n in tree.tree.nodes if n.scene == fallen("blue"))
+    assert blue.q > tree.value  # the partial plan's confidence is the higher one
+    full = _plan(model, GRAMMAR, "full", params=params)
+    assert not full.complete and full.edges[-1] == "place(blue block, bowl)"
