@@ -656,6 +656,22 @@ class SubgoalGrammar:
                 return f"order: {verb} takes {lowest!r} before {args[position]!r}"
         return None
 
+    def _argument_candidates(self, scene: str) -> list[tuple[str, list[list[str]]]]:
+        """Per known form (by verb), each argument position's candidates in `scene`: its
+        fixed name where it has one, else the scene's nodes and the position's training
+        constants, sorted."""
+        present = sorted(scene_entities(scene))
+        out = []
+        for verb, arity in sorted(self.forms.items()):
+            fixed = self.fixed.get(verb, {})
+            constants = self.constants.get(verb, [[]] * arity)
+            slots = [
+                [fixed[i]] if i in fixed else sorted({*present, *constants[i]})
+                for i in range(arity)
+            ]
+            out.append((verb, slots))
+        return out
+
     def longest_edge(self, scene: str, length: Callable[[str], int]) -> str | None:
         """The longest edge by `length` (a tokenizer's count) that `check` could let through
         in `scene`, found without checking any: each known form with each argument the
@@ -664,16 +680,8 @@ class SubgoalGrammar:
         GPT-2-style tokenizer's does (it cuts at `(`, `,` and spaces). None for a grammar
         without forms. The beam search ends there (decoding.py): a longer edge could only
         fail the filter."""
-        present = sorted(scene_entities(scene))
         best: tuple[int, str] | None = None
-        for verb, arity in sorted(self.forms.items()):
-            fixed = self.fixed.get(verb, {})
-            slots = [
-                [fixed[i]]
-                if i in fixed
-                else sorted({*present, *self.constants.get(verb, [[]] * arity)[i]})
-                for i in range(arity)
-            ]
+        for verb, slots in self._argument_candidates(scene):
             if not all(slots):
                 continue  # a position no name can fill: no edge of this form passes
             args = [names[0] for names in slots]
@@ -690,16 +698,8 @@ class SubgoalGrammar:
         one of the scene's nodes or that position's training constants (its fixed name
         where it has one), and `<done>`; in a stable order. The search draws on these when
         the LM's own proposals from a node fail the filter (tree_search.py)."""
-        present = sorted(scene_entities(scene))
         out = []
-        for verb, arity in sorted(self.forms.items()):
-            fixed = self.fixed.get(verb, {})
-            slots = [
-                [fixed[i]]
-                if i in fixed
-                else sorted({*present, *self.constants.get(verb, [[]] * arity)[i]})
-                for i in range(arity)
-            ]
+        for verb, slots in self._argument_candidates(scene):
             for args in itertools.product(*slots):
                 if len(set(args)) < len(args):
                     continue  # no training subgoal names one node twice
