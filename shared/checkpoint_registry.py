@@ -1,14 +1,16 @@
 """Trained checkpoints on disk, for a model service: one folder `<task>-<name>` per
 checkpoint (written by `make train`), found at start from their manifests and loaded on
-first use. An unknown (task, name) is a 404 that lists what is there, so a fresh clone
-without checkpoints answers clearly. The planner (variants) and the controller (policies)
-are the two users."""
+first use. Several folders may be searched, in order, each checkpoint taken from the first
+that holds it: `make train`'s output over the small committed ones, so a partial training
+run (say Chain alone) hides only the checkpoints it wrote. An unknown (task, name) is a 404
+that lists what is there, so a fresh clone without checkpoints answers clearly. The planner
+(variants) and the controller (policies) are the two users."""
 
 from __future__ import annotations
 
 import json
 import threading
-from collections.abc import Callable, Collection
+from collections.abc import Callable, Collection, Sequence
 from pathlib import Path
 from typing import Any, Generic, TypeVar
 
@@ -21,7 +23,7 @@ MANIFEST = "manifest.json"
 class CheckpointRegistry(Generic[LoadedT]):
     def __init__(
         self,
-        directory: Path,
+        directories: Sequence[Path],
         *,
         names: Collection[str],
         loader: Callable[[Path], LoadedT],
@@ -29,20 +31,25 @@ class CheckpointRegistry(Generic[LoadedT]):
         separator: str,
     ) -> None:
         """`names` are the folder suffixes that count (variants, policies); `noun` and
-        `separator` only shape the messages (`no trained planner plug_insertion/full`)."""
-        self.directory = directory
+        `separator` only shape the messages (`no trained planner plug_insertion/full`).
+        A folder missing from `directories` is skipped: a fresh clone has no `make train`
+        output yet."""
         self.names = frozenset(names)
         self.loader = loader
         self.noun = noun
         self.separator = separator
         self.manifests: dict[tuple[str, str], dict[str, Any]] = {}
+        self.folders: dict[tuple[str, str], Path] = {}
         self._loaded: dict[tuple[str, str], LoadedT] = {}
         self._lock = threading.Lock()
-        if directory.is_dir():
+        for directory in directories:
+            if not directory.is_dir():
+                continue
             for path in sorted(directory.iterdir()):
                 key = self._split(path.name)
-                if key and (path / MANIFEST).exists():
+                if key and key not in self.folders and (path / MANIFEST).exists():
                     self.manifests[key] = json.loads((path / MANIFEST).read_text())
+                    self.folders[key] = path
 
     def _split(self, folder: str) -> tuple[str, str] | None:
         task, _, name = folder.rpartition("-")
@@ -66,5 +73,5 @@ class CheckpointRegistry(Generic[LoadedT]):
         key = (task, name)
         with self._lock:  # loaded once even when two requests ask at the same time
             if key not in self._loaded:
-                self._loaded[key] = self.loader(self.directory / f"{task}-{name}")
+                self._loaded[key] = self.loader(self.folders[key])
             return self._loaded[key]

@@ -108,6 +108,7 @@ def planner_url(
         {
             "REDIS_URL": redis_url,
             "PLANNER_CHECKPOINT_DIR": str(checkpoints),
+            "PLANNER_COMMITTED_CHECKPOINT_DIR": "",  # the tiny test planners alone
             "PLANNER_SIM_URL": sim_url,
             "PLANNER_SCENE_GRAPH_BOXES": "projection",
             "PLANNER_TORCH_THREADS": "1",
@@ -139,6 +140,7 @@ def controller_url(
         {
             "REDIS_URL": redis_url,
             "CONTROLLER_CHECKPOINT_DIR": str(controller_checkpoints[0]),
+            "CONTROLLER_COMMITTED_CHECKPOINT_DIR": "",
             "CONTROLLER_SIM_URL": sim_url,
             "CONTROLLER_PLANNER_URL": planner_url,
             "CONTROLLER_LINK_TIMEOUT_S": "10",

@@ -25,7 +25,7 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     app.state.store = store
     app.state.sim = ServiceClient(settings.sim_url, timeout_s=settings.link_timeout_s)
     app.state.planner = ServiceClient(settings.planner_url, timeout_s=settings.link_timeout_s)
-    app.state.registry = PolicyRegistry(settings.checkpoint_dir)
+    app.state.registry = PolicyRegistry(settings.checkpoint_dirs)
     app.state.executions = ExecutionManager(
         app.state.registry,
         store,

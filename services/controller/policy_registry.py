@@ -3,6 +3,7 @@ loaded on first use; an unknown one is a 404 listing what is there."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 from services.controller.engine.checkpoint import LoadedPolicy, load_checkpoint
@@ -12,7 +13,7 @@ POLICY_NAMES = ("subgoal", "flat")
 
 
 class PolicyRegistry(CheckpointRegistry[LoadedPolicy]):
-    def __init__(self, directory: Path) -> None:
+    def __init__(self, directories: Sequence[Path]) -> None:
         super().__init__(
-            directory, names=POLICY_NAMES, loader=load_checkpoint, noun="policy", separator="-"
+            directories, names=POLICY_NAMES, loader=load_checkpoint, noun="policy", separator="-"
         )

@@ -25,7 +25,7 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     sim = ServiceClient(settings.sim_url, timeout_s=30)
     app.state.store = store
     app.state.sim = sim
-    app.state.registry = PlannerRegistry(settings.checkpoint_dir)
+    app.state.registry = PlannerRegistry(settings.checkpoint_dirs)
     app.state.planning = Planning(app.state.registry)
     try:
         yield

@@ -3,6 +3,7 @@ loaded on first use; an unknown (task, variant) is a 404 listing what is there."
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 from services.planner.engine.checkpoint import LoadedPlanner, load_checkpoint
@@ -11,7 +12,7 @@ from shared.checkpoint_registry import CheckpointRegistry
 
 
 class PlannerRegistry(CheckpointRegistry[LoadedPlanner]):
-    def __init__(self, directory: Path) -> None:
+    def __init__(self, directories: Sequence[Path]) -> None:
         super().__init__(
-            directory, names=VARIANTS, loader=load_checkpoint, noun="planner", separator="/"
+            directories, names=VARIANTS, loader=load_checkpoint, noun="planner", separator="/"
         )

@@ -12,13 +12,29 @@ DEFAULT_REDIS_URL = "redis://127.0.0.1:6379/0"
 REPO_ROOT = Path(__file__).resolve().parents[2]
 
 
-def trained_or_committed(kind: str) -> Path:
-    """Where a model service finds its checkpoints: `make train`'s folder once it holds any,
-    else the small ones committed for `make demo` on a fresh clone."""
-    trained = REPO_ROOT / ".cache" / "checkpoints" / kind
-    if trained.is_dir() and any((p / "manifest.json").exists() for p in trained.iterdir()):
-        return trained
+def trained_checkpoints(kind: str) -> Path:
+    """Where `make train` writes a model service's checkpoints (`planner`, `controller`)."""
+    return REPO_ROOT / ".cache" / "checkpoints" / kind
+
+
+def committed_checkpoints(kind: str) -> Path:
+    """The small checkpoints committed for `make demo` on a fresh clone."""
     return REPO_ROOT / "models" / "vine" / kind
+
+
+def checkpoint_search_path(kind: str) -> list[Path]:
+    """The folders a model service reads, in order: each checkpoint comes from the first
+    that holds it, so what `make train` wrote wins and the committed ones fill the rest."""
+    return [trained_checkpoints(kind), committed_checkpoints(kind)]
+
+
+def find_checkpoint(folders: list[Path], name: str) -> Path:
+    """The first `<folder>/<name>` with a manifest, else the first folder's (whose load then
+    fails with a clear missing-file error)."""
+    for folder in folders:
+        if (folder / name / "manifest.json").exists():
+            return folder / name
+    return folders[0] / name
 
 
 class ServiceSettings(BaseSettings):

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import AliasChoices, Field
+from pydantic import AliasChoices, Field, field_validator
 from pydantic_settings import SettingsConfigDict
 
 from shared.registry import SERVICES
-from shared.settings.base import ServiceSettings, trained_or_committed
+from shared.settings.base import ServiceSettings, committed_checkpoints, trained_checkpoints
 
 
 class ControllerSettings(ServiceSettings):
@@ -16,9 +16,14 @@ class ControllerSettings(ServiceSettings):
 
     port: int = Field(default=SERVICES["controller"].port, ge=1, le=65535)
     checkpoint_dir: Path = Field(
-        default_factory=lambda: trained_or_committed("controller"),
+        default_factory=lambda: trained_checkpoints("controller"),
         description="Folders `<task>-<policy>` (policy: subgoal | flat) written by `make "
-        "train`; until then the small committed ones in `models/vine/controller`.",
+        "train`; searched first.",
+    )
+    committed_checkpoint_dir: Path | None = Field(
+        default_factory=lambda: committed_checkpoints("controller"),
+        description="The small committed checkpoints (`models/vine/controller`), read for any "
+        "(task, name) `checkpoint_dir` lacks; empty: none.",
     )
     sim_url: str = Field(
         default_factory=lambda: SERVICES["sim"].resolved_url(),
@@ -42,3 +47,14 @@ class ControllerSettings(ServiceSettings):
     )
     max_events: int = Field(default=5000, ge=10, description="Events kept per execution.")
     torch_threads: int = Field(default=1, ge=1, le=64)
+
+    @field_validator("committed_checkpoint_dir", mode="before")
+    @classmethod
+    def _empty_is_none(cls, value: object) -> object:
+        return None if value == "" else value
+
+    @property
+    def checkpoint_dirs(self) -> list[Path]:
+        return [self.checkpoint_dir] + (
+            [self.committed_checkpoint_dir] if self.committed_checkpoint_dir else []
+        )

@@ -5,11 +5,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import AliasChoices, Field
+from pydantic import AliasChoices, Field, field_validator
 from pydantic_settings import SettingsConfigDict
 
 from shared.registry import SERVICES
-from shared.settings.base import ServiceSettings, trained_or_committed
+from shared.settings.base import ServiceSettings, committed_checkpoints, trained_checkpoints
 
 
 class PlannerSettings(ServiceSettings):
@@ -17,9 +17,13 @@ class PlannerSettings(ServiceSettings):
 
     port: int = Field(default=SERVICES["planner"].port, ge=1, le=65535)
     checkpoint_dir: Path = Field(
-        default_factory=lambda: trained_or_committed("planner"),
-        description="Folders `<task>-<variant>` written by `make train`; until then the "
-        "small committed ones in `models/vine/planner`.",
+        default_factory=lambda: trained_checkpoints("planner"),
+        description="Folders `<task>-<variant>` written by `make train`; searched first.",
+    )
+    committed_checkpoint_dir: Path | None = Field(
+        default_factory=lambda: committed_checkpoints("planner"),
+        description="The small committed checkpoints (`models/vine/planner`), read for any "
+        "(task, name) `checkpoint_dir` lacks; empty: none.",
     )
     sim_url: str = Field(
         default_factory=lambda: SERVICES["sim"].resolved_url(),
@@ -31,3 +35,14 @@ class PlannerSettings(ServiceSettings):
     )
     plan_ttl_s: float = Field(default=3600.0, gt=0, description="Plans kept for GET.")
     torch_threads: int = Field(default=2, ge=1, le=64)
+
+    @field_validator("committed_checkpoint_dir", mode="before")
+    @classmethod
+    def _empty_is_none(cls, value: object) -> object:
+        return None if value == "" else value
+
+    @property
+    def checkpoint_dirs(self) -> list[Path]:
+        return [self.checkpoint_dir] + (
+            [self.committed_checkpoint_dir] if self.committed_checkpoint_dir else []
+        )

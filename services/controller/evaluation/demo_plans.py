@@ -45,7 +45,7 @@ from services.planner.engine.dataset import read_transitions
 from services.planner.engine.dataset import split_episodes as planner_split
 from services.planner.engine.sequences import PlanContext
 from services.planner.engine.subgoal_grammar import parse_edge
-from shared.settings.base import trained_or_committed
+from shared.settings.base import checkpoint_search_path, find_checkpoint
 from sim.tasks import load_task
 
 
@@ -161,7 +161,9 @@ def main() -> None:
         help="what is done with a written node missing its edge's effects (as the search)",
     )
     args = parser.parse_args()
-    checkpoint = args.checkpoint or trained_or_committed("controller") / f"{args.task}-subgoal"
+    checkpoint = args.checkpoint or find_checkpoint(
+        checkpoint_search_path("controller"), f"{args.task}-subgoal"
+    )
     policy = load_checkpoint(checkpoint)
     _, held_out = split_episodes(load_demonstrations(args.data / args.task))
     held_out = [
