@@ -105,6 +105,12 @@ class TreeNodePublic(BaseModel):
         description="`- line` / `+ line`: what search.effects=repair changed in the world "
         "model's prediction of this node.",
     )
+    rank: int | None = Field(
+        default=None,
+        description="A leaf's place in search.selection's order of all leaves (0: the plan's "
+        "leaf); null inside the tree. Replanning switches to the best-ranked leaf left below "
+        "the node where it trips.",
+    )
 
 
 class TreeEdgePublic(BaseModel):

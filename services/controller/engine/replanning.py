@@ -1,7 +1,10 @@
 """Switching to the next best branch of System 2's tree (section 3.5.6): when the monitor
 trips at edge k, the edge being executed is down-weighted (never chosen again) and the plan
-continues from the same node n_k along its best remaining child, then greedily by Q down to
-a leaf. Works on the tree's JSON form, as the planner service returns it."""
+continues from the same node n_k to the best leaf left below it, best by the rule the plan
+itself was selected with: the planner ranks every leaf (`rank`, 0 for the plan's own), so a
+plan picked by `weakest`, or complete-first under LM confidence, switches by that rule too.
+A tree without ranks (a plan stored before they were kept) descends greedily by Q. Works on
+the tree's JSON form, as the planner service returns it."""
 
 from __future__ import annotations
 
@@ -48,6 +51,30 @@ class TreeBranches:
             return None
         return max(options, key=lambda c: (self.nodes[c]["q"], self.edges[c]["probability"]))
 
+    def _best_leaf_below(self, node: int) -> list[int] | None:
+        """The path from `node` (left out) to its best-ranked leaf outside the abandoned
+        branches, or None when no leaf there is ranked."""
+        best: tuple[int, list[int]] | None = None
+        stack: list[tuple[int, list[int]]] = [(node, [])]
+        while stack:
+            at, path = stack.pop()
+            for c in self.children[at]:
+                if c in self.abandoned:
+                    continue
+                rank = self.nodes[c].get("rank")
+                if self.children[c]:
+                    stack.append((c, [*path, c]))
+                elif rank is not None and (best is None or rank < best[0]):
+                    best = (rank, [*path, c])
+        return best[1] if best else None
+
+    def _greedy_by_q(self, node: int) -> list[int]:
+        path: list[int] = []
+        while (child := self._best_child(node)) is not None:
+            path.append(child)
+            node = child
+        return path
+
     def next_best(self, k: int) -> list[PlanStep] | None:
         """The steps from n_k on the best branch other than those abandoned, or None."""
         if k >= len(self.path):
@@ -55,16 +82,16 @@ class TreeBranches:
         if k + 1 < len(self.path):
             self.abandoned.add(self.path[k + 1])
         node = self.path[k]
+        below = self._best_leaf_below(node)
+        if below is None:
+            below = self._greedy_by_q(node)
         steps: list[PlanStep] = []
-        chain = self.path[: k + 1]
-        while (child := self._best_child(node)) is not None:
+        for child in below:
             text = self.edges[child]["text"]
-            chain.append(child)
-            node = child
             if text == DONE_EDGE:
                 break
             steps.append(PlanStep(text, self.nodes[child]["scene"]))
         if not steps:
             return None
-        self.path = chain
+        self.path = self.path[: k + 1] + below
         return steps

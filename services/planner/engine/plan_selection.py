@@ -54,11 +54,20 @@ def get_selection(name: str) -> LeafScore:
         raise ValueError(f"unknown selection {name!r}; known: {known}") from None
 
 
-def best_leaf(tree: SearchTree, selection: str = "q", *, complete_first: bool = False) -> TreeNode:
-    """The leaf the plan is traced from; with `complete_first`, among the terminal leaves
-    when there are any."""
+def ranked_leaves(
+    tree: SearchTree, selection: str = "q", *, complete_first: bool = False
+) -> list[TreeNode]:
+    """Every leaf, best first: the plan is traced from the first, and the replanning monitor
+    switches to the best one left below the node where it trips (`TreeNode.rank`). With
+    `complete_first`, the terminal leaves come first when there are any."""
     score = get_selection(selection)
-    return max(
+    return sorted(
         tree.leaves(),
         key=lambda n: (complete_first and n.terminal, score(tree, n), n.terminal, n.depth, -n.id),
+        reverse=True,
     )
+
+
+def best_leaf(tree: SearchTree, selection: str = "q", *, complete_first: bool = False) -> TreeNode:
+    """The leaf the plan is traced from (the first of `ranked_leaves`)."""
+    return ranked_leaves(tree, selection, complete_first=complete_first)[0]

@@ -32,6 +32,8 @@ class TreeNode:
     effects_missed: list[str] = field(default_factory=list)
     # `- line` / `+ line`: what the repair changed in the prediction
     corrected: list[str] = field(default_factory=list)
+    # a leaf's place in the plan selection's order (0: the plan's leaf); None inside the tree
+    rank: int | None = None
 
 
 @dataclass

@@ -57,7 +57,7 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
 
 from services.planner.engine.child_effects import ChildVerdict, get_effect_policy
-from services.planner.engine.plan_selection import best_leaf, get_selection
+from services.planner.engine.plan_selection import get_selection, ranked_leaves
 from services.planner.engine.scene_delta import canonical
 from services.planner.engine.search_model import SearchModel
 from services.planner.engine.search_tree import (
@@ -333,8 +333,12 @@ def _backup(tree: SearchTree, child: TreeNode) -> None:
 
 
 def _result(tree: SearchTree, spec: Variant, p: SearchParams) -> SearchResult:
-    """Line 8: the plan traced from the best leaf (plan_selection.py says which is best)."""
-    best = best_leaf(tree, p.selection, complete_first=spec.leaf_score == "confidence")
+    """Line 8: the plan traced from the best leaf (plan_selection.py says which is best).
+    Every leaf keeps its rank, so replanning can take the next best by the same rule."""
+    ranked = ranked_leaves(tree, p.selection, complete_first=spec.leaf_score == "confidence")
+    for rank, leaf in enumerate(ranked):
+        leaf.rank = rank
+    best = ranked[0]
     path = tree.path(best.id)
     if best.terminal:
         path = path[:-1]

@@ -44,3 +44,27 @@ def test_plans_alternate_nodes_and_edges() -> None:
     assert [s.edge for s in plan_steps(["n0", "e0", "n1", "e1", "n2"])] == ["e0", "e1"]
     with pytest.raises(ValueError):
         plan_steps(["n0", "e0"])
+
+
+def _ranked(ranks: dict[int, int]) -> dict:
+    nodes = [{**n, "rank": ranks.get(n["id"])} for n in TREE["nodes"]]
+    return {**TREE, "nodes": nodes}
+
+
+def test_a_ranked_tree_switches_to_the_best_ranked_leaf_left_below_the_node() -> None:
+    # the planner's rule (say `weakest`) ranks the <done> leaf under grasp(b) above
+    # place(b, c), though Q would descend into place(b, c)
+    branches = TreeBranches(_ranked({3: 0, 5: 1, 4: 2}), ["grasp(a)", "place(a, c)"])
+    steps = branches.next_best(0)
+    assert steps is not None and [s.edge for s in steps] == ["grasp(b)"]
+    # abandoning that <done> at node 2 leaves place(b, c), the next leaf by rank
+    again = branches.next_best(1)
+    assert again is not None and [s.edge for s in again] == ["place(b, c)"]
+
+
+def test_leaves_under_the_abandoned_edge_are_never_taken_whatever_their_rank() -> None:
+    branches = TreeBranches(_ranked({3: 0, 4: 1, 5: 2}), ["grasp(a)", "place(a, c)"])
+    # at node 1 the only child is the committed place(a, c): nothing is left below it
+    assert branches.next_best(1) is None
+    steps = branches.next_best(0)
+    assert steps is not None and [s.edge for s in steps] == ["grasp(b)", "place(b, c)"]

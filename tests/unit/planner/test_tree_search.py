@@ -361,6 +361,14 @@ def test_weakest_selection_passes_over_a_goal_like_leaf_behind_a_doomed_node() -
     assert weakest.params["selection"] == "weakest"
     # the same search: only the pick differs
     assert [n.scene for n in weakest.tree.nodes] == [n.scene for n in by_q.tree.nodes]
+    # every leaf is ranked by the rule the plan was picked with, the plan's leaf first
+    for result in (by_q, weakest):
+        leaves = result.tree.leaves()
+        assert sorted(n.rank for n in leaves) == list(range(len(leaves)))  # type: ignore[type-var]
+        assert result.tree.nodes[result.leaf].rank == 0
+        assert all(n.rank is None for n in result.tree.nodes if n.children)
+    rank_by_q = {n.id: n.rank for n in by_q.tree.leaves()}
+    assert rank_by_q != {n.id: n.rank for n in weakest.tree.leaves()}
 
 
 def test_tree_traces_a_complete_plan_over_a_more_confident_one_that_stops_short() -> None:
