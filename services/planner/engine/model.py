@@ -96,14 +96,25 @@ class SharedPromptCache:
     prompt r // group). Attention reads a prompt's keys once for its whole group instead of
     once per row: with the prompt copied into every row, reading those copies was most of
     a decode step (24 beams over ~400 cached positions). The key mask and the positions a
-    forward gets cover the rows' own positions only; `length` counts those."""
+    forward gets cover the rows' own positions only; `length` counts those. The prompts'
+    additive mask (`prompt_bias`) is built once, not at every step of every layer."""
 
-    __slots__ = ("group", "own", "prompt_mask", "prompts")
+    __slots__ = ("group", "own", "prompt_bias", "prompt_mask", "prompts")
 
     def __init__(
-        self, prompts: LayerCache, prompt_mask: torch.Tensor, own: LayerCache, group: int
+        self,
+        prompts: LayerCache,
+        prompt_mask: torch.Tensor,
+        own: LayerCache,
+        group: int,
+        prompt_bias: torch.Tensor | None = None,
     ) -> None:
         self.prompts, self.prompt_mask, self.own, self.group = prompts, prompt_mask, own, group
+        self.prompt_bias = (
+            additive_mask(prompt_mask[:, None, None, :], prompts.keys.dtype)
+            if prompt_bias is None
+            else prompt_bias
+        )
 
     @classmethod
     def start(cls, rows: Sequence[LayerCache], group: int, spare: int = 64) -> SharedPromptCache:
@@ -120,7 +131,9 @@ class SharedPromptCache:
         return self.own.length
 
     def extend(self, k: torch.Tensor, v: torch.Tensor) -> SharedPromptCache:
-        return SharedPromptCache(self.prompts, self.prompt_mask, self.own.extend(k, v), self.group)
+        return SharedPromptCache(
+            self.prompts, self.prompt_mask, self.own.extend(k, v), self.group, self.prompt_bias
+        )
 
     def select(self, index: torch.Tensor) -> SharedPromptCache:
         """The rows `index`, each taken from a row of its own group (beams of one search
@@ -128,7 +141,9 @@ class SharedPromptCache:
         groups = torch.arange(len(index)) // self.group
         if len(index) != self.own.keys.shape[0] or not torch.equal(index // self.group, groups):
             raise ValueError("a shared prompt's rows can only be reordered within their group")
-        return SharedPromptCache(self.prompts, self.prompt_mask, self.own.select(index), self.group)
+        return SharedPromptCache(
+            self.prompts, self.prompt_mask, self.own.select(index), self.group, self.prompt_bias
+        )
 
     def row(self, i: int, keep: torch.Tensor) -> LayerCache:
         """Row `i` alone, compact: its prompt without the padding, then the positions of its
@@ -141,7 +156,8 @@ class SharedPromptCache:
 
     def attend(self, q: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
         """Softmax attention of `q` (rows, heads, length, dim) over the row's prompt and its
-        own positions (after `extend`), `mask` (`attention_mask`'s, over the latter): each
+        own positions (after `extend`), `mask` (`attention_mask`'s additive one, or a bool
+        one, over the latter): each
         part attended alone, then the two joined by their softmax mass (log-sum-exp), so it
         equals attention over the prompt copied into the row. Grouped-query heads (fewer
         key heads than query heads) read their key head as in SDPA."""
@@ -152,15 +168,16 @@ class SharedPromptCache:
         if mask is None:  # a plain causal pass: the prompt, then the new tokens in order
             n_own = own_keys.shape[2]
             mask = torch.ones(length, n_own, dtype=torch.bool).tril(n_own - length)
-        own_mask = mask if mask.dim() == 4 else mask[None, None]
-        own_mask = own_mask.repeat(1, 1, heads // kv_heads, 1)
+        own_bias = additive_mask(mask if mask.dim() == 4 else mask[None, None], q.dtype)
+        if heads != kv_heads:  # each key head's queries: its query heads' rows, stacked
+            own_bias = own_bias.repeat(1, 1, heads // kv_heads, 1)
         per_row = q.reshape(rows, kv_heads, span, dim)
-        from_own, mass_own = _attention_with_mass(per_row, own_keys, own_values, own_mask)
+        from_own, mass_own = _attention_with_mass(per_row, own_keys, own_values, own_bias)
         # a group's queries as one matrix: the prompt's keys are read once per group
         grouped = per_row.view(rows // g, g, kv_heads, span, dim).transpose(1, 2)
         grouped = grouped.reshape(rows // g, kv_heads, g * span, dim)
         from_prompt, mass_prompt = _attention_with_mass(
-            grouped, *self.prompts.filled(), self.prompt_mask[:, None, None, :]
+            grouped, *self.prompts.filled(), self.prompt_bias
         )
         from_prompt = from_prompt.view(rows // g, kv_heads, g, span, dim).transpose(1, 2)
         mass_prompt = mass_prompt.view(rows // g, kv_heads, g, span).transpose(1, 2)
@@ -174,13 +191,22 @@ class SharedPromptCache:
 _FLASH_WITH_LSE = getattr(torch.ops.aten, "_scaled_dot_product_flash_attention_for_cpu", None)
 
 
+def additive_mask(mask: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
+    """A bool mask (True: attend) as the additive one attention adds to its scores (0 and
+    -inf), as SDPA turns a bool mask into; an additive mask is returned as it is. Built
+    once per forward and read by every layer: SDPA would otherwise convert the bool mask in
+    each layer."""
+    if mask.dtype != torch.bool:
+        return mask
+    return torch.zeros(mask.shape, dtype=dtype, device=mask.device).masked_fill_(~mask, -torch.inf)
+
+
 def _attention_with_mass(
-    q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, keep: torch.Tensor
+    q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, bias: torch.Tensor
 ) -> tuple[torch.Tensor, torch.Tensor]:
-    """Softmax attention (scale 1/sqrt(dim)) over the keys `keep` marks (bool,
-    broadcastable to (batch, heads, queries, keys); each query keeps one at least), and the
-    log-sum-exp of each query's kept scores."""
-    bias = torch.zeros(keep.shape, dtype=q.dtype).masked_fill_(~keep, -torch.inf)
+    """Softmax attention (scale 1/sqrt(dim)) with the additive mask `bias` (broadcastable to
+    (batch, heads, queries, keys); each query keeps one key at least), and the log-sum-exp
+    of each query's kept scores."""
     if _FLASH_WITH_LSE is not None and q.device.type == "cpu":
         out, mass = _FLASH_WITH_LSE(q, k, v, attn_mask=bias)[:2]
         return out, mass
@@ -325,23 +351,28 @@ class CausalSelfAttention(nn.Module):
 
 
 def attention_mask(
-    length: int, offset: int, key_mask: torch.Tensor | None, device: torch.device
+    length: int,
+    offset: int,
+    key_mask: torch.Tensor | None,
+    device: torch.device,
+    dtype: torch.dtype = torch.float32,
 ) -> torch.Tensor | None:
     """Which keys each of `length` queries after `offset` cached positions sees: every key
-    up to its own position, none that `key_mask` (b, offset + length) marks as padding.
-    Built once per forward, shared by every layer. None: a plain causal pass."""
+    up to its own position, none that `key_mask` (b, offset + length) marks as padding; as
+    the additive mask (0 where seen, -inf elsewhere) attention adds to its scores. Built
+    once per forward, shared by every layer. None: a plain causal pass."""
     if not offset and key_mask is None:
         return None
     mask = torch.ones(length, offset + length, dtype=torch.bool, device=device)
     mask = mask.tril(diagonal=offset)
-    if key_mask is None:
-        return mask
-    mask = mask[None, None] & key_mask[:, None, None, :]
-    # a padding query would see no key at all: let it see itself (its output is never
-    # read) so softmax stays finite
-    own = torch.zeros_like(mask)
-    own[..., torch.arange(length), offset + torch.arange(length)] = True
-    return mask | own
+    if key_mask is not None:
+        mask = mask[None, None] & key_mask[:, None, None, :]
+        # a padding query would see no key at all: let it see itself (its output is never
+        # read) so softmax stays finite
+        own = torch.zeros_like(mask)
+        own[..., torch.arange(length), offset + torch.arange(length)] = True
+        mask = mask | own
+    return additive_mask(mask, dtype)
 
 
 class Block(nn.Module):
@@ -425,7 +456,7 @@ class CachedBackbone(abc.ABC):
             raise ValueError(
                 f"{int(positions.max()) + 1} tokens exceed the context of {self.context_length}"
             )
-        mask = attention_mask(length, offset, key_mask, input_ids.device)
+        mask = attention_mask(length, offset, key_mask, input_ids.device, self.lm_head.weight.dtype)
         capacity = length + 64 if with_cache else 0
         return self._layers(input_ids, positions, cache, mask, capacity)
 
@@ -450,7 +481,7 @@ class CachedBackbone(abc.ABC):
             if with_values
             else h.new_full(h.shape[:2], torch.nan)
         )
-        return BackboneOutput(self.lm_head(h), values, present or None)
+        return BackboneOutput(_linear(self.lm_head, h), values, present or None)
 
     @property
     def context_length(self) -> int:
@@ -536,13 +567,14 @@ class TinyCausalPlanner(CachedBackbone, nn.Module):
         mask: torch.Tensor | None,
         capacity: int,
     ) -> tuple[torch.Tensor, KVCache]:
-        x = self.token_embedding(input_ids) + self.position_embedding(positions)
+        x = F.embedding(input_ids, self.token_embedding.weight)
+        x = x + F.embedding(positions, self.position_embedding.weight)
         present: KVCache = []
-        for i, block in enumerate(self.blocks):
-            x, layer = block(x, cache[i] if cache else None, mask, capacity)
+        for i, block in enumerate(cast(Sequence[Block], self.blocks)):
+            x, layer = block.forward(x, cache[i] if cache else None, mask, capacity)
             if layer is not None:
                 present.append(layer)
-        return self.ln_f(x), present
+        return _norm(self.ln_f, x), present
 
 
 def parameter_count(model: nn.Module) -> int:
