@@ -45,10 +45,34 @@ def main() -> None:
     parser.add_argument("--no-plans", action="store_true", help="skip the planner's latency")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
+    print(f"machine reference at the start: {machine_reference():.2f} ms")
     if not args.no_plans:
         plan_latency(args)
     if not args.no_chunks:
         chunk_latency(args)
+    print(
+        f"\nmachine reference at the end: {machine_reference():.2f} ms (the same fixed work on "
+        "every run: where it reads higher, the machine was slower, not the code)"
+    )
+
+
+def machine_reference(repeats: int = 7) -> float:
+    """Milliseconds for a fixed piece of work shaped like a beam step's feed-forward (24
+    rows: 128 -> 512, GELU, 512 -> 128, 200 times), median of `repeats`. Shared machines
+    drift: the same search here took 1.17 s, then 1.60 s, 25 minutes apart (thirteenth
+    session), so a latency figure is read beside what the machine did with this work."""
+    generator = torch.Generator().manual_seed(0)
+    x = torch.randn(24, 128, generator=generator)
+    up = torch.randn(512, 128, generator=generator)
+    down = torch.randn(128, 512, generator=generator)
+    times = []
+    with torch.inference_mode():
+        for _ in range(repeats):
+            started = time.perf_counter()
+            for _ in range(200):
+                torch.nn.functional.linear(torch.nn.functional.gelu(x @ up.T), down)
+            times.append((time.perf_counter() - started) * 1000)
+    return statistics.median(times)
 
 
 @dataclass(frozen=True)
