@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import AliasChoices, Field, RedisDsn
+from pydantic import AliasChoices, Field, RedisDsn, field_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 DEFAULT_REDIS_URL = "redis://127.0.0.1:6379/0"
@@ -59,3 +59,23 @@ class ServiceSettings(BaseSettings):
         description="Redis for all cross-request state. The launcher sets it to its embedded "
         "server when unset.",
     )
+
+
+class ModelServiceSettings(ServiceSettings):
+    """A service that serves trained checkpoints (the planner, the controller): each sets
+    the two folders' defaults for its kind; `checkpoint_dirs` is the search path its
+    registry reads, `make train`'s folder first (shared/checkpoint_registry.py)."""
+
+    checkpoint_dir: Path
+    committed_checkpoint_dir: Path | None
+
+    @field_validator("committed_checkpoint_dir", mode="before")
+    @classmethod
+    def _empty_is_none(cls, value: object) -> object:
+        return None if value == "" else value
+
+    @property
+    def checkpoint_dirs(self) -> list[Path]:
+        return [self.checkpoint_dir] + (
+            [self.committed_checkpoint_dir] if self.committed_checkpoint_dir else []
+        )

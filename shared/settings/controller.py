@@ -4,14 +4,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pydantic import AliasChoices, Field, field_validator
+from pydantic import AliasChoices, Field
 from pydantic_settings import SettingsConfigDict
 
 from shared.registry import SERVICES
-from shared.settings.base import ServiceSettings, committed_checkpoints, trained_checkpoints
+from shared.settings.base import (
+    ModelServiceSettings,
+    committed_checkpoints,
+    trained_checkpoints,
+)
 
 
-class ControllerSettings(ServiceSettings):
+class ControllerSettings(ModelServiceSettings):
     model_config = SettingsConfigDict(env_prefix="CONTROLLER_", extra="ignore")
 
     port: int = Field(default=SERVICES["controller"].port, ge=1, le=65535)
@@ -47,14 +51,3 @@ class ControllerSettings(ServiceSettings):
     )
     max_events: int = Field(default=5000, ge=10, description="Events kept per execution.")
     torch_threads: int = Field(default=1, ge=1, le=64)
-
-    @field_validator("committed_checkpoint_dir", mode="before")
-    @classmethod
-    def _empty_is_none(cls, value: object) -> object:
-        return None if value == "" else value
-
-    @property
-    def checkpoint_dirs(self) -> list[Path]:
-        return [self.checkpoint_dir] + (
-            [self.committed_checkpoint_dir] if self.committed_checkpoint_dir else []
-        )

@@ -5,14 +5,18 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Literal
 
-from pydantic import AliasChoices, Field, field_validator
+from pydantic import AliasChoices, Field
 from pydantic_settings import SettingsConfigDict
 
 from shared.registry import SERVICES
-from shared.settings.base import ServiceSettings, committed_checkpoints, trained_checkpoints
+from shared.settings.base import (
+    ModelServiceSettings,
+    committed_checkpoints,
+    trained_checkpoints,
+)
 
 
-class PlannerSettings(ServiceSettings):
+class PlannerSettings(ModelServiceSettings):
     model_config = SettingsConfigDict(env_prefix="PLANNER_", extra="ignore")
 
     port: int = Field(default=SERVICES["planner"].port, ge=1, le=65535)
@@ -35,14 +39,3 @@ class PlannerSettings(ServiceSettings):
     )
     plan_ttl_s: float = Field(default=3600.0, gt=0, description="Plans kept for GET.")
     torch_threads: int = Field(default=2, ge=1, le=64)
-
-    @field_validator("committed_checkpoint_dir", mode="before")
-    @classmethod
-    def _empty_is_none(cls, value: object) -> object:
-        return None if value == "" else value
-
-    @property
-    def checkpoint_dirs(self) -> list[Path]:
-        return [self.checkpoint_dir] + (
-            [self.committed_checkpoint_dir] if self.committed_checkpoint_dir else []
-        )
