@@ -22,21 +22,6 @@ def committed_checkpoints(kind: str) -> Path:
     return REPO_ROOT / "models" / "vine" / kind
 
 
-def checkpoint_search_path(kind: str) -> list[Path]:
-    """The folders a model service reads, in order: each checkpoint comes from the first
-    that holds it, so what `make train` wrote wins and the committed ones fill the rest."""
-    return [trained_checkpoints(kind), committed_checkpoints(kind)]
-
-
-def find_checkpoint(folders: list[Path], name: str) -> Path:
-    """The first `<folder>/<name>` with a manifest, else the first folder's (whose load then
-    fails with a clear missing-file error)."""
-    for folder in folders:
-        if (folder / name / "manifest.json").exists():
-            return folder / name
-    return folders[0] / name
-
-
 class ServiceSettings(BaseSettings):
     model_config = SettingsConfigDict(extra="ignore", validate_default=True)
 

@@ -38,6 +38,7 @@ from services.controller.engine.dataset import (
 from services.controller.engine.executor import ExecutionOptions, Executor, PlanStep
 from services.controller.engine.local_link import LocalLink
 from services.controller.engine.subgoal_text import node_centers, relation_lines
+from services.controller.policy_registry import PolicyRegistry
 from services.planner.engine.checkpoint import LoadedPlanner
 from services.planner.engine.checkpoint import load_checkpoint as load_planner
 from services.planner.engine.child_effects import EFFECT_POLICIES, get_effect_policy
@@ -45,7 +46,7 @@ from services.planner.engine.dataset import read_transitions
 from services.planner.engine.dataset import split_episodes as planner_split
 from services.planner.engine.sequences import PlanContext
 from services.planner.engine.subgoal_grammar import parse_edge
-from shared.settings.base import checkpoint_search_path, find_checkpoint
+from shared.settings.controller import ControllerSettings
 from sim.tasks import load_task
 
 
@@ -161,9 +162,11 @@ def main() -> None:
         help="what is done with a written node missing its edge's effects (as the search)",
     )
     args = parser.parse_args()
-    checkpoint = args.checkpoint or find_checkpoint(
-        checkpoint_search_path("controller"), f"{args.task}-subgoal"
-    )
+    checkpoint = args.checkpoint
+    if checkpoint is None:  # the service's search path: make train's output, then committed
+        registry = PolicyRegistry(ControllerSettings().checkpoint_dirs)
+        registry.require(args.task, "subgoal")
+        checkpoint = registry.folders[(args.task, "subgoal")]
     policy = load_checkpoint(checkpoint)
     _, held_out = split_episodes(load_demonstrations(args.data / args.task))
     held_out = [

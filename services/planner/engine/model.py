@@ -481,7 +481,7 @@ class CachedBackbone(abc.ABC):
             if with_values
             else h.new_full(h.shape[:2], torch.nan)
         )
-        return BackboneOutput(_linear(self.lm_head, h), values, present or None)
+        return BackboneOutput(self.lm_head(h), values, present or None)
 
     @property
     def context_length(self) -> int:
