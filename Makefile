@@ -18,22 +18,22 @@ $(STAMP): requirements.txt requirements-nodeps.txt pyproject.toml
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m shared.launcher demo
+	$(PY) -m tools.launcher demo
 
 up: $(STAMP)
-	$(PY) -m shared.launcher up
+	$(PY) -m tools.launcher up
 
 down: $(STAMP)
-	$(PY) -m shared.launcher down
+	$(PY) -m tools.launcher down
 
 status: $(STAMP)
-	$(PY) -m shared.launcher status
+	$(PY) -m tools.launcher status
 
 openapi: $(STAMP)
-	$(PY) -m shared.openapi_export
+	$(PY) -m tools.openapi_export
 
 openapi-check: $(STAMP)
-	$(PY) -m shared.openapi_export --check
+	$(PY) -m tools.openapi_export --check
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
@@ -50,18 +50,19 @@ bench: $(STAMP)
 	$(PY) bench/llm.py
 	$(PY) bench/sim.py
 	$(PY) bench/clara.py
+	$(PY) bench/vine.py --checkpoints $(or $(wildcard .cache/checkpoints/planner),models/vine/planner)
 
 # Mixed-quality demonstrations for VINE (450 plug insertion, 240 drawer packing episodes),
 # then System 1's noise-injected extra demonstrations (400 / 200, under <task>/noisy/);
 # resumable; written to .cache/datasets/ (HRI_DATA_DIR).
 data: $(STAMP)
-	$(PY) -m sim.demos.generate --task all
-	$(PY) -m sim.demos.generate --task all --noisy
+	$(PY) -m pipelines.vine_data.generate --task all
+	$(PY) -m pipelines.vine_data.generate --task all --noisy
 
 # VINE for every task: System 2 (chain, tree, full) and System 1 (subgoal, flat), the
 # datasets first if missing; finished checkpoints are kept (docs/planner.md, docs/controller.md).
 # Plug insertion's System 1 is trained twice: a first round on the demonstrations, whose
-# rollouts on training plans the scripted operator takes over (services/controller/takeovers.py),
+# rollouts on training plans the scripted operator takes over (pipelines/takeovers/),
 # then System 1 and the flat policy on the demonstrations plus those takeovers (the same data
 # for both). Drawer packing's is trained once, without takeovers: with them its held-out
 # demonstration plans fell from 7/20 to 3/20 and 4/20 (docs/controller.md).
@@ -74,7 +75,7 @@ ROUND0 := $(CHECKPOINT_DIR)/controller-round0
 TRAIN_PRECISION ?= bfloat16
 PLANNER_TRAIN := $(PY) -m services.planner.train --threads 1
 POLICY_TRAIN := $(PY) -m services.controller.train --threads 1 --precision $(TRAIN_PRECISION)
-TAKEOVERS := $(PY) -m services.controller.takeovers
+TAKEOVERS := $(PY) -m pipelines.takeovers
 SYSTEM1_WITH_TAKEOVERS = $(POLICY_TRAIN) --task $(1) --policy subgoal --no-takeover --out $(ROUND0) \
 	&& $(TAKEOVERS) --task $(1) --checkpoint $(ROUND0)/$(1)-subgoal \
 	&& $(POLICY_TRAIN) --task $(1) --policy subgoal && $(POLICY_TRAIN) --task $(1) --policy flat
@@ -82,9 +83,9 @@ SYSTEM1 = $(POLICY_TRAIN) --task $(1) --policy subgoal --no-takeover \
 	&& $(POLICY_TRAIN) --task $(1) --policy flat --no-takeover
 train: $(STAMP)
 	@test -s $(DATA_DIR)/plug_insertion/sys2.jsonl -a -s $(DATA_DIR)/drawer_packing/sys2.jsonl \
-		|| $(PY) -m sim.demos.generate --task all
+		|| $(PY) -m pipelines.vine_data.generate --task all
 	@test -s $(DATA_DIR)/plug_insertion/noisy/report.md -a -s $(DATA_DIR)/drawer_packing/noisy/report.md \
-		|| $(PY) -m sim.demos.generate --task all --noisy
+		|| $(PY) -m pipelines.vine_data.generate --task all --noisy
 	@printf '%s\n' \
 		"$(call SYSTEM1_WITH_TAKEOVERS,plug_insertion)" \
 		"$(PLANNER_TRAIN) --task plug_insertion --variant full" \
@@ -98,11 +99,11 @@ train: $(STAMP)
 # method (default 45); writes results/vine_eval.json and results/vine-eval/report.md.
 EPISODES ?= 45
 eval-vine: $(STAMP)
-	$(PY) -m services.controller.evaluation --episodes $(EPISODES)
+	$(PY) -m pipelines.vine_eval --episodes $(EPISODES)
 
 # CLARA and every baseline on the labelled test set (docs/clara.md); about 45 min on 2 cores.
 eval-clara: $(STAMP)
-	$(PY) -m services.clara.evaluation --out results/clara-eval --calibration-stride 3 --test-stride 2
+	$(PY) -m pipelines.clara_eval --out results/clara-eval --calibration-stride 3 --test-stride 2
 
 clean:
 	rm -rf .run .pytest_cache .mypy_cache .ruff_cache

@@ -19,7 +19,7 @@ from _processes import LOG_DIR, start_app
 from websockets.sync.client import connect
 
 from shared import msgpack_numpy
-from sim.tasks import load_task
+from sim.core.tasks import load_task
 
 KEY = "bench-key-0123456789"
 TASK, CONFIG = "plug_insertion", "strip3-flap-next-centre"

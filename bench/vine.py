@@ -45,6 +45,10 @@ def main() -> None:
     parser.add_argument("--no-plans", action="store_true", help="skip the planner's latency")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
+    if not (args.data / args.task / "sys2.jsonl").exists():
+        # The scenes come from the checkpoint's held-out demonstrations: no datasets, no scenes.
+        print(f"vine: no datasets under {args.data} (make data); skipped")
+        return
     print(f"machine reference at the start: {machine_reference():.2f} ms")
     if not args.no_plans:
         plan_latency(args)
@@ -59,8 +63,8 @@ def main() -> None:
 def machine_reference(repeats: int = 7) -> float:
     """Milliseconds for a fixed piece of work shaped like a beam step's feed-forward (24
     rows: 128 -> 512, GELU, 512 -> 128, 200 times), median of `repeats`. Shared machines
-    drift: the same search here took 1.17 s, then 1.60 s, 25 minutes apart (thirteenth
-    session), so a latency figure is read beside what the machine did with this work."""
+    drift (the same search can take a third longer half an hour later), so a latency
+    figure is read beside what the machine did with this work."""
     generator = torch.Generator().manual_seed(0)
     x = torch.randn(24, 128, generator=generator)
     up = torch.randn(512, 128, generator=generator)

@@ -2,8 +2,9 @@
 
 Services and the gateway import from here and never from each other: pydantic models for
 every REST body and WebSocket frame (`shared.models`), typed clients (`shared.clients`),
-settings, the Redis store, the msgpack-numpy codec, logging, metrics and the problem+json
-error model, plus the service template (`shared.service_app`) and the launcher.
+settings, the Redis store, the msgpack-numpy codec, logging, metrics, the problem+json
+error model, the constants that cross services, and the service template
+(`shared.service_app`). It imports nothing above it (tests/unit/test_import_rules.py).
 """
 
 __version__ = "0.1.0"

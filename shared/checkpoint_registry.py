@@ -14,10 +14,14 @@ from collections.abc import Callable, Collection, Sequence
 from pathlib import Path
 from typing import Any, Generic, TypeVar
 
-from shared.problem import ProblemError
+from shared.domain_errors import NotFound
 
 LoadedT = TypeVar("LoadedT")
 MANIFEST = "manifest.json"
+
+
+class UnknownCheckpoint(NotFound):
+    """No trained checkpoint of that task and name in any searched folder."""
 
 
 class CheckpointRegistry(Generic[LoadedT]):
@@ -59,12 +63,11 @@ class CheckpointRegistry(Generic[LoadedT]):
         return [f"{t}{self.separator}{n}" for t, n in sorted(self.manifests)]
 
     def require(self, task: str, name: str) -> None:
-        """404 for a checkpoint that is not on disk; cheap, loads nothing."""
+        """UnknownCheckpoint for one that is not on disk; cheap, loads nothing."""
         if (task, name) not in self.manifests:
             known = ", ".join(self.available()) or "none (run `make train`)"
-            raise ProblemError(
-                404,
-                f"no trained {self.noun} {task}{self.separator}{name}; available: {known}",
+            raise UnknownCheckpoint(
+                f"no trained {self.noun} {task}{self.separator}{name}; available: {known}"
             )
 
     def get(self, task: str, name: str) -> LoadedT:

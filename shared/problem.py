@@ -16,6 +16,14 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from shared.domain_errors import (
+    Conflict,
+    DomainError,
+    InvalidInput,
+    LimitReached,
+    NotFound,
+    Unavailable,
+)
 from shared.models.common import FieldError, Problem
 from shared.request_context import current_request_id
 
@@ -135,6 +143,42 @@ async def _on_problem(request: Request, exc: Exception) -> JSONResponse:
     )
 
 
+# Each kind of domain error and its status; a subclass takes its nearest base's.
+DOMAIN_STATUS: dict[type[DomainError], int] = {
+    NotFound: 404,
+    Conflict: 409,
+    InvalidInput: 422,
+    LimitReached: 429,
+    Unavailable: 503,
+}
+
+
+def domain_status(exc: DomainError) -> int:
+    for kind in type(exc).__mro__:
+        if kind in DOMAIN_STATUS:
+            return DOMAIN_STATUS[kind]
+    return 500
+
+
+def problem_from_domain(exc: DomainError) -> ProblemError:
+    """The problem document of a domain error: its status, its message, the field at fault."""
+    errors = [FieldError(field=exc.field, message=exc.message)] if exc.field else []
+    detail = f"{exc.field}: {exc.message}" if exc.field else exc.message
+    headers = {}
+    if exc.retry_after is not None:
+        headers["Retry-After"] = str(max(1, round(exc.retry_after)))
+    return ProblemError(domain_status(exc), detail, errors=errors, headers=headers)
+
+
+def as_problem(exc: ProblemError | DomainError) -> ProblemError:
+    return exc if isinstance(exc, ProblemError) else problem_from_domain(exc)
+
+
+async def _on_domain(request: Request, exc: Exception) -> JSONResponse:
+    assert isinstance(exc, DomainError)
+    return await _on_problem(request, problem_from_domain(exc))
+
+
 async def _on_validation(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, RequestValidationError)
     errors = validation_field_errors(exc.errors())
@@ -166,6 +210,7 @@ async def _on_unexpected(request: Request, exc: Exception) -> JSONResponse:
 
 def install_problem_handlers(app: FastAPI) -> None:
     app.add_exception_handler(ProblemError, _on_problem)
+    app.add_exception_handler(DomainError, _on_domain)
     app.add_exception_handler(RequestValidationError, _on_validation)
     app.add_exception_handler(StarletteHTTPException, _on_http)
     app.add_exception_handler(Exception, _on_unexpected)

@@ -10,7 +10,7 @@ from fastapi import FastAPI
 from shared.redis_store import RedisStore
 from shared.service_app import create_service_app, redis_ready
 from shared.settings.sim import SimSettings
-from sim.rendering import process_renderer
+from sim.core.rendering import process_renderer
 from sim.routers import sessions, stream, tasks
 from sim.session_store import SessionStore
 from sim.sessions import SessionManager

@@ -7,7 +7,7 @@ from typing import Annotated
 from fastapi import Depends, Path, Request
 
 from shared.settings.sim import SimSettings
-from sim.rendering import FrameRenderer
+from sim.core.rendering import FrameRenderer
 from sim.sessions import Session, SessionManager
 
 

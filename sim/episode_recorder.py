@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from sim.tasks.base import ManipulationTask, State
+from sim.core.tasks.base import ManipulationTask, State
 
 
 class EpisodeRecorder:

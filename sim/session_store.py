@@ -11,8 +11,8 @@ import mujoco
 import numpy as np
 
 from shared.redis_store import RedisStore
-from sim.tasks import load_task
-from sim.tasks.base import Outcome, State
+from sim.core.tasks import load_task
+from sim.core.tasks.base import Outcome, State
 
 STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 

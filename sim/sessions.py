@@ -14,15 +14,27 @@ from datetime import UTC, datetime
 import anyio
 import numpy as np
 
+from shared.domain_errors import InvalidInput, LimitReached, NotFound
 from shared.models.sim import SessionCreate, SessionReset
-from shared.problem import ProblemError
+from sim.core.tasks import TASKS, load_task
+from sim.core.tasks.base import ManipulationTask, State, TaskConfig
 from sim.episode_recorder import EpisodeRecorder
 from sim.session_store import SessionStore, checkpoint, restore
-from sim.tasks import TASKS, load_task
-from sim.tasks.base import ManipulationTask, State, TaskConfig
 
 _SESSION_ID = re.compile(r"^[0-9a-f]{32}$")
 SESSION_DELETED = 4004  # close code of a stream whose session was deleted
+
+
+class UnknownTask(InvalidInput):
+    """No task, or no config of the task, of that name."""
+
+
+class SessionLimit(LimitReached):
+    """The simulator holds its maximum of sessions."""
+
+
+class SessionGone(NotFound):
+    """No session of that id: never made, deleted or expired."""
 
 
 @dataclass
@@ -81,8 +93,9 @@ class SessionManager:
     @staticmethod
     def _task(name: str) -> ManipulationTask:
         if name not in TASKS:
-            raise ProblemError.invalid_field(
-                "body.task", f"unknown task {name!r}; known tasks: {', '.join(sorted(TASKS))}"
+            raise UnknownTask(
+                f"unknown task {name!r}; known tasks: {', '.join(sorted(TASKS))}",
+                field="body.task",
             )
         return load_task(name)
 
@@ -91,20 +104,19 @@ class SessionManager:
         if name is None:
             return task.default_config()
         if name not in task.configs():
-            raise ProblemError.invalid_field(
-                "body.config",
+            raise UnknownTask(
                 f"unknown config {name!r} for {task.name}; known: " + ", ".join(task.configs()),
+                field="body.config",
             )
         return task.config(name)
 
     async def create(self, request: SessionCreate) -> Session:
         await self.expire_idle()
         if len(self.sessions) >= self.max_sessions:
-            raise ProblemError(
-                429,
+            raise SessionLimit(
                 f"this simulator holds its maximum of {self.max_sessions} "
                 "sessions; delete one first",
-                headers={"Retry-After": "5"},
+                retry_after=5,
             )
         task = self._task(request.task)
         config = self._config(task, request.config)
@@ -126,7 +138,7 @@ class SessionManager:
         if session is None and _SESSION_ID.match(session_id):
             session = await self._rehydrate(session_id)
         if session is None:
-            raise ProblemError(404, f"no simulator session {session_id!r}")
+            raise SessionGone(f"no simulator session {session_id!r}")
         session.touch()
         return session
 

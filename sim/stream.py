@@ -20,11 +20,12 @@ import anyio
 import numpy as np
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
+from shared.conventions import CONTROL_HZ
 from shared.models.sim import StreamHold, StreamMetadata
 from shared.settings.sim import SimSettings
-from sim.observation import OBSERVATION_KEYS, observation_public
-from sim.physics.control import CONTROL_HZ, PHYSICS_TIMESTEP, SUBSTEPS
-from sim.rendering import FrameRenderer, RenderingUnavailable, encode
+from sim.core.observation import OBSERVATION_KEYS, observation_public
+from sim.core.physics.control import PHYSICS_TIMESTEP, SUBSTEPS
+from sim.core.rendering import FrameRenderer, RenderingUnavailable, encode
 from sim.sessions import Session, SessionManager
 from sim.stream_frames import Command, FrameRejected, decode, parse_command
 from sim.stream_frames import encode as encode_frame

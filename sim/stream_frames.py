@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from shared import msgpack_numpy
-from sim.physics.control import ActionError, ActionLimiter
+from sim.core.physics.control import ActionError, ActionLimiter
 
 INVALID_PAYLOAD = 1007
 POLICY_VIOLATION = 1008

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from shared.launcher.processes import ManagedProcess
-from shared.launcher.redis_server import embedded_redis
 from tests.support.processes import free_port, redis_answers, start_app, test_redis_url
+from tools.launcher.processes import ManagedProcess
+from tools.launcher.redis_server import embedded_redis
 
 TEST_KEY = "test-key-0123456789"
 STRICT_KEY = "strict-key-0123456789"

@@ -138,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
         "--no-takeover",
         action="store_true",
         help="leave out the takeovers of System 1's rollouts (`python -m "
-        "services.controller.takeovers` writes them to <data>/<task>/takeover/)",
+        "pipelines.takeovers` writes them to <data>/<task>/takeover/)",
     )
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)

@@ -10,8 +10,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from shared.conventions import CONTROL_HZ
 from shared.problem import ProblemError
-from sim.physics.control import CONTROL_HZ
 
 
 def frames_to_mp4(frames: list[tuple[int, bytes]], execute_steps: int) -> bytes:

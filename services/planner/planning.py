@@ -13,8 +13,8 @@ from dataclasses import asdict
 from services.planner.engine.sequences import ContextOverflow
 from services.planner.engine.tree_search import SearchParams, search
 from services.planner.planner_registry import PlannerRegistry
+from shared.domain_errors import InvalidInput
 from shared.models.planner import PlanPublic, PlanRequest, PlanTreePublic, SearchParamsIn
-from shared.problem import ProblemError
 
 
 class Planning:
@@ -42,7 +42,7 @@ class Planning:
                     params=params,
                 )
             except ContextOverflow as exc:
-                raise ProblemError.invalid_field("body.scene_graph", str(exc)) from None
+                raise InvalidInput(str(exc), field="body.scene_graph") from None
         done = time.perf_counter()
         tree = asdict(result.tree)
         return PlanPublic(

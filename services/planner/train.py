@@ -182,8 +182,6 @@ def train_one(task: str, variant: str, args: argparse.Namespace) -> dict[str, An
         lora_rank=args.lora_rank,
         device=args.device,
         name_dropout=args.name_dropout,
-        coordinate_shift=args.coordinate_shift,
-        coordinate_shift_rate=args.coordinate_shift_rate,
         **({"batch_size": args.batch_size} if args.batch_size else {}),
     )
     print(f"{task}/{variant}: training into {out}", flush=True)
@@ -219,19 +217,6 @@ def main() -> None:
         type=float,
         default=TrainingConfig.name_dropout,
         help="rate at which a name word is swapped for a placeholder (novel_names.py)",
-    )
-    parser.add_argument(
-        "--coordinate-shift",
-        type=int,
-        default=TrainingConfig.coordinate_shift,
-        help="pixels (per axis) a training transition's positions may be moved by, redrawn "
-        "every epoch (coordinate_shift.py; 0: off)",
-    )
-    parser.add_argument(
-        "--coordinate-shift-rate",
-        type=float,
-        default=TrainingConfig.coordinate_shift_rate,
-        help="the share of transitions moved each epoch (the rest keep their positions)",
     )
     parser.add_argument(
         "--refresh-grammar",

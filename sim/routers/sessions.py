@@ -19,10 +19,10 @@ from shared.models.sim import (
     SessionsPublic,
 )
 from shared.problem import ProblemError
+from sim.core.observation import observation_public, outcome_public
+from sim.core.rendering import RenderingUnavailable, encode
+from sim.core.scene_graph import build_scene_graph
 from sim.dependencies import ManagerDep, RendererDep, SessionDep, SettingsDep
-from sim.observation import observation_public, outcome_public
-from sim.rendering import RenderingUnavailable, encode
-from sim.scene_graph import build_scene_graph
 from sim.sessions import Session
 
 router = APIRouter(prefix="/sessions", tags=["sessions"])

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from fastapi import APIRouter, WebSocket
 
-from shared.problem import ProblemError, problem_response
+from shared.domain_errors import DomainError
+from shared.problem import problem_from_domain, problem_response
 from sim.stream import StreamConnection
 
 router = APIRouter(tags=["stream"])
@@ -15,10 +16,11 @@ async def stream(websocket: WebSocket, session_id: str) -> None:
     app = websocket.app
     try:
         session = await app.state.sessions.get(session_id)
-    except ProblemError as exc:
+    except DomainError as exc:
         # Refuse the handshake with the same problem a REST call would get.
+        problem = problem_from_domain(exc)
         await websocket.send_denial_response(
-            problem_response(exc.status, exc.detail, instance=websocket.url.path)
+            problem_response(problem.status, problem.detail, instance=websocket.url.path)
         )
         return
     if websocket.query_params.get("encoding", "msgpack") not in ("msgpack", "json"):

@@ -7,11 +7,11 @@ from typing import Annotated
 
 from fastapi import APIRouter, Path
 
+from shared.conventions import CONTROL_HZ
 from shared.models.sim import ConfigPublic, TaskPublic, TasksPublic
 from shared.problem import ProblemError
-from sim.physics.control import CONTROL_HZ
-from sim.tasks import TASKS, load_task
-from sim.tasks.base import ManipulationTask
+from sim.core.tasks import TASKS, load_task
+from sim.core.tasks.base import ManipulationTask
 
 router = APIRouter(prefix="/tasks", tags=["tasks"])
 

@@ -11,8 +11,8 @@ from pathlib import Path
 import httpx
 import pytest
 
-from shared.openapi_export import OPENAPI_DIR
 from tests.conftest import TEST_KEY
+from tools.openapi_export import OPENAPI_DIR
 
 pytestmark = [pytest.mark.contract, pytest.mark.integration]
 CHECKS = (

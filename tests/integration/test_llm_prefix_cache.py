@@ -10,7 +10,7 @@ import torch
 from services.clara.engine.builtin_robots import BUILTIN_ROBOTS
 from services.clara.engine.prompting import feasibility_prompt, reason_prompt, sampled_prompt
 from services.llm.engine.generator import GenerationParams, TextGenerator
-from services.llm.engine.weights import cached_checkpoint, packaged_gguf
+from shared.llm_weights import cached_checkpoint, packaged_gguf
 from shared.models.clara import Scene
 from shared.settings.llm import LLMServerSettings
 

@@ -12,7 +12,7 @@ from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import ClientConnection, connect
 
 from shared import msgpack_numpy
-from sim.demos.plug_insertion import scripted_actions
+from sim.core.scripted.plug_insertion import scripted_actions
 from tests.conftest import TEST_KEY
 
 pytestmark = pytest.mark.integration

@@ -11,8 +11,8 @@ TASK = "plug_insertion"
 
 
 def recorded_demonstrations(count: int = 2) -> list[dict[str, Any]]:
-    from sim.demos.episode import record_episode
-    from sim.demos.plans import plan_demos
+    from pipelines.vine_data.episode import record_episode
+    from pipelines.vine_data.plans import plan_demos
 
     episodes = []
     for plan in plan_demos(TASK, 40):

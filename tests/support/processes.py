@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 
-from shared.launcher.processes import REPO_ROOT, free_port, start_app
+from tools.launcher.processes import REPO_ROOT, free_port, start_app
 
 __all__ = ["REPO_ROOT", "free_port", "redis_answers", "start_app", "test_redis_url"]
 

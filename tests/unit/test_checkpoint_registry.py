@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from shared.checkpoint_registry import CheckpointRegistry
-from shared.problem import ProblemError
+from shared.checkpoint_registry import CheckpointRegistry, UnknownCheckpoint
+from shared.problem import problem_from_domain
 from shared.settings.planner import PlannerSettings
 
 
@@ -43,10 +43,10 @@ def test_each_checkpoint_comes_from_the_first_folder_that_holds_it(tmp_path: Pat
 def test_a_missing_folder_is_skipped_and_an_unknown_checkpoint_is_a_404(tmp_path: Path) -> None:
     registry = _registry([tmp_path / "not-trained-yet", tmp_path / "empty"])
     assert registry.available() == []
-    with pytest.raises(ProblemError) as raised:
+    with pytest.raises(UnknownCheckpoint) as raised:
         registry.require("plug", "full")
-    assert raised.value.status == 404
-    assert "none (run `make train`)" in raised.value.detail
+    assert problem_from_domain(raised.value).status == 404
+    assert "none (run `make train`)" in raised.value.message
 
 
 def test_settings_search_the_trained_folder_then_the_committed_one(tmp_path: Path) -> None:

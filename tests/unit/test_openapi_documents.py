@@ -5,8 +5,8 @@ from pathlib import Path
 
 import pytest
 
-from shared.openapi_export import OPENAPI_DIR, all_documents, render
 from shared.registry import SERVICES
+from tools.openapi_export import OPENAPI_DIR, all_documents, render
 
 DOCUMENTS = all_documents()
 

@@ -4,6 +4,7 @@ from fastapi import APIRouter, Query
 from fastapi.testclient import TestClient
 from pydantic import BaseModel, Field
 
+from shared.domain_errors import InvalidInput, LimitReached, NotFound
 from shared.problem import ProblemError
 from shared.service_app import create_service_app
 from shared.settings.base import ServiceSettings
@@ -22,6 +23,20 @@ async def create(item: Item, limit: int = Query(default=1, le=5)) -> Item:
     if item.name == "forbidden":
         raise ProblemError.invalid_field("body.name", "that name is reserved")
     return item
+
+
+class ShelfGone(NotFound):
+    pass
+
+
+@router.get("/shelves/{name}")
+async def shelf(name: str) -> None:
+    # An engine's refusals, raised with no HTTP in them; the app's one handler maps them.
+    if name == "full":
+        raise LimitReached("every shelf is taken", retry_after=2.4)
+    if name == "bad":
+        raise InvalidInput("no such kind of shelf", field="path.name")
+    raise ShelfGone(f"no shelf {name!r}")
 
 
 @router.get("/boom")
@@ -117,3 +132,15 @@ def test_union_members_are_not_part_of_the_field_path() -> None:
 
     assert field_path(("body", "prompt", "list[constrained-str]", 3)) == "body.prompt.3"
     assert field_path(("body", "stop", "str")) == "body.stop"
+
+
+def test_domain_errors_become_problems_at_the_edge() -> None:
+    client = _client()
+    gone = client.get("/shelves/attic")
+    assert gone.status_code == 404 and gone.json()["detail"] == "no shelf 'attic'"
+    assert gone.headers["content-type"] == "application/problem+json"
+    full = client.get("/shelves/full")
+    assert full.status_code == 429 and full.headers["retry-after"] == "2"
+    bad = client.get("/shelves/bad")
+    assert bad.status_code == 422
+    assert bad.json()["errors"] == [{"field": "path.name", "message": "no such kind of shelf"}]

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from shared.models.clara import Demonstration, RobotProfileCreate, Scene
 
-# Written by `python -m services.clara.evaluation --write-thresholds`: the 80th percentile
+# Written by `python -m pipelines.clara_eval --write-thresholds`: the 80th percentile
 # of sigma over the calibration file's clear commands, per robot, on the embedded model.
 CALIBRATION_FILE = Path(__file__).with_name("calibrated_thresholds.json")
 

@@ -7,9 +7,21 @@ import uuid
 from typing import Any
 
 from services.clara.engine.builtin_robots import BUILTIN_ROBOTS, SHIPPED_CALIBRATION
+from shared.domain_errors import Conflict, NotFound
 from shared.models.clara import RobotProfileCreate, RobotProfilePublic
-from shared.problem import ProblemError
 from shared.redis_store import RedisStore
+
+
+class UnknownRobot(NotFound):
+    """No robot profile of that name, built in or saved."""
+
+
+class RobotNameTaken(Conflict):
+    """The name is a built-in robot's or a saved one's."""
+
+
+class DialogueGone(NotFound):
+    """No dialogue session of that id: never made, or expired."""
 
 
 class ProfileStore:
@@ -30,9 +42,7 @@ class ProfileStore:
             saved = await self.store.get_json(self._key("robot", name))
             if saved is None:
                 known = sorted({*BUILTIN_ROBOTS, *await self.names()})
-                raise ProblemError(
-                    404, f"unknown robot {name!r}; known robots: " + ", ".join(known)
-                )
+                raise UnknownRobot(f"unknown robot {name!r}; known robots: " + ", ".join(known))
             base, builtin = saved, False
         if calibration:
             base["threshold"] = calibration["threshold"]
@@ -60,20 +70,20 @@ class ProfileStore:
 
     async def create(self, profile: RobotProfileCreate) -> RobotProfilePublic:
         if profile.name in BUILTIN_ROBOTS:
-            raise ProblemError(409, f"{profile.name!r} is a built-in robot; choose another name")
+            raise RobotNameTaken(f"{profile.name!r} is a built-in robot; choose another name")
         created = await self.store.redis.set(
             self._key("robot", profile.name), profile.model_dump_json(), nx=True
         )
         if not created:
-            raise ProblemError(409, f"robot {profile.name!r} exists; delete it first")
+            raise RobotNameTaken(f"robot {profile.name!r} exists; delete it first")
         return await self.get(profile.name)
 
     async def delete(self, name: str) -> None:
         if name in BUILTIN_ROBOTS:
-            raise ProblemError(409, f"{name!r} is a built-in robot and cannot be deleted")
+            raise RobotNameTaken(f"{name!r} is a built-in robot and cannot be deleted")
         removed = await self.store.delete(self._key("robot", name), self._key("calibration", name))
         if not removed:
-            raise ProblemError(404, f"unknown robot {name!r}")
+            raise UnknownRobot(f"unknown robot {name!r}")
 
     async def calibrate(self, name: str, threshold: float, percentile: float, count: int) -> None:
         await self.store.set_json(
@@ -100,7 +110,7 @@ class DialogueStore:
     async def get(self, session_id: str) -> dict[str, Any]:
         record: dict[str, Any] | None = await self.store.get_json(self._key(session_id))
         if record is None:
-            raise ProblemError(404, f"no dialogue session {session_id!r} (it may have expired)")
+            raise DialogueGone(f"no dialogue session {session_id!r} (it may have expired)")
         return record
 
     async def save(self, record: dict[str, Any]) -> None:

@@ -19,7 +19,7 @@ from functools import cache
 import numpy as np
 
 from services.controller.engine.features import RobotState
-from sim.scene_graph.projection import project
+from sim.core.scene_graph.projection import project
 
 CAMERA, WIDTH, HEIGHT = "scene", 320, 240  # the scene graphs' camera and image size
 MAX_MATCH_PIXELS = 40.0  # a box centre this far from an object's projection is not it
@@ -29,7 +29,7 @@ class SceneCamera:
     def __init__(self, task_name: str) -> None:
         import mujoco  # here, not at the top: `sim` (imported above) must pick the GL backend
 
-        from sim.tasks import load_task
+        from sim.core.tasks import load_task
 
         task = load_task(task_name)
         self.model = task.model(task.default_config())
@@ -120,13 +120,9 @@ def edge_geometry(
     """The edge's geometry, matched in the scene graph `node` the edge starts from (call it
     once, where the edge starts: the object then moves, and its start position is what the
     node text says)."""
-    from services.controller.engine.subgoal_text import (
-        boxed_node_centers,
-        node_centers,
-        parse_edge,
-    )
+    from shared.scene_text import boxed_node_centers, node_centers, read_subgoal
 
-    args = parse_edge(edge).args
+    args = read_subgoal(edge).args
     if not args:
         return EdgeGeometry()
     camera = scene_camera(task_name)

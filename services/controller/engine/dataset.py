@@ -34,7 +34,7 @@ from services.controller.engine.features import (
 )
 from services.controller.engine.kinematics import forward_kinematics
 from shared import msgpack_numpy
-from sim.demos.episode import OBSERVED_BEFORE_ACTION
+from shared.conventions import OBSERVED_BEFORE_ACTION
 
 
 @dataclass
@@ -71,7 +71,7 @@ def observed_before_actions(episode: dict[str, Any]) -> dict[str, Any]:
     reset on the episode's own seed, which is deterministic)."""
     if episode.get("observed") == OBSERVED_BEFORE_ACTION:
         return episode
-    from sim.tasks import load_task
+    from sim.core.tasks import load_task
 
     task = load_task(episode["task"])
     reset = task.reset(int(episode["seed"]), task.config(episode["config"]))
@@ -117,7 +117,7 @@ def tracked_targets(episode: dict[str, Any]) -> np.ndarray:
     commanded action leads the tracked target)."""
     if "arm_target" in episode:  # recorded (noise-injected runs must use what was executed)
         return np.asarray(episode["arm_target"], dtype=np.float32)
-    from sim.tasks import load_task
+    from sim.core.tasks import load_task
 
     limiter = load_task(episode["task"]).limiter
     actions = np.asarray(episode["action"], dtype=np.float64)

@@ -37,7 +37,8 @@ from typing import Any
 
 import numpy as np
 
-from services.controller.engine.subgoal_text import hashed_words, node_centers, parse_edge
+from services.controller.engine.subgoal_text import hashed_words
+from shared.scene_text import node_centers, read_subgoal
 
 ARM_JOINTS = 7
 ACTION_DIM = 8  # 7 joint targets + gripper
@@ -184,7 +185,7 @@ def _center(
 
 
 def _subgoal(spec: FeatureSpec, condition: Condition) -> np.ndarray:
-    subgoal = parse_edge(condition.edge)
+    subgoal = read_subgoal(condition.edge)
     now, after = node_centers(condition.node), node_centers(condition.next_node)
     first = subgoal.args[0] if subgoal.args else None
     second = subgoal.args[1] if len(subgoal.args) > 1 else None

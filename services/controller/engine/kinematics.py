@@ -13,14 +13,14 @@ from functools import cache
 
 import numpy as np
 
-import sim  # noqa: F401  (it sets MUJOCO_GL, which mujoco reads when first imported)
+import sim.core  # noqa: F401  (sim sets MUJOCO_GL, which mujoco reads when first imported)
 
 
 class ForwardKinematics:
     def __init__(self, task_name: str) -> None:
         import mujoco  # here, not at the top: `sim` (imported above) must pick the GL backend
 
-        from sim.tasks import load_task
+        from sim.core.tasks import load_task
 
         task = load_task(task_name)
         self.model = task.model(task.default_config())

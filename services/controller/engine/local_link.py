@@ -10,9 +10,9 @@ import numpy as np
 
 from services.controller.engine.executor import LinkObservation
 from services.controller.engine.features import RobotState
-from sim.rendering import RenderingUnavailable, process_renderer
-from sim.scene_graph import build_scene_graph
-from sim.tasks.base import ManipulationTask, State
+from sim.core.rendering import RenderingUnavailable, process_renderer
+from sim.core.scene_graph import build_scene_graph
+from sim.core.tasks.base import ManipulationTask, State
 
 
 class LocalLink:

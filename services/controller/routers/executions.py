@@ -13,11 +13,11 @@ from fastapi import APIRouter, Path, Response, WebSocket, WebSocketDisconnect
 from services.controller.dependencies import ManagerDep, PlannerDep, RegistryDep, SimDep
 from services.controller.engine.executor import PlanStep
 from services.controller.engine.replanning import plan_steps
-from services.controller.engine.subgoal_text import node_centers, parse_edge
 from services.controller.video import frames_to_mp4
 from shared.clients.base import ServiceClient, ServiceError
 from shared.models.controller import ExecutionCreate, ExecutionPublic
 from shared.problem import ProblemError, problem_response
+from shared.scene_text import node_centers, read_subgoal
 
 router = APIRouter(prefix="/executions", tags=["executions"])
 ExecutionId = Annotated[str, Path(pattern=r"^[0-9a-f]{32}$", description="Execution id.")]
@@ -44,7 +44,7 @@ def _check_objects(steps: list[PlanStep], scene: str, field: str) -> None:
     """Every argument of every edge must name something in the session's scene."""
     names = {n for n in node_centers(scene) if not n.endswith((" open", " closed"))}
     for i, step in enumerate(steps):
-        for arg in parse_edge(step.edge).args:
+        for arg in read_subgoal(step.edge).args:
             if arg not in names:
                 raise ProblemError.invalid_field(
                     f"{field}[{2 * i + 1}]",

@@ -9,8 +9,9 @@ from fastapi import APIRouter, WebSocket
 
 from services.controller.dependencies import RegistryDep
 from services.controller.policy_server import serve_policy
+from shared.domain_errors import DomainError
 from shared.models.controller import PoliciesPublic, PolicyPublic
-from shared.problem import ProblemError, problem_response
+from shared.problem import problem_from_domain, problem_response
 
 router = APIRouter(tags=["policies"])
 
@@ -33,9 +34,10 @@ async def _serve(websocket: WebSocket, task: str, name: str) -> None:
     registry = websocket.app.state.registry
     try:
         policy = await asyncio.to_thread(registry.get, task, name)
-    except ProblemError as exc:
+    except DomainError as exc:
+        problem = problem_from_domain(exc)
         await websocket.send_denial_response(
-            problem_response(exc.status, exc.detail, instance=websocket.url.path)
+            problem_response(problem.status, problem.detail, instance=websocket.url.path)
         )
         return
     await serve_policy(websocket, policy, task, name)

@@ -10,7 +10,7 @@ import torch
 
 from services.llm.engine.embedder import TextEmbedder
 from services.llm.engine.generator import TextGenerator
-from services.llm.engine.weights import cached_checkpoint, packaged_embedding_model, packaged_gguf
+from shared.llm_weights import cached_checkpoint, packaged_embedding_model, packaged_gguf
 from shared.settings.llm import LLMServerSettings
 
 log = logging.getLogger(__name__)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 import torch
 
@@ -20,8 +20,15 @@ from services.planner.engine.pretrained import KIND as LORA_KIND
 from services.planner.engine.pretrained import LoraConfig, PretrainedLoraPlanner
 from services.planner.engine.tokenizer import PlannerTokenizer
 
-if TYPE_CHECKING:
-    from services.planner.engine.training_config import TrainingConfig
+
+class NetworkShape(Protocol):
+    """What a backbone is built from (a TrainingConfig is one): the tiny transformer's shape,
+    or the pretrained LM with its LoRA adapters."""
+
+    def backbone(self, vocab_size: int) -> BackboneConfig: ...
+
+    def lora(self) -> LoraConfig: ...
+
 
 PlannerNetwork = TinyCausalPlanner | PretrainedLoraPlanner
 TINY = "tiny"
@@ -29,11 +36,11 @@ TINY = "tiny"
 
 @dataclass(frozen=True)
 class Backbone:
-    build: Callable[[TrainingConfig, PlannerTokenizer], PlannerNetwork]
+    build: Callable[[NetworkShape, PlannerTokenizer], PlannerNetwork]
     load: Callable[[dict[str, Any], dict[str, torch.Tensor]], PlannerNetwork]
 
 
-def _build_tiny(config: TrainingConfig, tok: PlannerTokenizer) -> PlannerNetwork:
+def _build_tiny(config: NetworkShape, tok: PlannerTokenizer) -> PlannerNetwork:
     return TinyCausalPlanner(config.backbone(len(tok)))
 
 
@@ -44,7 +51,7 @@ def _load_tiny(entry: dict[str, Any], weights: dict[str, torch.Tensor]) -> Plann
     return model
 
 
-def _build_lora(config: TrainingConfig, tok: PlannerTokenizer) -> PlannerNetwork:
+def _build_lora(config: NetworkShape, tok: PlannerTokenizer) -> PlannerNetwork:
     return PretrainedLoraPlanner.build(config.lora(), tok)
 
 

@@ -1,5 +1,5 @@
 """D_sys2 as the planner reads it (section 3.4.3): one transition (n_k, e_k, n_{k+1}) per JSON
-line, as `sim/demos/datasets.py` writes them, grouped back into episodes.
+line, as `pipelines/vine_data/datasets.py` writes them, grouped back into episodes.
 
 The first-exit labels of section 3.4.3 / App. B come from the last transition of each
 episode: entering the goal set G (outcome "success") gives r_k = 1 and term_k = 1, entering
@@ -19,7 +19,7 @@ from typing import Any
 
 from services.planner.engine.scene_delta import canonical, scene_delta
 from services.planner.engine.sequences import PlanContext
-from services.planner.engine.subgoal_grammar import DONE_EDGE
+from shared.scene_text import DONE_EDGE
 
 EpisodeKey = tuple[str, int]  # (task, episode index): a file may hold several tasks
 

@@ -27,13 +27,9 @@ from services.planner.engine.novel_names import NameAliases, vocabulary_knows
 from services.planner.engine.scene_delta import apply_delta
 from services.planner.engine.search_model import EdgeProposal
 from services.planner.engine.sequences import PlanContext, child_query, node_query
-from services.planner.engine.subgoal_grammar import (
-    DONE_EDGE,
-    SubgoalGrammar,
-    canonical_edge,
-    scene_entities,
-)
+from services.planner.engine.subgoal_grammar import SubgoalGrammar
 from services.planner.engine.tokenizer import TokenCodec
+from shared.scene_text import DONE_EDGE, canonical_edge, scene_entities
 
 # Tokens a beam may run past the node's longest consistent edge: a spelling with stray
 # spaces (`insert( small charger, ...)`) is the same edge once canonical, a token longer.

@@ -23,8 +23,8 @@ from typing import Any
 
 from services.planner.engine.dataset import Transition
 from services.planner.engine.scene_delta import scene_delta
-from services.planner.engine.subgoal_grammar import DONE_EDGE
 from services.planner.engine.tokenizer import TokenCodec
+from shared.scene_text import DONE_EDGE
 
 FORMAT = "vine-planner-drafter/1"
 DEFAULT_ORDER = 4  # context tokens; measured on plug insertion: ~4 tokens settled per forward

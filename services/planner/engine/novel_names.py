@@ -32,9 +32,9 @@ from dataclasses import dataclass, replace
 from services.planner.engine.dataset import Transition
 from services.planner.engine.scene_delta import canonical
 from services.planner.engine.sequences import PlanContext
-from services.planner.engine.subgoal_grammar import scene_entities
+from services.planner.engine.tokenizer import PLACEHOLDERS
+from shared.scene_text import scene_entities
 
-PLACEHOLDERS = ("novel_a", "novel_b", "novel_c", "novel_d")
 _WORD = re.compile(r"[A-Za-z_]+")
 
 

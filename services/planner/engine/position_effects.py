@@ -39,7 +39,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from services.planner.engine.scene_lines import NODE_LINE, split_state
+from shared.scene_text import NODE_LINE, split_state
 
 MAX_SPREAD_PX = 16
 MIN_EXAMPLES = 10  # as the grammar's: nothing is learned from fewer uses

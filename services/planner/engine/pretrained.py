@@ -105,7 +105,7 @@ def resolve_base(base: str) -> Path:
     """The transformers checkpoint folder of `base`. Nothing is fetched from a hub: a
     packaged name is converted from its wheel (once, cached), anything else must be a folder."""
     if base == "smollm2":
-        from services.llm.engine.weights import cached_checkpoint, packaged_gguf
+        from shared.llm_weights import cached_checkpoint, packaged_gguf
         from shared.settings.llm import LLMServerSettings
 
         return cached_checkpoint(packaged_gguf(), LLMServerSettings().cache_dir)

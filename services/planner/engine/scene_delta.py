@@ -14,7 +14,7 @@ relations, each block sorted), which every node is put in before training and se
 
 from __future__ import annotations
 
-from services.planner.engine.subgoal_grammar import node_name
+from shared.scene_text import node_name
 
 _ADDED, _REMOVED = "+ ", "- "
 

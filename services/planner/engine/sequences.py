@@ -22,8 +22,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from services.planner.engine.scene_delta import scene_delta
-from services.planner.engine.subgoal_grammar import DONE_EDGE
 from services.planner.engine.tokenizer import TokenCodec
+from shared.scene_text import DONE_EDGE
 
 EDGE_ALLOWANCE = 24  # tokens kept free for an edge when fitting a prefix
 

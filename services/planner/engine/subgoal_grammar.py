@@ -87,10 +87,17 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from services.planner.engine.position_effects import PositionEffects
-from services.planner.engine.scene_lines import NODE_LINE, NODE_STATES, split_state
+from shared.scene_text import (
+    DONE_EDGE,
+    NODE_STATES,
+    node_states,
+    parse_edge,
+    relation_lines,
+    scene_entities,
+)
+from shared.scene_text import node_and_state as _node_and_state
+from shared.scene_text import written_edge as _written
 
-DONE_EDGE = "<done>"  # the seed's terminal edge: "terminal in G (e_k = <done>)"
-_FORM = re.compile(r"^([A-Za-z_]+)\((.*)\)$")
 REQUIRED_SHARE = 0.95
 EFFECT_SHARE = 0.5
 MIN_EXAMPLES = 10  # no precondition is learned for a verb seen fewer times
@@ -98,65 +105,10 @@ WILDCARD = "{*}"  # any other entity, in a forbidden template
 _NUMBERED = re.compile(r"^(.*\S) (\d+)$")  # `strip socket 2`: a family and its number
 
 
-def parse_edge(edge: str) -> tuple[str, tuple[str, ...]] | None:
-    """`verb(a, b)` -> ("verb", ("a", "b")); None when it is not of that shape."""
-    match = _FORM.match(edge.strip())
-    if match is None:
-        return None
-    verb, inside = match.groups()
-    args = tuple(a.strip() for a in inside.split(",")) if inside.strip() else ()
-    if any(not a for a in args):
-        return None
-    return verb, args
-
-
-def _written(verb: str, args: Sequence[str]) -> str:
-    return f"{verb}({', '.join(args)})"
-
-
-def canonical_edge(edge: str) -> str:
-    """The edge as the simulator writes it (`verb(a, b)`): the LM can spell one subgoal with
-    stray spaces (`insert( small charger, ...)`), which the child-prediction prompt then
-    carries although no training trace had it. Text that is not of that shape is kept."""
-    parsed = parse_edge(edge)
-    if parsed is None:
-        return edge.strip()
-    return _written(*parsed)
-
-
 def _name(name: str, in_template: bool = False) -> re.Pattern[str]:
     """`name` as a whole name in a line; `in_template`: also not inside a `{...}` slot."""
     edge = r"\w{}" if in_template else r"\w"
     return re.compile(rf"(?<![{edge}]){re.escape(name)}(?![{edge}])")
-
-
-def _node_and_state(line: str) -> tuple[str, str | None] | None:
-    """A node line's node and its state word (`gripper open at ...` -> (`gripper`,
-    `open`)); None for a relation line."""
-    match = NODE_LINE.match(line)
-    return None if match is None else split_state(match["head"])
-
-
-def node_name(line: str) -> str | None:
-    """The node a node line is of, without its state word (`gripper open at ...` ->
-    `gripper`); None for a relation line."""
-    parsed = _node_and_state(line)
-    return parsed[0] if parsed is not None else None
-
-
-def scene_entities(scene: str) -> frozenset[str]:
-    """The node names of a scene-graph text (the `to_text` form of sim/scene_graph)."""
-    return frozenset(n for n in map(node_name, scene.splitlines()) if n is not None)
-
-
-def relation_lines(scene: str) -> set[str]:
-    return {ln.strip() for ln in scene.splitlines() if ln.strip() and not NODE_LINE.match(ln)}
-
-
-def node_states(scene: str) -> dict[str, str]:
-    """The nodes written with a state word (`gripper open at ...`): name -> state."""
-    parsed = (_node_and_state(line) for line in scene.splitlines())
-    return {p[0]: p[1] for p in parsed if p is not None and p[1] is not None}
 
 
 def _facts(scene: str) -> set[str]:

@@ -18,10 +18,13 @@ import re
 from collections import Counter
 from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import Any, Protocol
 
-if TYPE_CHECKING:
-    from services.planner.engine.coordinate_shift import CoordinateShift
+from shared.scene_text import DONE_EDGE
+
+# The stand-ins the planner writes for names it never saw (novel_names.py); every
+# vocabulary holds them so that any planner can write them.
+PLACEHOLDERS = ("novel_a", "novel_b", "novel_c", "novel_d")
 
 PAD, UNK, BOS, EOS, SEP, NODE, EDGE = (
     "<pad>",
@@ -108,25 +111,17 @@ class PlannerTokenizer:
     def from_sys2_rows(
         cls,
         rows: Iterable[dict[str, Any]],
-        *,
-        numbers: CoordinateShift | None = None,
         **kwargs: Any,
     ) -> PlannerTokenizer:
         """Vocabulary of the D_sys2 text fields (instruction, node, next_node, edge); the
         done edge is added so the planner can always say it is finished, the placeholders
-        of unseen names so that it can write those, and with `numbers` every coordinate of
-        its image, which shifted training scenes (coordinate_shift.py) may hold."""
-        from services.planner.engine.coordinate_shift import number_texts
-        from services.planner.engine.novel_names import PLACEHOLDERS
-        from services.planner.engine.subgoal_grammar import DONE_EDGE
+        of unseen names so that it can write those."""
 
         def texts() -> Iterable[str]:
             yield DONE_EDGE
             yield "\n- \n+ "  # the markers of scene deltas (scene_delta.py)
             # the stand-ins of unseen names (novel_names.py), at a line's start and after a space
             yield "\n".join(PLACEHOLDERS) + "\n " + " ".join(PLACEHOLDERS)
-            if numbers is not None:
-                yield number_texts(max(numbers.width, numbers.height))
             for row in rows:
                 for name in SYS2_TEXT_FIELDS:
                     if name in row:  # "delta" (the world model's output) is derived

@@ -29,7 +29,6 @@ from typing import Any
 import torch
 
 from services.planner.engine import checkpoint as ckpt
-from services.planner.engine.coordinate_shift import CoordinateShift
 from services.planner.engine.dataset import (
     Transition,
     read_transitions,
@@ -66,8 +65,7 @@ def _batch_indices(n: int, batch_size: int, seed: int, step: int) -> list[int]:
 
 class EpochItems:
     """The training items of each epoch: the transitions under that epoch's name-dropout
-    draw (novel_names.py) and coordinate shift (coordinate_shift.py), seeded by (seed,
-    epoch) so a resumed run sees the same ones."""
+    draw (novel_names.py), seeded by (seed, epoch) so a resumed run sees the same ones."""
 
     def __init__(
         self, train: Sequence[Transition], tok: PlannerTokenizer, config: TrainingConfig
@@ -76,18 +74,14 @@ class EpochItems:
         knows = vocabulary_knows(tok.vocabulary)
         rate = config.name_dropout if knows is not None else 0.0
         self.dropout = NameDropout.from_scenes({t.scene for t in train}, rate)
-        self.shift = CoordinateShift(config.coordinate_shift, rate=config.coordinate_shift_rate)
         self._epoch, self._items = -1, build_items(train, tok, config.context_length)
 
     def __len__(self) -> int:
         return len(self._items)  # a draw changes texts, it never adds or drops an item
 
     def epoch(self, epoch: int) -> list[TrainingItem]:
-        if epoch != self._epoch and (self.dropout.words or self.shift.max_shift):
-            drawn: Sequence[Transition] = self.train
-            if self.dropout.words:
-                drawn = replace_names(drawn, self.dropout, self.config.seed * 7919 + epoch)
-            drawn = self.shift.apply(drawn, self.config.seed * 104_729 + epoch)
+        if epoch != self._epoch and self.dropout.words:
+            drawn = replace_names(self.train, self.dropout, self.config.seed * 7919 + epoch)
             self._items = build_items(drawn, self.tok, self.config.context_length)
         self._epoch = epoch
         return self._items

@@ -41,11 +41,6 @@ class TrainingConfig:
     # each varying name word of a transition swapped for a placeholder at this rate, redrawn
     # every epoch (novel_names.py: how the planner writes names it never saw)
     name_dropout: float = 0.2
-    # each transition's positions moved by one random offset of up to this many pixels per
-    # axis, redrawn every epoch, every number of the image in the vocabulary
-    # (coordinate_shift.py: how the planner reads a scene placed where training never was)
-    coordinate_shift: int = 0
-    coordinate_shift_rate: float = 1.0  # the share of transitions moved each epoch
     seed: int = 0
     d_model: int = 128
     n_layers: int = 4
@@ -70,12 +65,6 @@ class TrainingConfig:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
         if self.epochs <= 0 and self.steps is None:
             raise ValueError(f"epochs must be positive, got {self.epochs}")
-        if not 0.0 < self.coordinate_shift_rate <= 1.0:
-            raise ValueError(
-                f"coordinate_shift_rate must be in (0, 1], got {self.coordinate_shift_rate}"
-            )
-        if self.coordinate_shift < 0:
-            raise ValueError(f"coordinate_shift must be at least 0, got {self.coordinate_shift}")
         if not 0.0 <= self.name_dropout < 1.0:
             raise ValueError(f"name_dropout must be in [0, 1), got {self.name_dropout}")
         if self.steps is not None and self.steps < 1:
@@ -109,8 +98,4 @@ class TrainingConfig:
         skipped = set(_BOOKKEEPING)
         if self.backbone_kind == "tiny":
             skipped |= set(_PRETRAINED_ONLY)
-        if self.coordinate_shift == 0:  # runs from before it resume
-            skipped |= {"coordinate_shift", "coordinate_shift_rate"}
-        elif self.coordinate_shift_rate == 1.0:
-            skipped.add("coordinate_shift_rate")
         return {k: v for k, v in asdict(self).items() if k not in skipped}

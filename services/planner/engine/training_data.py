@@ -20,8 +20,8 @@ import torch
 
 from services.planner.engine.dataset import Transition
 from services.planner.engine.sequences import TokenSequence, node_query, transition_sequence
-from services.planner.engine.subgoal_grammar import DONE_EDGE
 from services.planner.engine.tokenizer import TokenCodec
+from shared.scene_text import DONE_EDGE
 
 
 @dataclass(frozen=True)

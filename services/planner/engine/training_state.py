@@ -18,7 +18,6 @@ import torch
 
 from services.planner.engine import checkpoint as ckpt
 from services.planner.engine.backbones import PlannerNetwork, get_backbone
-from services.planner.engine.coordinate_shift import CoordinateShift
 from services.planner.engine.dataset import (
     Transition,
     end_scenes,
@@ -60,8 +59,7 @@ def start_run(out: Path, config: TrainingConfig, train: Sequence[Transition]) ->
     if state is not None and state["identity"] != identity:
         raise ValueError(f"{out} holds a run with another config or data; use a new directory")
     if state is None:
-        numbers = CoordinateShift(config.coordinate_shift) if config.coordinate_shift else None
-        tok = PlannerTokenizer.from_sys2_rows(text_rows(train), numbers=numbers)
+        tok = PlannerTokenizer.from_sys2_rows(text_rows(train))
         grammar = SubgoalGrammar.from_examples(
             grammar_examples(train), shortest_success(train), *end_scenes(train)
         )

@@ -22,7 +22,7 @@ Choices where the seed is silent, all in SearchParams:
   them: the node was a dead end, which ends a greedy chain (41 of 45 unseen plug insertion
   Chain searches ended without a plan in the eighth session). Only dead ends are filled:
   topping up every node short of k doubled a Full search's time on held-out scenes and
-  changed none of its plans' outcomes there (services/planner/probe.py).
+  changed none of its plans' outcomes there (pipelines/planner_probe.py).
 - Children that miss their edge's learned effects (`effects`, child_effects.py): `repair`
   (the default) rewrites them to hold the effects, `fail` reads them as failures (V = 0,
   not expanded), `prune` drops them, `off` keeps them as predicted. The world model had
@@ -68,8 +68,9 @@ from services.planner.engine.search_tree import (
     TreeNode,
 )
 from services.planner.engine.sequences import PlanContext
-from services.planner.engine.subgoal_grammar import DONE_EDGE, SubgoalGrammar
+from services.planner.engine.subgoal_grammar import SubgoalGrammar
 from services.planner.engine.variants import Variant, get_variant
+from shared.scene_text import DONE_EDGE
 
 
 @dataclass(frozen=True)

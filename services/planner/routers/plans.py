@@ -9,12 +9,12 @@ import httpx
 from fastapi import APIRouter, Path, Response
 
 from services.planner.dependencies import PlanningDep, SettingsDep, SimDep, StoreDep
-from services.planner.engine.subgoal_grammar import scene_entities
 from services.planner.tree_render import render_tree_svg
 from shared.clients.base import ServiceClient, ServiceError
 from shared.models.planner import PlanPublic, PlanRequest
 from shared.problem import ProblemError
 from shared.redis_store import RedisStore
+from shared.scene_text import scene_entities
 
 router = APIRouter(prefix="/plans", tags=["plans"])
 PlanId = Annotated[str, Path(pattern=r"^[0-9a-f]{32}$", description="Plan id.")]

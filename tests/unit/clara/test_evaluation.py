@@ -10,11 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from services.clara.engine.builtin_robots import BUILTIN_ROBOTS
-from services.clara.engine.language_model import Completion
-from services.clara.engine.pipeline import Clara
-from services.clara.evaluation import dataset
-from services.clara.evaluation.baselines import (
+from pipelines.clara_eval import dataset
+from pipelines.clara_eval.baselines import (
     equivalence_key,
     lexical_uncertainty,
     normalised_entropy,
@@ -23,10 +20,13 @@ from services.clara.evaluation.baselines import (
     rouge_l,
     semantic_entropy,
 )
-from services.clara.evaluation.harness import HarnessOptions, calibrate, evaluate_command
-from services.clara.evaluation.memo_model import MemoModel
-from services.clara.evaluation.metrics import accuracy, auroc, f1, percentile_threshold, roc_curve
-from services.clara.evaluation.report import roc_plot, tables
+from pipelines.clara_eval.harness import HarnessOptions, calibrate, evaluate_command
+from pipelines.clara_eval.memo_model import MemoModel
+from pipelines.clara_eval.metrics import accuracy, auroc, f1, percentile_threshold, roc_curve
+from pipelines.clara_eval.report import roc_plot, tables
+from services.clara.engine.builtin_robots import BUILTIN_ROBOTS
+from services.clara.engine.language_model import Completion
+from services.clara.engine.pipeline import Clara
 
 
 def test_auroc_is_the_probability_a_positive_outranks_a_negative() -> None:

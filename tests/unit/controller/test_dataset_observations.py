@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from services.controller.engine.dataset import observed_before_actions
-from sim.demos.episode import OBSERVED_BEFORE_ACTION
-from sim.tasks import load_task
+from shared.conventions import OBSERVED_BEFORE_ACTION
+from sim.core.tasks import load_task
 from tests.support.controller_checkpoints import recorded_demonstrations
 
 PER_TICK = ("qpos", "gripper_opening", "object_poses")

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from services.controller.evaluation.demo_plans import node_error_px, planner_steps
+from pipelines.vine_eval.demo_plans import node_error_px, planner_steps
 from services.planner.engine.dataset import grammar_examples, transitions_from_rows
 from services.planner.engine.sequences import PlanContext
 from services.planner.engine.subgoal_grammar import SubgoalGrammar

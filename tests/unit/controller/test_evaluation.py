@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from services.controller.evaluation.__main__ import cell_specs
-from services.controller.evaluation.report import summarise, write_results
-from sim.demos.plans import DEFAULT_EPISODES, DEVELOPMENT_SEED_BASE, EVALUATION_SEED_BASE
+from pipelines.vine_data.plans import DEFAULT_EPISODES, DEVELOPMENT_SEED_BASE, EVALUATION_SEED_BASE
+from pipelines.vine_eval.__main__ import cell_specs
+from pipelines.vine_eval.report import summarise, write_results
 
 
 def test_cells_are_paired_and_their_seeds_disjoint_from_training() -> None:

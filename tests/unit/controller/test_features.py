@@ -15,7 +15,8 @@ from services.controller.engine.features import (
     encode_condition,
     encode_state,
 )
-from services.controller.engine.subgoal_text import hashed_words, node_centers, parse_edge
+from services.controller.engine.subgoal_text import hashed_words
+from shared.scene_text import node_centers, read_subgoal
 
 SCENE = """gripper open at (130, 10)
 small charger at (107, 112) box [101 105 113 119]
@@ -24,12 +25,12 @@ small charger inside dock"""
 
 
 def test_edges_parse_into_a_verb_and_arguments() -> None:
-    assert parse_edge("insert(small charger, strip socket 0)").args == (
+    assert read_subgoal("insert(small charger, strip socket 0)").args == (
         "small charger",
         "strip socket 0",
     )
-    assert parse_edge("grasp(Small Charger)").verb == "grasp"
-    assert parse_edge("wave").args == ()
+    assert read_subgoal("grasp(Small Charger)").verb == "grasp"
+    assert read_subgoal("wave").args == ()
 
 
 def test_node_centres_are_read_by_name_and_by_name_without_state() -> None:
@@ -89,7 +90,7 @@ def test_checkpoints_from_before_eef_features_load_without_them() -> None:
 
 def test_forward_kinematics_matches_the_simulator() -> None:
     from services.controller.engine.kinematics import forward_kinematics
-    from sim.tasks import load_task
+    from sim.core.tasks import load_task
 
     task = load_task("plug_insertion")
     state = task.reset(3, task.config("strip3-flap-away-left"))
@@ -121,8 +122,8 @@ def test_an_edges_argument_is_matched_to_its_object_through_the_scene_camera() -
     def argument_object(task: str, edge: str, scene: str, poses: list) -> int | None:
         return edge_geometry(task, edge, scene, "", poses).argument_object
 
-    from sim.scene_graph import build_scene_graph
-    from sim.tasks import load_task
+    from sim.core.scene_graph import build_scene_graph
+    from sim.core.tasks import load_task
 
     task = load_task("plug_insertion")
     for seed in (1, 2, 3):  # the chargers sit in shuffled dock slots
@@ -178,11 +179,11 @@ def test_backprojection_inverts_the_scene_cameras_projection() -> None:
 
 def test_a_sockets_text_centre_back_projects_to_within_its_slack() -> None:
     from services.controller.engine.camera import pixel_middle, scene_camera
-    from services.controller.engine.subgoal_text import node_centers
-    from sim.scene_graph import build_scene_graph
-    from sim.tasks import load_task
-    from sim.tasks.plug_insertion.sockets import TOP_Z
-    from sim.tasks.plug_insertion.task import strip_block
+    from shared.scene_text import node_centers
+    from sim.core.scene_graph import build_scene_graph
+    from sim.core.tasks import load_task
+    from sim.core.tasks.plug_insertion.sockets import TOP_Z
+    from sim.core.tasks.plug_insertion.task import strip_block
 
     task, camera = load_task("plug_insertion"), scene_camera("plug_insertion")
     middle, corner = [], []
@@ -200,9 +201,9 @@ def test_a_sockets_text_centre_back_projects_to_within_its_slack() -> None:
 
 def test_an_insertions_geometry_names_the_held_charger_and_the_socket() -> None:
     from services.controller.engine.camera import edge_geometry
-    from sim.scene_graph import build_scene_graph
-    from sim.tasks import load_task
-    from sim.tasks.plug_insertion.task import strip_block
+    from sim.core.scene_graph import build_scene_graph
+    from sim.core.tasks import load_task
+    from sim.core.tasks.plug_insertion.task import strip_block
 
     task = load_task("plug_insertion")
     state = task.reset(4, task.config("strip3-flap-away-left"))
@@ -241,10 +242,10 @@ def test_importing_the_controller_first_keeps_offscreen_rendering() -> None:
     import sys
 
     code = (
-        "import services.controller.evaluation.episodes, services.controller.policy_server\n"
+        "import pipelines.vine_eval.episodes, services.controller.policy_server\n"
         "import asyncio\n"
-        "from sim.rendering import process_renderer\n"
-        "from sim.tasks import load_task\n"
+        "from sim.core.rendering import process_renderer\n"
+        "from sim.core.tasks import load_task\n"
         "task = load_task('plug_insertion')\n"
         "seg = asyncio.run(process_renderer().segmentation(task.reset(0), 'scene', 64, 48))\n"
         "print(seg.shape)\n"

@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from services.controller.evaluation.point_errors import point_errors
-from sim.demos.episode import record_episode
-from sim.demos.plans import plan_demos
+from pipelines.vine_data.episode import record_episode
+from pipelines.vine_data.plans import plan_demos
+from pipelines.vine_eval.point_errors import point_errors
 
 
 def test_socket_points_are_exact_on_their_plane_and_centimetres_off_on_the_table() -> None:

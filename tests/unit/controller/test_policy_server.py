@@ -21,7 +21,7 @@ def test_both_key_spellings_are_read() -> None:
 
 
 def test_the_end_effector_is_read_or_computed_from_the_joints() -> None:
-    from sim.tasks import load_task
+    from sim.core.tasks import load_task
 
     task = load_task("plug_insertion")
     obs = task.observe(task.reset(0, task.default_config()))

@@ -10,18 +10,18 @@ from typing import Any
 import numpy as np
 import pytest
 
-from services.controller.engine.checkpoint import LoadedPolicy, load_checkpoint
-from services.controller.engine.dataset import build_frames, frame_state, tracked_targets
-from services.controller.engine.executor import ExecutionOptions
-from services.controller.engine.features import FeatureSpec
-from services.controller.engine.takeover import (
+from pipelines.takeovers.takeover import (
     CappedLink,
     TakeoverReached,
     record_takeover,
     rollout,
 )
-from sim.demos.teleop import OperatorStyle
-from sim.tasks import load_task
+from services.controller.engine.checkpoint import LoadedPolicy, load_checkpoint
+from services.controller.engine.dataset import build_frames, frame_state, tracked_targets
+from services.controller.engine.executor import ExecutionOptions
+from services.controller.engine.features import FeatureSpec
+from sim.core.scripted.teleop import OperatorStyle
+from sim.core.tasks import load_task
 from tests.support.controller_checkpoints import recorded_demonstrations
 
 COMMITTED = Path(__file__).resolve().parents[3] / "models/vine/controller/plug_insertion-subgoal"
@@ -119,7 +119,7 @@ def test_collected_takeovers_resume_and_start_afresh_for_another_policy(
     import json
     import shutil
 
-    from services.controller.takeovers import collect
+    from pipelines.takeovers.collection import collect
     from shared import msgpack_numpy
 
     episodes = tmp_path / "data" / "plug_insertion" / "episodes"

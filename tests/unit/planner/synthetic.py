@@ -1,4 +1,4 @@
-"""A tiny synthetic D_sys2 in the format of sim/demos/datasets.py: a block task with two
+"""A tiny synthetic D_sys2 in the format of pipelines/vine_data/datasets.py: a block task with two
 paths from the same start. Moving the red block into the bowl succeeds; the blue block is
 knocked over on the way and the episode fails at its second step."""
 

@@ -1,13 +1,13 @@
-"""The plan-only probe (services/planner/probe.py) on a tiny trained planner."""
+"""The plan-only probe (pipelines/planner_probe.py) on a tiny trained planner."""
 
 from __future__ import annotations
 
 from dataclasses import replace
 from pathlib import Path
 
+from pipelines.planner_probe import Scene, heldout_scenes, probe, successful_plans, summary
 from services.planner.engine.training import train_planner
 from services.planner.engine.tree_search import SearchParams
-from services.planner.probe import Scene, heldout_scenes, probe, successful_plans, summary
 from tests.unit.planner import synthetic
 
 

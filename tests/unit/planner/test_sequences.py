@@ -13,9 +13,9 @@ from services.planner.engine.sequences import (
     node_query,
     transition_sequence,
 )
-from services.planner.engine.subgoal_grammar import DONE_EDGE
 from services.planner.engine.tokenizer import PlannerTokenizer
 from services.planner.engine.training_data import build_items
+from shared.scene_text import DONE_EDGE
 from tests.unit.planner import synthetic
 
 

@@ -9,13 +9,8 @@ from services.planner.engine.dataset import (
     shortest_success,
     transitions_from_rows,
 )
-from services.planner.engine.subgoal_grammar import (
-    DONE_EDGE,
-    SubgoalGrammar,
-    canonical_edge,
-    parse_edge,
-    scene_entities,
-)
+from services.planner.engine.subgoal_grammar import SubgoalGrammar
+from shared.scene_text import DONE_EDGE, canonical_edge, parse_edge, scene_entities
 from tests.unit.planner import synthetic
 
 SIM_SCENE = (

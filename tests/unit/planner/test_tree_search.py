@@ -14,9 +14,10 @@ from services.planner.engine.dataset import grammar_examples, transitions_from_r
 from services.planner.engine.search_model import EdgeProposal
 from services.planner.engine.search_tree import SearchResult
 from services.planner.engine.sequences import PlanContext
-from services.planner.engine.subgoal_grammar import DONE_EDGE, SubgoalGrammar
+from services.planner.engine.subgoal_grammar import SubgoalGrammar
 from services.planner.engine.training import train_planner
 from services.planner.engine.tree_search import SearchParams, search
+from shared.scene_text import DONE_EDGE
 from tests.unit.planner import synthetic
 from tests.unit.planner.synthetic import START, fallen, holding, placed
 

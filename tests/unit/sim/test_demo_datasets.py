@@ -9,10 +9,10 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from sim.demos.datasets import read_sys2
-from sim.demos.generate import generate, load_episodes
-from sim.demos.lerobot_format import import_lerobot
-from sim.demos.plans import EVALUATION_SEED_BASE, plan_demos
+from pipelines.vine_data.datasets import read_sys2
+from pipelines.vine_data.generate import generate, load_episodes
+from pipelines.vine_data.lerobot_format import import_lerobot
+from pipelines.vine_data.plans import EVALUATION_SEED_BASE, plan_demos
 
 
 def test_plans_balance_every_path_of_every_seen_config() -> None:
@@ -80,10 +80,10 @@ def test_lerobot_export_round_trips(generated: Path) -> None:
 
 
 def test_export_pads_configs_with_fewer_objects(tmp_path: Path) -> None:
-    from sim.demos.episode import record_episode
-    from sim.demos.lerobot_format import export_lerobot
-    from sim.demos.plans import DemoPlan
-    from sim.tasks import load_task
+    from pipelines.vine_data.episode import record_episode
+    from pipelines.vine_data.lerobot_format import export_lerobot
+    from pipelines.vine_data.plans import DemoPlan
+    from sim.core.tasks import load_task
 
     plans = [
         DemoPlan(
@@ -100,9 +100,9 @@ def test_export_pads_configs_with_fewer_objects(tmp_path: Path) -> None:
 
 
 def test_noise_injected_demonstrations_record_the_intent_and_what_was_tracked() -> None:
-    from sim.demos.episode import record_episode
-    from sim.demos.plans import NOISY_SEED_BASE, DemoPlan
-    from sim.tasks import load_task
+    from pipelines.vine_data.episode import record_episode
+    from pipelines.vine_data.plans import NOISY_SEED_BASE, DemoPlan
+    from sim.core.tasks import load_task
 
     order = ("small", "round", "rectangular")
     plan = DemoPlan(0, "plug_insertion", "strip3-flap-away-left", order, NOISY_SEED_BASE, 0)

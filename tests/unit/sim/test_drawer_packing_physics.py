@@ -4,11 +4,11 @@ on the distractor is not packed (it stands above the drawer, under the cabinet's
 import numpy as np
 import pytest
 
-from sim.demos import drawer_packing as scripts
-from sim.demos.skills import pick_up, place_at
-from sim.demos.teleop import Teleoperator
-from sim.tasks import load_task
-from sim.tasks.drawer_packing.task import DISTRACTORS, TARGETS
+from sim.core.scripted import drawer_packing as scripts
+from sim.core.scripted.skills import pick_up, place_at
+from sim.core.scripted.teleop import Teleoperator
+from sim.core.tasks import load_task
+from sim.core.tasks.drawer_packing.task import DISTRACTORS, TARGETS
 
 
 @pytest.mark.parametrize("strategy", scripts.STRATEGIES)

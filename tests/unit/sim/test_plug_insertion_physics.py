@@ -5,8 +5,8 @@ next socket; with the flap turned away, every order works."""
 import numpy as np
 import pytest
 
-from sim.demos.plug_insertion import run_insertion
-from sim.tasks import load_task
+from sim.core.scripted.plug_insertion import run_insertion
+from sim.core.tasks import load_task
 
 
 @pytest.mark.parametrize(

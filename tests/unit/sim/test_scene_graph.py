@@ -6,11 +6,11 @@ import asyncio
 import numpy as np
 import pytest
 
-from sim.demos.plug_insertion import scripted_actions
-from sim.rendering import RenderingUnavailable, process_renderer
-from sim.scene_graph import SceneGraph, build_scene_graph
-from sim.scene_graph.projection import project
-from sim.tasks import load_task
+from sim.core.rendering import RenderingUnavailable, process_renderer
+from sim.core.scene_graph import SceneGraph, build_scene_graph
+from sim.core.scene_graph.projection import project
+from sim.core.scripted.plug_insertion import scripted_actions
+from sim.core.tasks import load_task
 
 
 def _segmentation(state):  # type: ignore[no-untyped-def]

@@ -4,12 +4,12 @@ robot is (a takeover of a policy's rollout), on the real physics."""
 import numpy as np
 import pytest
 
-from sim.demos.drawer_packing import packing_script
-from sim.demos.scripts import script_for
-from sim.demos.skills import CARRY_Z, pick_up
-from sim.demos.steps import run_steps
-from sim.demos.teleop import Teleoperator
-from sim.tasks import load_task
+from sim.core.scripted.drawer_packing import packing_script
+from sim.core.scripted.scripts import script_for
+from sim.core.scripted.skills import CARRY_Z, pick_up
+from sim.core.scripted.steps import run_steps
+from sim.core.scripted.teleop import Teleoperator
+from sim.core.tasks import load_task
 
 
 @pytest.mark.parametrize(
@@ -61,9 +61,9 @@ def test_taking_over_a_grasp_that_already_holds_only_lifts() -> None:
 
 
 def test_taking_over_a_placement_under_way_lowers_it_without_lifting_it_first() -> None:
-    from sim.demos.drawer_packing import DRAWER_FLOOR_Z, _target_spot
-    from sim.demos.skills import place_at
-    from sim.tasks.drawer_packing.task import TARGETS
+    from sim.core.scripted.drawer_packing import DRAWER_FLOOR_Z, _target_spot
+    from sim.core.scripted.skills import place_at
+    from sim.core.tasks.drawer_packing.task import TARGETS
 
     task = load_task("drawer_packing")
     state = task.reset(seed=1, config=task.config("centre-box-spam"))

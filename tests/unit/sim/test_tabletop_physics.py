@@ -3,9 +3,9 @@ pick-and-place through IK succeeds; dropping the block into the wrong bowl fails
 
 import numpy as np
 
-from sim.kinematics import ArmIK, down_orientation
-from sim.tasks import load_task
-from sim.tasks.base import State
+from sim.core.kinematics import ArmIK, down_orientation
+from sim.core.tasks import load_task
+from sim.core.tasks.base import State
 
 
 def _pick_and_place(state: State, block: str, bowl: str) -> State:

@@ -4,8 +4,8 @@ one-test-for-all-environments)."""
 import numpy as np
 import pytest
 
-from sim.physics.control import ActionError
-from sim.tasks import TASKS, load_task
+from sim.core.physics.control import ActionError
+from sim.core.tasks import TASKS, load_task
 
 
 @pytest.mark.parametrize("name", sorted(TASKS))

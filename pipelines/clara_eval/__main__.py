@@ -1,0 +1,175 @@
+"""`python -m pipelines.clara_eval`: calibrate on the calibration file, evaluate CLARA
+and every baseline on the test file, write records, tables and the ROC plot.
+
+The language model is the one at --llm-url (or LLM_BASE_URL); without either, the
+platform's own llm service if `make up` runs it, else an embedded one started for the run.
+
+    .venv/bin/python -m pipelines.clara_eval --out results/clara-eval
+    .venv/bin/python -m pipelines.clara_eval --limit 12   # a quick look
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import json
+import os
+import signal
+import sys
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import httpx
+
+from pipelines.clara_eval import dataset
+from pipelines.clara_eval.harness import HarnessOptions, calibrate, evaluate_command
+from pipelines.clara_eval.memo_model import MemoModel
+from pipelines.clara_eval.report import roc_plot, tables
+from services.clara.engine.builtin_robots import BUILTIN_ROBOTS, CALIBRATION_FILE
+from services.clara.engine.language_model import OpenAICompatibleModel
+from services.clara.engine.pipeline import Clara
+from shared.clients.llm import LLMClient
+from shared.registry import SERVICES
+from tools.launcher.processes import http_ready, start_app
+
+THRESHOLDS_FILE = CALIBRATION_FILE
+
+
+@contextmanager
+def language_model_url(explicit: str | None) -> Iterator[str]:
+    url = explicit or os.environ.get("LLM_BASE_URL")
+    if url:
+        yield url
+        return
+    platform = SERVICES["llm"].default_url()
+    if http_ready(f"{platform}/healthz")():
+        yield f"{platform}/v1"
+        return
+    log_dir = Path(tempfile.mkdtemp(prefix="clara-eval-"))
+    print(f"starting an embedded llm service (log: {log_dir / 'llm.log'})", flush=True)
+    process, started = start_app("llm", "services.llm.app:create_app", log_dir, timeout_s=600)
+    try:
+        yield f"{started}/v1"
+    finally:
+        process.stop()
+
+
+def _bar(prefix: str) -> Any:
+    def show(done: int, total: int, info: dict[str, Any]) -> None:
+        print(f"\r{prefix} {done}/{total}", end="" if done < total else "\n", flush=True)
+
+    return show
+
+
+async def run(args: argparse.Namespace, url: str) -> None:
+    options = HarnessOptions(
+        samples=args.samples, percentile=args.percentile, ablations=args.ablations
+    )
+    robots = set(BUILTIN_ROBOTS)
+    test = dataset.load(args.test, robots)[:: args.test_stride][: args.limit]
+    calibration = dataset.load(args.calibration, robots)
+    if args.calibration_stride > 1:
+        calibration = [
+            c
+            for robot in sorted(robots)
+            for c in [c for c in calibration if c.robot == robot][:: args.calibration_stride]
+        ]
+    out: Path = args.out
+    await asyncio.to_thread(out.mkdir, parents=True, exist_ok=True)
+    records_path = out / "records.jsonl"
+    async with LLMClient(url, timeout_s=600) as client:
+        model = MemoModel(OpenAICompatibleModel(client))
+        thresholds_path = out / "thresholds.json"
+        if args.resume and thresholds_path.exists():
+            thresholds = json.loads(thresholds_path.read_text())
+        else:
+            thresholds = await calibrate(
+                Clara(model), calibration, options, _bar("calibrating on clear commands")
+            )
+            thresholds_path.write_text(json.dumps(thresholds, indent=1))
+        done: dict[str, dict[str, Any]] = {}
+        if args.resume and records_path.exists():
+            for line in records_path.read_text().splitlines():
+                record = json.loads(line)
+                done[record["index"]] = record
+        else:
+            records_path.write_text("")
+        values = {robot: t["threshold"] for robot, t in thresholds.items()}
+        with records_path.open("a") as sink:
+            for i, command in enumerate(test):
+                if command.index not in done:
+                    record = await evaluate_command(model, command, values, options, seed=i)
+                    sink.write(json.dumps(record) + "\n")
+                    sink.flush()
+                    done[command.index] = record
+                print(
+                    f"\revaluating {i + 1}/{len(test)} ({done[command.index]['seconds']:.1f} s)",
+                    end="",
+                    flush=True,
+                )
+        print()
+    records = [done[c.index] for c in test]
+    report = tables(records, thresholds)
+    (out / "report.md").write_text(report)
+    roc_plot(records, out / "roc.png")
+    print(report)
+    print(f"records, report.md and roc.png in {out}")
+    if args.write_thresholds:
+        models = (await _model_ids(url)) or ["unknown"]
+        THRESHOLDS_FILE.write_text(
+            json.dumps({"model": models[0], "robots": thresholds}, indent=1) + "\n"
+        )
+        print(f"calibrated thresholds written to {THRESHOLDS_FILE}")
+
+
+async def _model_ids(url: str) -> list[str]:
+    async with httpx.AsyncClient(timeout=10) as client:
+        response = await client.get(f"{url}/models")
+        return [m["id"] for m in response.json().get("data", [])]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawTextHelpFormatter
+    )
+    parser.add_argument("--test", type=Path, default=dataset.TEST_FILE)
+    parser.add_argument("--calibration", type=Path, default=dataset.CALIBRATION_FILE)
+    parser.add_argument("--out", type=Path, default=Path("results/clara-eval"))
+    parser.add_argument("--llm-url", default=None, help="OpenAI-compatible /v1 base URL")
+    parser.add_argument("--limit", type=int, default=None, help="first N test commands")
+    parser.add_argument("--samples", type=int, default=10, help="H")
+    parser.add_argument(
+        "--test-stride",
+        type=int,
+        default=1,
+        help="every k-th test command (2: one of each pair, still balanced by label)",
+    )
+    parser.add_argument(
+        "--calibration-stride",
+        type=int,
+        default=1,
+        help="every k-th calibration command per robot (3: one of each seed scene's three)",
+    )
+    parser.add_argument("--percentile", type=float, default=80.0)
+    parser.add_argument(
+        "--ablations", action="store_true", help="also w/o UAP. (one more H-sample batch each)"
+    )
+    parser.add_argument("--resume", action="store_true", help="keep records already written")
+    parser.add_argument(
+        "--write-thresholds", action="store_true", help="store them as the built-in defaults"
+    )
+    args = parser.parse_args()
+    # SIGTERM unwinds like Ctrl-C, so an embedded llm service started here is stopped too.
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    try:
+        with language_model_url(args.llm_url) as url:
+            asyncio.run(run(args, url))
+    except dataset.DatasetError as error:
+        parser.exit(2, f"error: {error}\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,147 @@
+"""One pass over a labelled file: thresholds from the calibration file (per robot, the
+chosen percentile of CLARA's sigma over its clear commands), then for every test command
+CLARA's decision with and without grounding, the uncertainty baselines, the classification
+baselines and the ablations of Table 3.4: without context sampling (sigma on the baselines'
+samples of one fixed prompt) and, optionally, without the uncertainty-aware prefix. Each
+command's record is independent, so a run can be resumed."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from pipelines.clara_eval.baselines import classification_baselines, quantification_scores
+from pipelines.clara_eval.dataset import LabelledCommand
+from pipelines.clara_eval.memo_model import MemoModel
+from pipelines.clara_eval.metrics import percentile_threshold
+from services.clara.engine.builtin_robots import BUILTIN_ROBOTS
+from services.clara.engine.pipeline import Clara, ClaraOptions, Decision
+from shared.models.clara import RobotProfileCreate
+
+Progress = Callable[[int, int, dict[str, Any]], None]
+
+
+@dataclass(frozen=True)
+class HarnessOptions:
+    samples: int = 10
+    percentile: float = 80.0
+    max_plan_tokens: int = 40
+    max_text_tokens: int = 32
+    ablations: bool = False  # w/o UAP: one more batch of H samples per command
+    seed: int = 0
+
+    def clara(self, **changes: Any) -> ClaraOptions:
+        base = {
+            "samples": self.samples,
+            "max_plan_tokens": self.max_plan_tokens,
+            "max_text_tokens": self.max_text_tokens,
+        }
+        return ClaraOptions(**{**base, **changes})
+
+
+def _robots(names: set[str]) -> dict[str, RobotProfileCreate]:
+    return {n: BUILTIN_ROBOTS[n] for n in names}
+
+
+async def calibrate(
+    clara: Clara,
+    commands: Sequence[LabelledCommand],
+    options: HarnessOptions,
+    progress: Progress | None = None,
+) -> dict[str, dict[str, float]]:
+    """Per robot: {threshold, examples, percentile}, from the clear commands only."""
+    sigmas: dict[str, list[float]] = {}
+    clear = [c for c in commands if c.label == "clear"]
+    robots = _robots({c.robot for c in clear})
+    for i, command in enumerate(clear):
+        dispersion, _ = await clara.uncertainty(
+            robots[command.robot], command.goal, command.scene, options.clara(), seed=i
+        )
+        sigmas.setdefault(command.robot, []).append(dispersion.sigma)
+        if progress:
+            progress(i + 1, len(clear), {"robot": command.robot, "sigma": dispersion.sigma})
+    return {
+        robot: {
+            "threshold": percentile_threshold(values, options.percentile),
+            "examples": float(len(values)),
+            "percentile": options.percentile,
+        }
+        for robot, values in sigmas.items()
+    }
+
+
+def _decision(decision: Decision) -> dict[str, Any]:
+    return {
+        "label": decision.label,
+        "sigma": decision.sigma,
+        "grounded_share": sum(decision.grounded) / max(len(decision.grounded), 1),
+        "unparseable": decision.unparseable,
+        "plan": decision.plan,
+        "question": decision.question,
+        "explanation": decision.explanation,
+        "samples": decision.texts,
+    }
+
+
+async def evaluate_command(
+    model: MemoModel,
+    command: LabelledCommand,
+    thresholds: dict[str, float],
+    options: HarnessOptions,
+    seed: int,
+) -> dict[str, Any]:
+    robot = BUILTIN_ROBOTS[command.robot]
+    clara = Clara(model)
+    threshold = thresholds[command.robot]
+    started = time.perf_counter()
+    model.forget_completions()
+    ours = await clara.classify(
+        robot, command.goal, command.scene, threshold, options.clara(grounding=True), seed
+    )
+    paper = await clara.classify(
+        robot, command.goal, command.scene, threshold, options.clara(grounding=False), seed
+    )
+    quantification = await quantification_scores(
+        model, robot, command.goal, command.scene, options.samples, seed, options.max_plan_tokens
+    )
+    classified = await classification_baselines(model, robot, command.goal, command.scene)
+    record: dict[str, Any] = {
+        "index": command.index,
+        "robot": command.robot,
+        "label": command.label,
+        "goal": command.goal,
+        "source_scene": command.source_scene,
+        "threshold": threshold,
+        "clara_grounded": _decision(ours),
+        "clara": _decision(paper),
+        "scores": {
+            "clara_sigma": paper.sigma,
+            # Grounding as a score: ungrounded majorities rank above every grounded command.
+            "clara_sigma_grounded": paper.sigma
+            + (0.0 if _decision(paper)["grounded_share"] >= 0.5 else 10.0),
+            "entropy": quantification.entropy,
+            "normalised_entropy": quantification.normalised_entropy,
+            "semantic_entropy": quantification.semantic_entropy,
+            "lexical_similarity": quantification.lexical_similarity,
+            "clara_sigma_no_context_sampling": quantification.sigma_without_context_sampling,
+        },
+        "semantic_clusters": quantification.clusters,
+        "inner_monologue": {
+            "label": classified["inner_monologue"][0],
+            "read": classified["inner_monologue"][1],
+        },
+        "clam": {"label": classified["clam"][0], "read": classified["clam"][1]},
+    }
+    if options.ablations:
+        no_prefix, _ = await clara.uncertainty(
+            robot,
+            command.goal,
+            command.scene,
+            options.clara(uncertainty_prefix=False),
+            seed,
+        )
+        record["scores"]["clara_sigma_no_prefix"] = no_prefix.sigma
+    record["seconds"] = time.perf_counter() - started
+    return record

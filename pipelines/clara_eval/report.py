@@ -1,0 +1,166 @@
+"""The evaluation tables (like Table 3.4) and the ROC plot, from the per-command records."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from pipelines.clara_eval.metrics import accuracy, auroc, f1, roc_curve
+
+SCORES = {
+    "entropy": "Entropy",
+    "normalised_entropy": "Normalised entropy",
+    "semantic_entropy": "Semantic entropy",
+    "lexical_similarity": "Lexical similarity",
+    "clara_sigma": "CLARA (paper)",
+    "clara_sigma_grounded": "CLARA + grounding (ours)",
+}
+ABLATIONS = {
+    "clara_sigma_no_prefix": "w/o UAP.",
+    "clara_sigma_no_context_sampling": "w/o CS.",
+    "clara_sigma": "CLARA",
+}
+CLASSIFIERS = {
+    "inner_monologue": "Inner Monologue (few-shot)",
+    "clam": "CLAM (zero-shot)",
+    "clara": "CLARA (paper)",
+    "clara_grounded": "CLARA + grounding (ours)",
+}
+COLOURS = [
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+]  # RGB
+
+
+def _robots(records: Sequence[dict[str, Any]]) -> list[str]:
+    return sorted({r["robot"] for r in records})
+
+
+def _auroc(records: Sequence[dict[str, Any]], score: str) -> float:
+    rows = [r for r in records if score in r["scores"]]
+    return auroc([r["scores"][score] for r in rows], [r["label"] != "clear" for r in rows])
+
+
+def _fmt(value: float) -> str:
+    return "n/a" if np.isnan(value) else f"{value:.3f}"
+
+
+def tables(records: Sequence[dict[str, Any]], thresholds: dict[str, Any]) -> str:
+    robots = _robots(records)
+    head = "| | all | " + " | ".join(robots) + " |\n|---|---|" + "---|" * len(robots) + "\n"
+    by_robot = {robot: [r for r in records if r["robot"] == robot] for robot in robots}
+    lines = [
+        f"{len(records)} commands: "
+        + ", ".join(
+            f"{label} {sum(r['label'] == label for r in records)}"
+            for label in ("clear", "ambiguous", "infeasible")
+        ),
+        "",
+        "### Quantification: AUROC, clear vs uncertain (ambiguous + infeasible)",
+        "",
+        head.rstrip("\n"),
+    ]
+    for key, name in SCORES.items():
+        cells = [_auroc(records, key), *(_auroc(by_robot[b], key) for b in robots)]
+        lines.append(f"| {name} | " + " | ".join(_fmt(c) for c in cells) + " |")
+    lines += ["", "### Ablation of CLARA's uncertainty (AUROC)", "", head.rstrip("\n")]
+    for key, name in ABLATIONS.items():
+        if all(key in r["scores"] for r in records):
+            cells = [_auroc(records, key), *(_auroc(by_robot[b], key) for b in robots)]
+            lines.append(f"| {name} | " + " | ".join(_fmt(c) for c in cells) + " |")
+    lines += ["", "### Classification: three-way accuracy", "", head.rstrip("\n")]
+    for key, name in CLASSIFIERS.items():
+        cells = [
+            accuracy([r[key]["label"] for r in rows], [r["label"] for r in rows])
+            for rows in (records, *by_robot.values())
+        ]
+        lines.append(f"| {name} | " + " | ".join(_fmt(c) for c in cells) + " |")
+    lines += [
+        "",
+        "### Question F1 (a question asked = predicted ambiguous; truth = labelled ambiguous)",
+        "",
+        head.rstrip("\n"),
+    ]
+    for key, name in CLASSIFIERS.items():
+        cells = [
+            f1(
+                [r[key]["label"] == "ambiguous" for r in rows],
+                [r["label"] == "ambiguous" for r in rows],
+            )
+            for rows in (records, *by_robot.values())
+        ]
+        lines.append(f"| {name} | " + " | ".join(_fmt(c) for c in cells) + " |")
+    lines += ["", "### Confusion (rows: truth, columns: predicted)", ""]
+    for key in ("clara", "clara_grounded"):
+        lines += [
+            f"{CLASSIFIERS[key]}:",
+            "",
+            "| | clear | ambiguous | infeasible |",
+            "|---|---|---|---|",
+        ]
+        for truth in ("clear", "ambiguous", "infeasible"):
+            row = [r for r in records if r["label"] == truth]
+            counts = [
+                sum(r[key]["label"] == p for r in row) for p in ("clear", "ambiguous", "infeasible")
+            ]
+            lines.append(f"| {truth} | " + " | ".join(str(c) for c in counts) + " |")
+        lines.append("")
+    unread = {k: sum(not r[k]["read"] for r in records) for k in ("inner_monologue", "clam")}
+    unparseable = sum(r["clara"]["unparseable"] for r in records)
+    total = sum(len(r["clara"]["samples"]) for r in records)
+    lines += [
+        f"Unreadable answers (read as clear): Inner Monologue {unread['inner_monologue']}, "
+        f"CLAM {unread['clam']}. Unparseable CLARA samples: {unparseable} of {total}.",
+        "",
+        "Thresholds (percentile of sigma over the calibration file's clear commands): "
+        + ", ".join(
+            f"{robot} {t['threshold']:.3f} (n={int(t['examples'])}, p{t['percentile']:g})"
+            for robot, t in sorted(thresholds.items())
+        ),
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def roc_plot(records: Sequence[dict[str, Any]], path: Path, size: int = 520) -> None:
+    """ROC curves of every uncertainty score, drawn with OpenCV (no plotting library)."""
+    margin, legend = 50, 250
+    image = np.full((size + 2 * margin, size + 2 * margin + legend, 3), 255, np.uint8)
+    x0, y0 = margin, margin + size
+
+    def point(fpr: float, tpr: float) -> tuple[int, int]:
+        return int(x0 + fpr * size), int(y0 - tpr * size)
+
+    cv2.rectangle(image, point(0, 0), point(1, 1), (0, 0, 0), 1)
+    cv2.line(image, point(0, 0), point(1, 1), (180, 180, 180), 1, cv2.LINE_AA)
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    for tick in (0.0, 0.5, 1.0):
+        cv2.putText(
+            image, f"{tick:.1f}", (point(tick, 0)[0] - 10, y0 + 18), font, 0.4, (0, 0, 0), 1
+        )
+        cv2.putText(image, f"{tick:.1f}", (x0 - 32, point(0, tick)[1] + 4), font, 0.4, (0, 0, 0), 1)
+    cv2.putText(
+        image, "false positive rate", (x0 + size // 2 - 70, y0 + 40), font, 0.5, (0, 0, 0), 1
+    )
+    cv2.putText(image, "true positive rate", (5, margin - 15), font, 0.5, (0, 0, 0), 1)
+    for i, (key, name) in enumerate(SCORES.items()):
+        rows = [r for r in records if key in r["scores"]]
+        fpr, tpr = roc_curve(
+            [r["scores"][key] for r in rows], [r["label"] != "clear" for r in rows]
+        )
+        colour = COLOURS[i % len(COLOURS)][::-1]  # OpenCV is BGR
+        points = np.array([point(f, t) for f, t in zip(fpr, tpr, strict=True)], np.int32)
+        cv2.polylines(image, [points], False, colour, 2, cv2.LINE_AA)
+        y = margin + 20 + 22 * i
+        cv2.line(image, (x0 + size + 15, y - 4), (x0 + size + 35, y - 4), colour, 2)
+        label = f"{name.split(' (')[0][:26]} {_fmt(_auroc(records, key))}"
+        cv2.putText(image, label, (x0 + size + 40, y), font, 0.38, (0, 0, 0), 1, cv2.LINE_AA)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(path), image)

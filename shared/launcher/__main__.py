@@ -1,5 +1,0 @@
-import sys
-
-from shared.launcher.cli import main
-
-sys.exit(main())

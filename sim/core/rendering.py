@@ -1,0 +1,110 @@
+"""Offscreen rendering (third-person `scene` camera, `wrist` camera) into PNG or JPEG.
+
+All GL work happens on one dedicated thread: an EGL/OSMesa context is current in one
+thread at a time, and renderers are cached per (model, size) because creating one costs
+~0.2 s. If no GL backend works, rendering is reported unavailable (503) and everything else
+keeps running.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import concurrent.futures
+import logging
+from typing import Literal
+
+import cv2
+import mujoco
+import numpy as np
+
+from sim.core.tasks.base import ROBOT_PREFIX, State
+
+log = logging.getLogger(__name__)
+CAMERAS = {"scene": "scene", "wrist": ROBOT_PREFIX + "eye_in_hand"}
+Camera = Literal["scene", "wrist"]
+
+
+class RenderingUnavailable(RuntimeError):
+    pass
+
+
+class FrameRenderer:
+    def __init__(self, max_cached: int = 8) -> None:
+        self._executor = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="render")
+        self._renderers: dict[tuple[int, int, int], mujoco.Renderer] = {}
+        self._max_cached = max_cached
+        self._broken: str | None = None
+
+    def _renderer(self, model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
+        key = (id(model), width, height)
+        if key not in self._renderers:
+            if len(self._renderers) >= self._max_cached:
+                _, oldest = self._renderers.popitem()
+                oldest.close()
+            self._renderers[key] = mujoco.Renderer(model, height=height, width=width)
+        return self._renderers[key]
+
+    def _render(
+        self, state: State, camera: Camera, width: int, height: int, segmentation: bool
+    ) -> np.ndarray:
+        if self._broken:
+            raise RenderingUnavailable(self._broken)
+        try:
+            renderer = self._renderer(state.model, width, height)
+        except Exception as exc:  # no GL backend on this machine
+            self._broken = f"offscreen rendering unavailable: {exc}"
+            log.warning("rendering unavailable", extra={"error": repr(exc)})
+            raise RenderingUnavailable(self._broken) from exc
+        if segmentation:
+            renderer.enable_segmentation_rendering()
+        try:
+            renderer.update_scene(state.data, camera=CAMERAS[camera])
+            return renderer.render().copy()
+        finally:
+            if segmentation:
+                renderer.disable_segmentation_rendering()
+
+    async def rgb(self, state: State, camera: Camera, width: int, height: int) -> np.ndarray:
+        loop = asyncio.get_running_loop()
+        return await loop.run_in_executor(
+            self._executor, self._render, state, camera, width, height, False
+        )
+
+    async def segmentation(
+        self, state: State, camera: Camera, width: int, height: int
+    ) -> np.ndarray:
+        """(H, W, 2): object id and object type per pixel (-1 for background)."""
+        loop = asyncio.get_running_loop()
+        return await loop.run_in_executor(
+            self._executor, self._render, state, camera, width, height, True
+        )
+
+    def _free(self) -> None:
+        for renderer in self._renderers.values():
+            renderer.close()
+        self._renderers.clear()
+
+    def close(self) -> None:
+        """Free the GL contexts on the thread that owns them, then stop it."""
+        self._executor.submit(self._free).result()
+        self._executor.shutdown(wait=True)
+
+
+_process_renderer: FrameRenderer | None = None
+
+
+def process_renderer() -> FrameRenderer:
+    """The one renderer of this process: GL contexts are tied to its thread."""
+    global _process_renderer
+    if _process_renderer is None:
+        _process_renderer = FrameRenderer()
+    return _process_renderer
+
+
+def encode(image: np.ndarray, fmt: Literal["png", "jpeg"], quality: int = 85) -> bytes:
+    bgr = cv2.cvtColor(image, cv2.COLOR_RGB2BGR)
+    params = [cv2.IMWRITE_JPEG_QUALITY, quality] if fmt == "jpeg" else []
+    ok, buffer = cv2.imencode(".jpg" if fmt == "jpeg" else ".png", bgr, params)
+    if not ok:
+        raise RuntimeError("image encoding failed")
+    return buffer.tobytes()

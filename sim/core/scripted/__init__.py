@@ -1,0 +1,1 @@
+"""Scripted teleoperation: the operators that demonstrate and take over (App. B.0.2)."""

@@ -1,0 +1,5 @@
+import sys
+
+from tools.launcher.cli import main
+
+sys.exit(main())
