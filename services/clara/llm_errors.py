@@ -1,13 +1,11 @@
-"""An unreachable or failing LLM is a 503 naming it, never a 500."""
+"""An unreachable, slow or failing LLM is a 503 naming it, never a 500."""
 
 from __future__ import annotations
 
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 
-import httpx
-
-from shared.clients.base import ServiceError
+from shared.clients.base import ServiceError, ServiceUnreachable
 from shared.disconnect import ClientGone
 from shared.problem import ProblemError
 
@@ -18,10 +16,12 @@ async def llm_guard() -> AsyncIterator[None]:
         yield
     except ClientGone:
         raise ProblemError(499, "the client closed the request; work stopped") from None
-    except httpx.HTTPError as exc:
+    except ServiceUnreachable as exc:
+        # A timeout is a slow server, not a missing one: say which, so the fix is clear.
+        slow = "too slow to answer (CLARA_LLM_TIMEOUT_S)" if exc.timed_out else "unreachable"
         raise ProblemError(
             503,
-            f"the LLM server is unreachable ({type(exc).__name__}); check LLM_BASE_URL",
+            f"the LLM server is {slow} ({exc.cause}); check LLM_BASE_URL",
             headers={"Retry-After": "5"},
         ) from None
     except ServiceError as exc:

@@ -11,7 +11,8 @@ from fastapi import FastAPI
 from services.controller.executions import ExecutionManager
 from services.controller.policy_registry import PolicyRegistry
 from services.controller.routers import executions, policies
-from shared.clients.base import ServiceClient
+from shared.clients.planner import PlannerClient
+from shared.clients.sim import SimClient
 from shared.redis_store import RedisStore
 from shared.service_app import create_service_app, redis_ready
 from shared.settings.controller import ControllerSettings
@@ -23,8 +24,8 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     torch.set_num_threads(settings.torch_threads)
     store = RedisStore(str(settings.redis_url))
     app.state.store = store
-    app.state.sim = ServiceClient(settings.sim_url, timeout_s=settings.link_timeout_s)
-    app.state.planner = ServiceClient(settings.planner_url, timeout_s=settings.link_timeout_s)
+    app.state.sim = SimClient(settings.sim_url, timeout_s=settings.link_timeout_s)
+    app.state.planner = PlannerClient(settings.planner_url, timeout_s=settings.link_timeout_s)
     app.state.registry = PolicyRegistry(settings.checkpoint_dirs)
     app.state.executions = ExecutionManager(
         app.state.registry,

@@ -8,7 +8,8 @@ from fastapi import Depends, Request
 
 from services.controller.executions import ExecutionManager
 from services.controller.policy_registry import PolicyRegistry
-from shared.clients.base import ServiceClient
+from shared.clients.planner import PlannerClient
+from shared.clients.sim import SimClient
 from shared.settings.controller import ControllerSettings
 
 
@@ -27,18 +28,18 @@ def get_registry(request: Request) -> PolicyRegistry:
     return registry
 
 
-def get_planner(request: Request) -> ServiceClient:
-    planner: ServiceClient = request.app.state.planner
+def get_planner(request: Request) -> PlannerClient:
+    planner: PlannerClient = request.app.state.planner
     return planner
 
 
-def get_sim(request: Request) -> ServiceClient:
-    sim: ServiceClient = request.app.state.sim
+def get_sim(request: Request) -> SimClient:
+    sim: SimClient = request.app.state.sim
     return sim
 
 
 SettingsDep = Annotated[ControllerSettings, Depends(get_settings)]
 ManagerDep = Annotated[ExecutionManager, Depends(get_manager)]
 RegistryDep = Annotated[PolicyRegistry, Depends(get_registry)]
-PlannerDep = Annotated[ServiceClient, Depends(get_planner)]
-SimDep = Annotated[ServiceClient, Depends(get_sim)]
+PlannerDep = Annotated[PlannerClient, Depends(get_planner)]
+SimDep = Annotated[SimClient, Depends(get_sim)]

@@ -7,13 +7,14 @@ from __future__ import annotations
 import asyncio
 from typing import Any
 
-import httpx
 import numpy as np
 import websockets
 
 from services.controller.engine.executor import LinkObservation
 from services.controller.engine.features import RobotState
 from shared import msgpack_numpy
+from shared.clients.base import ServiceError, ServiceUnreachable
+from shared.clients.sim import SimClient
 
 
 class LinkError(RuntimeError):
@@ -39,7 +40,7 @@ class SimStreamLink:
         self.frames: list[tuple[int, bytes]] = []
         self.session_id = session_id
         self.timeout_s = timeout_s
-        self.http = httpx.AsyncClient(base_url=self.base, timeout=timeout_s, trust_env=False)
+        self.http = SimClient(self.base, timeout_s=timeout_s)
         self.ws: Any = None
         self.seq = 0
         self.watchdog_s = 1.0
@@ -47,13 +48,15 @@ class SimStreamLink:
 
     async def _get(self, path: str, **params: Any) -> dict[str, Any]:
         try:
-            response = await self.http.get(f"/sessions/{self.session_id}{path}", params=params)
-        except httpx.HTTPError as exc:
-            raise LinkError(f"the simulator is unreachable ({type(exc).__name__})") from None
-        if response.status_code == 404:
-            raise LinkError(f"the simulator session {self.session_id} is gone")
-        if response.status_code >= 400:
-            raise LinkError(f"the simulator answered {response.status_code}: {response.text[:200]}")
+            response = await self.http.request(
+                "GET", f"/sessions/{self.session_id}{path}", params=params
+            )
+        except ServiceUnreachable as exc:
+            raise LinkError(str(exc).replace(self.base, "the simulator")) from None
+        except ServiceError as exc:
+            if exc.status == 404:
+                raise LinkError(f"the simulator session {self.session_id} is gone") from None
+            raise LinkError(f"the simulator answered {exc}") from None
         data: dict[str, Any] = response.json()
         return data
 

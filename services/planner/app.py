@@ -11,7 +11,7 @@ from fastapi import FastAPI
 from services.planner.planner_registry import PlannerRegistry
 from services.planner.planning import Planning
 from services.planner.routers import planners, plans
-from shared.clients.base import ServiceClient
+from shared.clients.sim import SimClient
 from shared.redis_store import RedisStore
 from shared.service_app import create_service_app, redis_ready
 from shared.settings.planner import PlannerSettings
@@ -22,7 +22,7 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings: PlannerSettings = app.state.settings
     torch.set_num_threads(settings.torch_threads)
     store = RedisStore(str(settings.redis_url))
-    sim = ServiceClient(settings.sim_url, timeout_s=30)
+    sim = SimClient(settings.sim_url, timeout_s=30)
     app.state.store = store
     app.state.sim = sim
     app.state.registry = PlannerRegistry(settings.checkpoint_dirs)

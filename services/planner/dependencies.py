@@ -8,7 +8,7 @@ from fastapi import Depends, Request
 
 from services.planner.planner_registry import PlannerRegistry
 from services.planner.planning import Planning
-from shared.clients.base import ServiceClient
+from shared.clients.sim import SimClient
 from shared.redis_store import RedisStore
 from shared.settings.planner import PlannerSettings
 
@@ -33,8 +33,8 @@ def get_store(request: Request) -> RedisStore:
     return store
 
 
-def get_sim(request: Request) -> ServiceClient:
-    sim: ServiceClient = request.app.state.sim
+def get_sim(request: Request) -> SimClient:
+    sim: SimClient = request.app.state.sim
     return sim
 
 
@@ -42,4 +42,4 @@ SettingsDep = Annotated[PlannerSettings, Depends(get_settings)]
 PlanningDep = Annotated[Planning, Depends(get_planning)]
 RegistryDep = Annotated[PlannerRegistry, Depends(get_registry)]
 StoreDep = Annotated[RedisStore, Depends(get_store)]
-SimDep = Annotated[ServiceClient, Depends(get_sim)]
+SimDep = Annotated[SimClient, Depends(get_sim)]

@@ -1,6 +1,7 @@
 """The base of every typed client: one pooled httpx.AsyncClient, the API key, the request id
-of the current request propagated downstream, and errors raised as `ServiceError` carrying
-the service's problem document."""
+of the current request propagated downstream; an error answer raised as `ServiceError`
+carrying the service's problem document, and a service that cannot be reached (connection
+refused, timed out) as `ServiceUnreachable`."""
 
 from __future__ import annotations
 
@@ -21,6 +22,16 @@ class ServiceError(Exception):
         super().__init__(f"{status}: {detail}")
         self.status = status
         self.problem = problem
+
+
+class ServiceUnreachable(Exception):
+    """No answer from the service: it is down, or slower than the client's timeout."""
+
+    def __init__(self, base_url: str, cause: httpx.HTTPError) -> None:
+        super().__init__(f"{base_url} is unreachable ({type(cause).__name__})")
+        self.base_url = base_url
+        self.cause = type(cause).__name__
+        self.timed_out = isinstance(cause, httpx.TimeoutException)
 
 
 class ServiceClient:
@@ -49,9 +60,12 @@ class ServiceClient:
     async def request(
         self, method: str, path: str, *, json: Any = None, params: dict[str, Any] | None = None
     ) -> httpx.Response:
-        response = await self._client.request(
-            method, f"{self.base_url}{path}", json=json, params=params, headers=self._headers()
-        )
+        try:
+            response = await self._client.request(
+                method, f"{self.base_url}{path}", json=json, params=params, headers=self._headers()
+            )
+        except httpx.HTTPError as exc:
+            raise ServiceUnreachable(self.base_url, exc) from exc
         if response.status_code >= 400:
             problem = None
             if "json" in response.headers.get("content-type", ""):

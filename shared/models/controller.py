@@ -14,6 +14,10 @@ TaskName = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]{1,39}$")]
 ExecutionStatus = Literal[
     "running", "completed", "success", "failure", "stalled", "aborted", "error"
 ]
+# Every status but running: the execution has ended and the arm is held.
+FINAL_EXECUTION_STATUSES: frozenset[str] = frozenset(
+    {"completed", "success", "failure", "stalled", "aborted", "error"}
+)
 
 
 class ExecutionOptionsIn(BaseModel):

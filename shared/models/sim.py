@@ -14,6 +14,10 @@ Status = Literal["running", "success", "failure"]
 Vector = list[float]
 
 
+# Where a scene graph's boxes come from: the segmentation render, or the 3D state projected.
+SceneBoxes = Literal["segmentation", "projection"]
+
+
 class ConfigPublic(BaseModel):
     name: str = Field(description="Config id, unique within its task.")
     split: str = Field(description="`seen`, or the unseen split it belongs to.")

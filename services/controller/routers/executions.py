@@ -5,16 +5,16 @@ streams its events (every past one first, then live; closed with 1000 when it en
 from __future__ import annotations
 
 import asyncio
-from typing import Annotated, Any
+from collections.abc import Awaitable
+from typing import Annotated, TypeVar
 
-import httpx
 from fastapi import APIRouter, Path, Response, WebSocket, WebSocketDisconnect
 
 from services.controller.dependencies import ManagerDep, PlannerDep, RegistryDep, SimDep
 from services.controller.engine.executor import PlanStep
 from services.controller.engine.replanning import plan_steps
 from services.controller.video import frames_to_mp4
-from shared.clients.base import ServiceClient, ServiceError
+from shared.clients.base import ServiceError, ServiceUnreachable
 from shared.models.controller import ExecutionCreate, ExecutionPublic
 from shared.problem import ProblemError, problem_response
 from shared.scene_text import node_centers, read_subgoal
@@ -23,21 +23,22 @@ router = APIRouter(prefix="/executions", tags=["executions"])
 ExecutionId = Annotated[str, Path(pattern=r"^[0-9a-f]{32}$", description="Execution id.")]
 
 
-async def _call(client: ServiceClient, what: str, path: str, **params: Any) -> dict[str, Any]:
+AnswerT = TypeVar("AnswerT")
+
+
+async def _answer(what: str, call: Awaitable[AnswerT]) -> AnswerT:
+    """Another service's answer, its refusals as this request's problems."""
     try:
-        response = await client.request("GET", path, params=params or None)
+        return await call
     except ServiceError as exc:
         if exc.status == 404:
             raise ProblemError(404, f"no {what}: {exc}") from None
         raise ProblemError(502, f"the {what} request failed: {exc}") from None
-    except httpx.HTTPError as exc:
+    except ServiceUnreachable as exc:
+        slow = "too slow to answer" if exc.timed_out else "unreachable"
         raise ProblemError(
-            503,
-            f"the {what} service is unreachable ({type(exc).__name__})",
-            headers={"Retry-After": "5"},
+            503, f"the {what} service is {slow} ({exc.cause})", headers={"Retry-After": "5"}
         ) from None
-    data: dict[str, Any] = response.json()
-    return data
 
 
 def _check_objects(steps: list[PlanStep], scene: str, field: str) -> None:
@@ -62,22 +63,16 @@ async def create_execution(
     sim: SimDep,
 ) -> ExecutionPublic:
     registry.require(body.task, body.policy)
-    scene = str(
-        (
-            await _call(
-                sim,
-                "simulator session",
-                f"/sessions/{body.session_id}/scene-graph",
-                boxes="projection",
-            )
-        )["text"]
+    graph = await _answer(
+        "simulator session", sim.scene_graph(str(body.session_id), boxes="projection")
     )
+    scene = graph.text
     tree = None
     if body.policy == "flat":
         steps = [PlanStep("", "")]
     elif body.plan_id is not None:
-        plan = await _call(planner, "plan", f"/plans/{body.plan_id}")
-        steps, tree = plan_steps(plan["plan"]), plan["tree"]
+        plan = await _answer("plan", planner.plan(body.plan_id))
+        steps, tree = plan_steps(plan.plan), plan.tree.model_dump(mode="json")
         _check_objects(steps, scene, "plan_id")
     else:
         assert body.plan is not None

@@ -5,13 +5,14 @@ from __future__ import annotations
 
 from typing import Annotated
 
-import httpx
 from fastapi import APIRouter, Path, Response
 
 from services.planner.dependencies import PlanningDep, SettingsDep, SimDep, StoreDep
 from services.planner.tree_render import render_tree_svg
-from shared.clients.base import ServiceClient, ServiceError
+from shared.clients.base import ServiceError, ServiceUnreachable
+from shared.clients.sim import SimClient
 from shared.models.planner import PlanPublic, PlanRequest
+from shared.models.sim import SceneBoxes
 from shared.problem import ProblemError
 from shared.redis_store import RedisStore
 from shared.scene_text import scene_entities
@@ -20,24 +21,23 @@ router = APIRouter(prefix="/plans", tags=["plans"])
 PlanId = Annotated[str, Path(pattern=r"^[0-9a-f]{32}$", description="Plan id.")]
 
 
-async def _scene_of_session(sim: ServiceClient, session_id: str, boxes: str) -> str:
+async def _scene_of_session(sim: SimClient, session_id: str, boxes: SceneBoxes) -> str:
     try:
-        response = await sim.request(
-            "GET", f"/sessions/{session_id}/scene-graph", params={"boxes": boxes}
-        )
+        graph = await sim.scene_graph(session_id, boxes=boxes)
     except ServiceError as exc:
         if exc.status == 404:
             raise ProblemError(404, f"no simulator session {session_id!r}") from None
         raise ProblemError(
             502, f"the simulator refused the scene graph: {exc}", headers={"Retry-After": "5"}
         ) from None
-    except httpx.HTTPError as exc:
+    except ServiceUnreachable as exc:
+        slow = "too slow to answer" if exc.timed_out else "unreachable"
         raise ProblemError(
             503,
-            f"the simulator is unreachable ({type(exc).__name__}); check PLANNER_SIM_URL",
+            f"the simulator is {slow} ({exc.cause}); check PLANNER_SIM_URL",
             headers={"Retry-After": "5"},
         ) from None
-    return str(response.json()["text"])
+    return graph.text
 
 
 def _key(store: RedisStore, plan_id: str) -> str:

@@ -1,0 +1,1 @@
+"""The gateway's routers: meta (OpenAPI, docs), interactions, and the proxy routes."""
