@@ -25,8 +25,8 @@ import torch
 from _processes import LOG_DIR  # noqa: F401  (puts the repository on sys.path)
 
 from services.planner.engine.checkpoint import load_checkpoint
-from services.planner.engine.dataset import read_transitions, split_episodes
-from services.planner.engine.tree_search import SearchParams, search
+from services.planner.engine.data.dataset import read_transitions, split_episodes
+from services.planner.engine.search.tree_search import SearchParams, search
 from services.planner.train import CHECKPOINT_DIR, DATA_DIR
 
 

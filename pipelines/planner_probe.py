@@ -28,10 +28,10 @@ from typing import Any
 import torch
 
 from services.planner.engine.checkpoint import load_checkpoint
-from services.planner.engine.child_effects import EFFECT_POLICIES
-from services.planner.engine.dataset import read_transitions, split_episodes
-from services.planner.engine.plan_selection import SELECTIONS
-from services.planner.engine.tree_search import SearchParams, search
+from services.planner.engine.data.dataset import read_transitions, split_episodes
+from services.planner.engine.grammar.child_effects import EFFECT_POLICIES
+from services.planner.engine.search.plan_selection import SELECTIONS
+from services.planner.engine.search.tree_search import SearchParams, search
 from services.planner.train import DATA_DIR
 
 

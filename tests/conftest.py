@@ -84,7 +84,7 @@ def tiny_planner_checkpoints(directory: Path) -> Path:
     that fails), in the `<task>-<variant>` layout `make train` writes."""
     import torch
 
-    from services.planner.engine.training import train_planner
+    from services.planner.engine.training.training import train_planner
     from tests.unit.planner import synthetic
 
     torch.set_num_threads(1)

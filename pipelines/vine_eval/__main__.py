@@ -30,8 +30,8 @@ from pathlib import Path
 from pipelines.vine_data.plans import DEVELOPMENT_SEED_BASE, EVALUATION_SEED_BASE
 from pipelines.vine_eval.episodes import METHODS, EpisodeSpec, init_worker, run_in_worker
 from pipelines.vine_eval.report import write_results
-from services.planner.engine.child_effects import EFFECT_POLICIES
-from services.planner.engine.plan_selection import SELECTIONS
+from services.planner.engine.grammar.child_effects import EFFECT_POLICIES
+from services.planner.engine.search.plan_selection import SELECTIONS
 from sim.core.tasks import load_task
 
 REPO_ROOT = Path(__file__).resolve().parents[2]

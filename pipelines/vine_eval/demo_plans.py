@@ -40,10 +40,10 @@ from services.controller.engine.local_link import LocalLink
 from services.controller.policy_registry import PolicyRegistry
 from services.planner.engine.checkpoint import LoadedPlanner
 from services.planner.engine.checkpoint import load_checkpoint as load_planner
-from services.planner.engine.child_effects import EFFECT_POLICIES, get_effect_policy
-from services.planner.engine.dataset import read_transitions
-from services.planner.engine.dataset import split_episodes as planner_split
-from services.planner.engine.sequences import PlanContext
+from services.planner.engine.data.dataset import read_transitions
+from services.planner.engine.data.dataset import split_episodes as planner_split
+from services.planner.engine.grammar.child_effects import EFFECT_POLICIES, get_effect_policy
+from services.planner.engine.text.sequences import PlanContext
 from shared.scene_text import node_centers, normalized_relation_lines, parse_edge
 from shared.settings.controller import ControllerSettings
 from sim.core.tasks import load_task

@@ -22,7 +22,7 @@ from services.controller.engine.local_link import LocalLink
 from services.controller.engine.replanning import TreeBranches, plan_steps
 from services.planner.engine.checkpoint import LoadedPlanner
 from services.planner.engine.checkpoint import load_checkpoint as load_planner
-from services.planner.engine.tree_search import SearchParams, search
+from services.planner.engine.search.tree_search import SearchParams, search
 from sim.core.tasks import load_task
 
 

@@ -10,8 +10,8 @@ import time
 import uuid
 from dataclasses import asdict
 
-from services.planner.engine.sequences import ContextOverflow
-from services.planner.engine.tree_search import SearchParams, search
+from services.planner.engine.search.tree_search import SearchParams, search
+from services.planner.engine.text.sequences import ContextOverflow
 from services.planner.planner_registry import PlannerRegistry
 from shared.domain_errors import InvalidInput
 from shared.models.planner import PlanPublic, PlanRequest, PlanTreePublic, SearchParamsIn

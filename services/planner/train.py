@@ -6,7 +6,7 @@ to retrain); an interrupted run resumes where it stopped.
     .venv/bin/python -m services.planner.train                    # all tasks, all variants
     .venv/bin/python -m services.planner.train --task plug_insertion --variant full --steps 400
 
-The pretrained backbone (a causal LM with LoRA adapters, services/planner/engine/pretrained.py)
+The pretrained backbone (a causal LM with LoRA adapters, engine/model/pretrained.py)
 is for a machine with the compute; give it its own folder:
 
     .venv/bin/python -m services.planner.train --backbone pretrained-lora --pretrained smollm2 \
@@ -27,9 +27,9 @@ from typing import Any
 
 import torch
 
-from services.planner.engine.backbones import BACKBONES, TINY
-from services.planner.engine.dataset import Transition
-from services.planner.engine.training import TrainingConfig, train_planner
+from services.planner.engine.data.dataset import Transition
+from services.planner.engine.model.backbones import BACKBONES, TINY
+from services.planner.engine.training.training import TrainingConfig, train_planner
 from services.planner.engine.variants import VARIANTS
 from shared.atomic_files import write_json_atomic
 
@@ -64,7 +64,11 @@ def _provenance(data: Path) -> dict[str, Any]:
 
 def _training_split(data: Path, out: Path) -> list[Transition]:
     """A kept checkpoint's own training transitions (its manifest's split and variant)."""
-    from services.planner.engine.dataset import read_transitions, split_episodes, successful_only
+    from services.planner.engine.data.dataset import (
+        read_transitions,
+        split_episodes,
+        successful_only,
+    )
     from services.planner.engine.variants import get_variant
 
     training = json.loads((out / "manifest.json").read_text())["training"]
@@ -80,8 +84,8 @@ def refresh_grammar(data: Path, out: Path) -> None:
     """Rebuild a kept checkpoint's grammar.json (forms, constants, preconditions) from its own
     training split; the weights do not depend on it."""
     from services.planner.engine.checkpoint import GRAMMAR
-    from services.planner.engine.dataset import end_scenes, grammar_examples, shortest_success
-    from services.planner.engine.subgoal_grammar import SubgoalGrammar
+    from services.planner.engine.data.dataset import end_scenes, grammar_examples, shortest_success
+    from services.planner.engine.grammar.subgoal_grammar import SubgoalGrammar
 
     train = _training_split(data, out)
     grammar = SubgoalGrammar.from_examples(
@@ -95,8 +99,8 @@ def add_drafter(data: Path, out: Path) -> None:
     """Write a kept checkpoint's drafter.json from its own training split (checkpoints from
     before drafters decode a token per forward; the weights do not depend on it)."""
     from services.planner.engine.checkpoint import save_drafter
-    from services.planner.engine.drafter import build_drafter
-    from services.planner.engine.tokenizer import PlannerTokenizer
+    from services.planner.engine.model.drafter import build_drafter
+    from services.planner.engine.text.tokenizer import PlannerTokenizer
 
     drafter = build_drafter(
         _training_split(data, out), PlannerTokenizer.load(out / "tokenizer.json")

@@ -12,10 +12,10 @@ import pytest
 import torch
 
 from services.planner.engine.checkpoint import WEIGHTS, load_checkpoint
-from services.planner.engine.pretrained import LoraConfig, PretrainedLoraPlanner
-from services.planner.engine.sequences import PlanContext
-from services.planner.engine.tokenizer import PlannerTokenizer
-from services.planner.engine.training import TrainingConfig, train_planner
+from services.planner.engine.model.pretrained import LoraConfig, PretrainedLoraPlanner
+from services.planner.engine.text.sequences import PlanContext
+from services.planner.engine.text.tokenizer import PlannerTokenizer
+from services.planner.engine.training.training import TrainingConfig, train_planner
 from tests.unit.planner import synthetic
 
 pytestmark = pytest.mark.integration

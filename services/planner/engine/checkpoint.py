@@ -23,11 +23,11 @@ from typing import Any
 import torch
 from safetensors.torch import load_file, save_file
 
-from services.planner.engine.backbones import PlannerNetwork, backbone_entry, load_network
-from services.planner.engine.decoding import LearnedSearchModel
-from services.planner.engine.drafter import NgramDrafter
-from services.planner.engine.subgoal_grammar import SubgoalGrammar
-from services.planner.engine.tokenizer import PlannerTokenizer
+from services.planner.engine.grammar.subgoal_grammar import SubgoalGrammar
+from services.planner.engine.model.backbones import PlannerNetwork, backbone_entry, load_network
+from services.planner.engine.model.drafter import NgramDrafter
+from services.planner.engine.search.decoding import LearnedSearchModel
+from services.planner.engine.text.tokenizer import PlannerTokenizer
 from shared.atomic_files import write_json_atomic
 
 FORMAT = "vine-planner-checkpoint/1"

@@ -8,9 +8,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from pipelines.vine_eval.demo_plans import node_error_px, planner_steps
-from services.planner.engine.dataset import grammar_examples, transitions_from_rows
-from services.planner.engine.sequences import PlanContext
-from services.planner.engine.subgoal_grammar import SubgoalGrammar
+from services.planner.engine.data.dataset import grammar_examples, transitions_from_rows
+from services.planner.engine.grammar.subgoal_grammar import SubgoalGrammar
+from services.planner.engine.text.sequences import PlanContext
 from tests.unit.planner import synthetic
 from tests.unit.planner.synthetic import INSTRUCTION, START, holding, placed
 

@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from services.planner.engine.scene_delta import canonical
+from services.planner.engine.text.scene_delta import canonical
 
 INSTRUCTION = "put a block in the bowl"
 
@@ -90,7 +90,7 @@ def write(path: Path, episodes: int = 10) -> Path:
 
 def tiny_config(variant: str = "full", context_length: int = 160) -> Any:
     """A model that learns this task in about 3 s on one thread (tests only)."""
-    from services.planner.engine.training import TrainingConfig
+    from services.planner.engine.training.training import TrainingConfig
 
     return TrainingConfig(
         variant=variant,

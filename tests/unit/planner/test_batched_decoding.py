@@ -9,14 +9,14 @@ from typing import Any
 
 import torch
 
-from services.planner.engine.dataset import grammar_examples, transitions_from_rows
-from services.planner.engine.decoding import EDGE_SLACK, LearnedSearchModel
-from services.planner.engine.drafter import NgramDrafter
-from services.planner.engine.model import BackboneConfig, TinyCausalPlanner
-from services.planner.engine.scene_delta import apply_delta
-from services.planner.engine.sequences import PlanContext, child_query, node_query
-from services.planner.engine.subgoal_grammar import SubgoalGrammar
-from services.planner.engine.tokenizer import PlannerTokenizer
+from services.planner.engine.data.dataset import grammar_examples, transitions_from_rows
+from services.planner.engine.grammar.subgoal_grammar import SubgoalGrammar
+from services.planner.engine.model.drafter import NgramDrafter
+from services.planner.engine.model.tiny import BackboneConfig, TinyCausalPlanner
+from services.planner.engine.search.decoding import EDGE_SLACK, LearnedSearchModel
+from services.planner.engine.text.scene_delta import apply_delta
+from services.planner.engine.text.sequences import PlanContext, child_query, node_query
+from services.planner.engine.text.tokenizer import PlannerTokenizer
 from tests.unit.planner import synthetic
 
 

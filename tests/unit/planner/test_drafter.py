@@ -7,10 +7,10 @@ from pathlib import Path
 
 import pytest
 
-from services.planner.engine.dataset import read_transitions, split_episodes
-from services.planner.engine.drafter import NgramDrafter, build_drafter
-from services.planner.engine.scene_delta import scene_delta
-from services.planner.engine.tokenizer import PlannerTokenizer
+from services.planner.engine.data.dataset import read_transitions, split_episodes
+from services.planner.engine.model.drafter import NgramDrafter, build_drafter
+from services.planner.engine.text.scene_delta import scene_delta
+from services.planner.engine.text.tokenizer import PlannerTokenizer
 from tests.unit.planner import synthetic
 
 EOS = 0

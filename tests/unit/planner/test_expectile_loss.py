@@ -6,8 +6,12 @@ import pytest
 import torch
 from torch import nn
 
-from services.planner.engine.dataset import transitions_from_rows
-from services.planner.engine.expectile_loss import ema_update, expectile_loss, first_exit_targets
+from services.planner.engine.data.dataset import transitions_from_rows
+from services.planner.engine.training.expectile_loss import (
+    ema_update,
+    expectile_loss,
+    first_exit_targets,
+)
 from tests.unit.planner import synthetic
 
 

@@ -9,14 +9,14 @@ from typing import Any
 import pytest
 import torch
 
-from services.planner.engine import training
 from services.planner.engine.checkpoint import load_checkpoint
-from services.planner.engine.dataset import split_episodes, transitions_from_rows
-from services.planner.engine.model import BackboneConfig, TinyCausalPlanner
-from services.planner.engine.objective import LossWeights, planner_losses
-from services.planner.engine.tokenizer import PlannerTokenizer
-from services.planner.engine.training import TrainingConfig, train_planner
-from services.planner.engine.training_data import build_items, collate
+from services.planner.engine.data.dataset import split_episodes, transitions_from_rows
+from services.planner.engine.model.tiny import BackboneConfig, TinyCausalPlanner
+from services.planner.engine.text.tokenizer import PlannerTokenizer
+from services.planner.engine.training import training
+from services.planner.engine.training.objective import LossWeights, planner_losses
+from services.planner.engine.training.training import TrainingConfig, train_planner
+from services.planner.engine.training.training_data import build_items, collate
 from tests.unit.planner import synthetic
 
 TINY = {"d_model": 32, "n_layers": 1, "n_heads": 2, "context_length": 160, "batch_size": 8}

@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 
 from services.planner.engine.checkpoint import load_checkpoint
-from services.planner.engine.dataset import transitions_from_rows
-from services.planner.engine.novel_names import (
+from services.planner.engine.data.dataset import transitions_from_rows
+from services.planner.engine.data.novel_names import (
     PLACEHOLDERS,
     NameAliases,
     NameDropout,
@@ -20,11 +20,11 @@ from services.planner.engine.novel_names import (
     replace_names,
     vocabulary_knows,
 )
-from services.planner.engine.scene_delta import canonical
-from services.planner.engine.search_tree import SearchResult
-from services.planner.engine.tokenizer import PlannerTokenizer, pieces
-from services.planner.engine.training import EpochItems, TrainingConfig, train_planner
-from services.planner.engine.tree_search import SearchParams, search
+from services.planner.engine.search.search_tree import SearchResult
+from services.planner.engine.search.tree_search import SearchParams, search
+from services.planner.engine.text.scene_delta import canonical
+from services.planner.engine.text.tokenizer import PlannerTokenizer, pieces
+from services.planner.engine.training.training import EpochItems, TrainingConfig, train_planner
 from tests.unit.planner import synthetic
 
 INSTRUCTION = "put the block in the bowl"

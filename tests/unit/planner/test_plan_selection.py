@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from services.planner.engine.plan_selection import SELECTIONS, best_leaf, get_selection
-from services.planner.engine.search_tree import SearchTree, TreeEdge, TreeNode
-from services.planner.engine.tree_search import SearchParams
+from services.planner.engine.search.plan_selection import SELECTIONS, best_leaf, get_selection
+from services.planner.engine.search.search_tree import SearchTree, TreeEdge, TreeNode
+from services.planner.engine.search.tree_search import SearchParams
 
 
 def _tree() -> SearchTree:

@@ -3,14 +3,14 @@ world model's children checked and repaired against it."""
 
 from __future__ import annotations
 
-from services.planner.engine.dataset import grammar_examples, transitions_from_rows
-from services.planner.engine.position_effects import (
+from services.planner.engine.data.dataset import grammar_examples, transitions_from_rows
+from services.planner.engine.grammar.position_effects import (
     ANY,
     MAX_SPREAD_PX,
     PositionEffects,
     centres,
 )
-from services.planner.engine.subgoal_grammar import SubgoalGrammar
+from services.planner.engine.grammar.subgoal_grammar import SubgoalGrammar
 from tests.unit.planner import synthetic
 from tests.unit.planner.synthetic import START, holding, placed
 

@@ -23,12 +23,12 @@ from transformers import (
 )
 
 from services.planner.engine.checkpoint import load_checkpoint
-from services.planner.engine.expectile_loss import ema_update
-from services.planner.engine.pretrained import LoraConfig, PretrainedLoraPlanner
-from services.planner.engine.sequences import PlanContext
-from services.planner.engine.tokenizer import PlannerTokenizer
-from services.planner.engine.training import train_planner
-from services.planner.engine.tree_search import SearchParams, search
+from services.planner.engine.model.pretrained import LoraConfig, PretrainedLoraPlanner
+from services.planner.engine.search.tree_search import SearchParams, search
+from services.planner.engine.text.sequences import PlanContext
+from services.planner.engine.text.tokenizer import PlannerTokenizer
+from services.planner.engine.training.expectile_loss import ema_update
+from services.planner.engine.training.training import train_planner
 from tests.unit.planner import synthetic
 
 SMALL = {

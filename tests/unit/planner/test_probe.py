@@ -6,8 +6,8 @@ from dataclasses import replace
 from pathlib import Path
 
 from pipelines.planner_probe import Scene, heldout_scenes, probe, successful_plans, summary
-from services.planner.engine.training import train_planner
-from services.planner.engine.tree_search import SearchParams
+from services.planner.engine.search.tree_search import SearchParams
+from services.planner.engine.training.training import train_planner
 from tests.unit.planner import synthetic
 
 

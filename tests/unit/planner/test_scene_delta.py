@@ -3,7 +3,7 @@ gives a well-formed node."""
 
 from __future__ import annotations
 
-from services.planner.engine.scene_delta import apply_delta, canonical, scene_delta
+from services.planner.engine.text.scene_delta import apply_delta, canonical, scene_delta
 
 PARENT = """gripper open at (130, 10)
 dock at (132, 103)

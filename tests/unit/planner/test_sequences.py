@@ -4,17 +4,17 @@ from __future__ import annotations
 
 import pytest
 
-from services.planner.engine.dataset import transitions_from_rows
-from services.planner.engine.scene_delta import apply_delta
-from services.planner.engine.sequences import (
+from services.planner.engine.data.dataset import transitions_from_rows
+from services.planner.engine.text.scene_delta import apply_delta
+from services.planner.engine.text.sequences import (
     EDGE_ALLOWANCE,
     child_query,
     fitted_prefix,
     node_query,
     transition_sequence,
 )
-from services.planner.engine.tokenizer import PlannerTokenizer
-from services.planner.engine.training_data import build_items
+from services.planner.engine.text.tokenizer import PlannerTokenizer
+from services.planner.engine.training.training_data import build_items
 from shared.scene_text import DONE_EDGE
 from tests.unit.planner import synthetic
 

@@ -7,8 +7,8 @@ import pytest
 import torch
 import torch.nn.functional as F
 
-from services.planner.engine import model as model_module
-from services.planner.engine.model import LayerCache, SharedPromptCache
+from services.planner.engine.model import kv_cache as model_module
+from services.planner.engine.model.kv_cache import LayerCache, SharedPromptCache
 
 
 def _case(heads: int, kv_heads: int, length: int) -> tuple[torch.Tensor, ...]:

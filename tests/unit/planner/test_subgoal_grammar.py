@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from services.planner.engine.dataset import (
+from services.planner.engine.data.dataset import (
     grammar_examples,
     shortest_success,
     transitions_from_rows,
 )
-from services.planner.engine.subgoal_grammar import SubgoalGrammar
+from services.planner.engine.grammar.subgoal_grammar import SubgoalGrammar
 from shared.scene_text import DONE_EDGE, canonical_edge, parse_edge, scene_entities
 from tests.unit.planner import synthetic
 

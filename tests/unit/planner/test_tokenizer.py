@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from services.planner.engine.tokenizer import SPECIAL_TOKENS, PlannerTokenizer, pieces
+from services.planner.engine.text.tokenizer import SPECIAL_TOKENS, PlannerTokenizer, pieces
 from tests.unit.planner import synthetic
 
 

@@ -10,13 +10,13 @@ from pathlib import Path
 import pytest
 
 from services.planner.engine.checkpoint import load_checkpoint
-from services.planner.engine.dataset import grammar_examples, transitions_from_rows
-from services.planner.engine.search_model import EdgeProposal
-from services.planner.engine.search_tree import SearchResult
-from services.planner.engine.sequences import PlanContext
-from services.planner.engine.subgoal_grammar import SubgoalGrammar
-from services.planner.engine.training import train_planner
-from services.planner.engine.tree_search import SearchParams, search
+from services.planner.engine.data.dataset import grammar_examples, transitions_from_rows
+from services.planner.engine.grammar.subgoal_grammar import SubgoalGrammar
+from services.planner.engine.search.search_model import EdgeProposal
+from services.planner.engine.search.search_tree import SearchResult
+from services.planner.engine.search.tree_search import SearchParams, search
+from services.planner.engine.text.sequences import PlanContext
+from services.planner.engine.training.training import train_planner
 from shared.scene_text import DONE_EDGE
 from tests.unit.planner import synthetic
 from tests.unit.planner.synthetic import START, fallen, holding, placed

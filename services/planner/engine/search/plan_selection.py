@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from services.planner.engine.search_tree import SearchTree, TreeNode
+from services.planner.engine.search.search_tree import SearchTree, TreeNode
 
 # (tree, leaf) -> the leaf's score; ties go to terminal, then deeper, then earlier leaves
 LeafScore = Callable[[SearchTree, TreeNode], float]

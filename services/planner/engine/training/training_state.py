@@ -17,17 +17,17 @@ from pathlib import Path
 import torch
 
 from services.planner.engine import checkpoint as ckpt
-from services.planner.engine.backbones import PlannerNetwork, get_backbone
-from services.planner.engine.dataset import (
+from services.planner.engine.data.dataset import (
     Transition,
     end_scenes,
     grammar_examples,
     shortest_success,
     text_rows,
 )
-from services.planner.engine.subgoal_grammar import SubgoalGrammar
-from services.planner.engine.tokenizer import PlannerTokenizer
-from services.planner.engine.training_config import TrainingConfig
+from services.planner.engine.grammar.subgoal_grammar import SubgoalGrammar
+from services.planner.engine.model.backbones import PlannerNetwork, get_backbone
+from services.planner.engine.text.tokenizer import PlannerTokenizer
+from services.planner.engine.training.training_config import TrainingConfig
 from services.planner.engine.variants import get_variant
 
 

@@ -56,19 +56,19 @@ import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
 
-from services.planner.engine.child_effects import ChildVerdict, get_effect_policy
-from services.planner.engine.plan_selection import get_selection, ranked_leaves
-from services.planner.engine.scene_delta import canonical
-from services.planner.engine.search_model import SearchModel
-from services.planner.engine.search_tree import (
+from services.planner.engine.grammar.child_effects import ChildVerdict, get_effect_policy
+from services.planner.engine.grammar.subgoal_grammar import SubgoalGrammar
+from services.planner.engine.search.plan_selection import get_selection, ranked_leaves
+from services.planner.engine.search.search_model import SearchModel
+from services.planner.engine.search.search_tree import (
     RejectedEdge,
     SearchResult,
     SearchTree,
     TreeEdge,
     TreeNode,
 )
-from services.planner.engine.sequences import PlanContext
-from services.planner.engine.subgoal_grammar import SubgoalGrammar
+from services.planner.engine.text.scene_delta import canonical
+from services.planner.engine.text.sequences import PlanContext
 from services.planner.engine.variants import Variant, get_variant
 from shared.scene_text import DONE_EDGE
 

@@ -15,10 +15,10 @@ from typing import Any, Protocol
 
 import torch
 
-from services.planner.engine.model import BackboneConfig, TinyCausalPlanner
-from services.planner.engine.pretrained import KIND as LORA_KIND
-from services.planner.engine.pretrained import LoraConfig, PretrainedLoraPlanner
-from services.planner.engine.tokenizer import PlannerTokenizer
+from services.planner.engine.model.pretrained import KIND as LORA_KIND
+from services.planner.engine.model.pretrained import LoraConfig, PretrainedLoraPlanner
+from services.planner.engine.model.tiny import BackboneConfig, TinyCausalPlanner
+from services.planner.engine.text.tokenizer import PlannerTokenizer
 
 
 class NetworkShape(Protocol):

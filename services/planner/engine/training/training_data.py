@@ -18,9 +18,9 @@ from dataclasses import dataclass, fields, replace
 
 import torch
 
-from services.planner.engine.dataset import Transition
-from services.planner.engine.sequences import TokenSequence, node_query, transition_sequence
-from services.planner.engine.tokenizer import TokenCodec
+from services.planner.engine.data.dataset import Transition
+from services.planner.engine.text.sequences import TokenSequence, node_query, transition_sequence
+from services.planner.engine.text.tokenizer import TokenCodec
 from shared.scene_text import DONE_EDGE
 
 

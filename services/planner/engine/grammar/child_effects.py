@@ -35,8 +35,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from services.planner.engine.scene_delta import canonical
-from services.planner.engine.subgoal_grammar import SubgoalGrammar
+from services.planner.engine.grammar.subgoal_grammar import SubgoalGrammar
+from services.planner.engine.text.scene_delta import canonical
 
 
 @dataclass(frozen=True)

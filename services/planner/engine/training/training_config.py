@@ -13,9 +13,13 @@ import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from services.planner.engine.expectile_loss import DEFAULT_EMA_DECAY, DEFAULT_GAMMA, DEFAULT_TAU_E
-from services.planner.engine.model import BackboneConfig
-from services.planner.engine.pretrained import LoraConfig
+from services.planner.engine.model.pretrained import LoraConfig
+from services.planner.engine.model.tiny import BackboneConfig
+from services.planner.engine.training.expectile_loss import (
+    DEFAULT_EMA_DECAY,
+    DEFAULT_GAMMA,
+    DEFAULT_TAU_E,
+)
 from services.planner.engine.variants import get_variant
 
 # may change between a run and its resumption
@@ -57,7 +61,7 @@ class TrainingConfig:
 
     def __post_init__(self) -> None:
         get_variant(self.variant)
-        from services.planner.engine.backbones import get_backbone
+        from services.planner.engine.model.backbones import get_backbone
 
         get_backbone(self.backbone_kind)
         for name in ("batch_size", "checkpoint_every", "log_every"):

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from services.planner.engine.scene_delta import canonical, scene_delta
-from services.planner.engine.sequences import PlanContext
+from services.planner.engine.text.scene_delta import canonical, scene_delta
+from services.planner.engine.text.sequences import PlanContext
 from shared.scene_text import DONE_EDGE
 
 EpisodeKey = tuple[str, int]  # (task, episode index): a file may hold several tasks

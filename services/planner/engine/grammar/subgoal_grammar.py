@@ -86,7 +86,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from services.planner.engine.position_effects import PositionEffects
+from services.planner.engine.grammar.position_effects import PositionEffects
 from shared.scene_text import (
     DONE_EDGE,
     NODE_STATES,

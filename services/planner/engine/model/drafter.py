@@ -21,9 +21,9 @@ from collections import Counter
 from collections.abc import Iterable, Sequence
 from typing import Any
 
-from services.planner.engine.dataset import Transition
-from services.planner.engine.scene_delta import scene_delta
-from services.planner.engine.tokenizer import TokenCodec
+from services.planner.engine.data.dataset import Transition
+from services.planner.engine.text.scene_delta import scene_delta
+from services.planner.engine.text.tokenizer import TokenCodec
 from shared.scene_text import DONE_EDGE
 
 FORMAT = "vine-planner-drafter/1"

@@ -21,8 +21,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from services.planner.engine.scene_delta import scene_delta
-from services.planner.engine.tokenizer import TokenCodec
+from services.planner.engine.text.scene_delta import scene_delta
+from services.planner.engine.text.tokenizer import TokenCodec
 from shared.scene_text import DONE_EDGE
 
 EDGE_ALLOWANCE = 24  # tokens kept free for an edge when fitting a prefix

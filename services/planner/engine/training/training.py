@@ -1,7 +1,7 @@
 """Train System 2 on D_sys2 (section 3.4.3; variants of section 3.5, Table 3.1).
 
     from pathlib import Path
-    from services.planner.engine.training import TrainingConfig, train_planner
+    from services.planner.engine.training.training import TrainingConfig, train_planner
     result = train_planner(Path(".cache/datasets/plug_insertion/sys2.jsonl"),
                            Path(".cache/planner/plug-full"), TrainingConfig(variant="full"))
     result.metrics["heldout"]["value_accuracy"]
@@ -29,22 +29,22 @@ from typing import Any
 import torch
 
 from services.planner.engine import checkpoint as ckpt
-from services.planner.engine.dataset import (
+from services.planner.engine.data.dataset import (
     Transition,
     read_transitions,
     split_episodes,
     successful_only,
 )
-from services.planner.engine.drafter import build_drafter
-from services.planner.engine.evaluation import heldout_metrics
-from services.planner.engine.expectile_loss import ema_update
-from services.planner.engine.model import parameter_count
-from services.planner.engine.novel_names import NameDropout, replace_names, vocabulary_knows
-from services.planner.engine.objective import Losses, LossWeights, planner_losses
-from services.planner.engine.tokenizer import PlannerTokenizer
-from services.planner.engine.training_config import TrainingConfig
-from services.planner.engine.training_data import Batch, TrainingItem, build_items, collate
-from services.planner.engine.training_state import TrainingRun, save_run, start_run
+from services.planner.engine.data.novel_names import NameDropout, replace_names, vocabulary_knows
+from services.planner.engine.model.drafter import build_drafter
+from services.planner.engine.model.tiny import parameter_count
+from services.planner.engine.text.tokenizer import PlannerTokenizer
+from services.planner.engine.training.evaluation import heldout_metrics
+from services.planner.engine.training.expectile_loss import ema_update
+from services.planner.engine.training.objective import Losses, LossWeights, planner_losses
+from services.planner.engine.training.training_config import TrainingConfig
+from services.planner.engine.training.training_data import Batch, TrainingItem, build_items, collate
+from services.planner.engine.training.training_state import TrainingRun, save_run, start_run
 from services.planner.engine.variants import get_variant
 
 __all__ = ["TrainingConfig", "TrainingResult", "train_planner"]

@@ -21,14 +21,14 @@ from typing import Any, NamedTuple
 
 import torch
 
-from services.planner.engine.drafter import NgramDrafter
-from services.planner.engine.model import PlannerBackbone
-from services.planner.engine.novel_names import NameAliases, vocabulary_knows
-from services.planner.engine.scene_delta import apply_delta
-from services.planner.engine.search_model import EdgeProposal
-from services.planner.engine.sequences import PlanContext, child_query, node_query
-from services.planner.engine.subgoal_grammar import SubgoalGrammar
-from services.planner.engine.tokenizer import TokenCodec
+from services.planner.engine.data.novel_names import NameAliases, vocabulary_knows
+from services.planner.engine.grammar.subgoal_grammar import SubgoalGrammar
+from services.planner.engine.model.backbone import PlannerBackbone
+from services.planner.engine.model.drafter import NgramDrafter
+from services.planner.engine.search.search_model import EdgeProposal
+from services.planner.engine.text.scene_delta import apply_delta
+from services.planner.engine.text.sequences import PlanContext, child_query, node_query
+from services.planner.engine.text.tokenizer import TokenCodec
 from shared.scene_text import DONE_EDGE, canonical_edge, scene_entities
 
 # Tokens a beam may run past the node's longest consistent edge: a spelling with stray

@@ -16,13 +16,13 @@ from typing import Any
 
 import torch
 
-from services.planner.engine.backbones import PlannerNetwork
-from services.planner.engine.dataset import Transition, successful_only
-from services.planner.engine.decoding import batched_values
-from services.planner.engine.objective import lm_loss
-from services.planner.engine.sequences import node_query
-from services.planner.engine.tokenizer import PlannerTokenizer
-from services.planner.engine.training_data import build_items, collate
+from services.planner.engine.data.dataset import Transition, successful_only
+from services.planner.engine.model.backbones import PlannerNetwork
+from services.planner.engine.search.decoding import batched_values
+from services.planner.engine.text.sequences import node_query
+from services.planner.engine.text.tokenizer import PlannerTokenizer
+from services.planner.engine.training.objective import lm_loss
+from services.planner.engine.training.training_data import build_items, collate
 from services.planner.engine.variants import Variant
 
 

@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import torch
 import torch.nn.functional as F
 
-from services.planner.engine.backbones import PlannerNetwork
-from services.planner.engine.expectile_loss import expectile_loss, first_exit_targets
-from services.planner.engine.training_data import Batch
+from services.planner.engine.model.backbones import PlannerNetwork
+from services.planner.engine.training.expectile_loss import expectile_loss, first_exit_targets
+from services.planner.engine.training.training_data import Batch
 
 
 @dataclass(frozen=True)

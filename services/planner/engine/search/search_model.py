@@ -9,7 +9,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
-from services.planner.engine.sequences import PlanContext
+from services.planner.engine.text.sequences import PlanContext
 
 
 @dataclass(frozen=True)

@@ -29,10 +29,10 @@ import re
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, replace
 
-from services.planner.engine.dataset import Transition
-from services.planner.engine.scene_delta import canonical
-from services.planner.engine.sequences import PlanContext
-from services.planner.engine.tokenizer import PLACEHOLDERS
+from services.planner.engine.data.dataset import Transition
+from services.planner.engine.text.scene_delta import canonical
+from services.planner.engine.text.sequences import PlanContext
+from services.planner.engine.text.tokenizer import PLACEHOLDERS
 from shared.scene_text import scene_entities
 
 _WORD = re.compile(r"[A-Za-z_]+")
