@@ -215,3 +215,15 @@ def test_a_circle_is_found(tmp_path: Path) -> None:
     _write(tmp_path, "shared/b.py", "def f():\n    from shared.a import g\n")
     _write(tmp_path, "shared/c.py", "from shared import a\n")
     assert import_circles(tmp_path) == [["shared.a", "shared.b"]]
+
+
+MAX_MODULE_LINES = 450  # "about 400": past it a module must say at its top why it is one
+
+
+def test_no_product_module_holds_several_ideas_unsaid() -> None:
+    long = []
+    for path in python_files(REPO_ROOT, PRODUCT):
+        text = path.read_text()
+        if text.count("\n") > MAX_MODULE_LINES and "One module because" not in text[:3000]:
+            long.append(f"{path.relative_to(REPO_ROOT)}: {text.count(chr(10))} lines")
+    assert not long, "modules over the size limit with no reason at their top:\n" + "\n".join(long)

@@ -16,8 +16,6 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Any, NamedTuple
 
 import torch
 
@@ -25,6 +23,7 @@ from services.planner.engine.data.novel_names import NameAliases, vocabulary_kno
 from services.planner.engine.grammar.subgoal_grammar import SubgoalGrammar
 from services.planner.engine.model.backbone import PlannerBackbone
 from services.planner.engine.model.drafter import NgramDrafter
+from services.planner.engine.search.beam_search import BeamSearch, ExtendedRows, PromptState
 from services.planner.engine.search.search_model import EdgeProposal
 from services.planner.engine.text.scene_delta import apply_delta
 from services.planner.engine.text.sequences import PlanContext, child_query, node_query
@@ -98,7 +97,7 @@ class LearnedSearchModel:
         # out first; ~1 MB each for the embedded model), so a search computes a node's
         # prompt once instead of three times; prefills were most of a search's time.
         self.prompt_cache_size = prompt_cache_size
-        self._prompts: OrderedDict[tuple[int, ...], _Prompt] = OrderedDict()
+        self._prompts: OrderedDict[tuple[int, ...], PromptState] = OrderedDict()
         # Name words the vocabulary lacks are read and written as placeholders
         # (novel_names.py); None for a vocabulary without them (trained before them) or a
         # tokenizer without a vocabulary list.
@@ -143,7 +142,7 @@ class LearnedSearchModel:
         logp = torch.stack([s.logp for s in states])[slots]
         position = torch.tensor([s.length for s in states])[slots]
         key_mask = torch.zeros(len(slots), 0, dtype=torch.bool)
-        searches = [_BeamSearch(width, budget) for budget in budgets]
+        searches = [BeamSearch(width, budget) for budget in budgets]
         live = [[q * width] for q in range(len(prompts))]  # each search's live rows
         for step in range(max(budgets) + 1):
             logp[:, self.blocked] = -torch.inf
@@ -245,8 +244,8 @@ class LearnedSearchModel:
         return out
 
     def _extend(
-        self, states: list[_Prompt] | None, tails: list[list[int]], every_position: bool = False
-    ) -> _Extended:
+        self, states: list[PromptState] | None, tails: list[list[int]], every_position: bool = False
+    ) -> ExtendedRows:
         """Run each row's `tails` tokens after its kept prompt (`states`; None: from the
         start) in one forward. The rows are left-padded, and a row's padding sits between
         its prompt and its tail, so kept caches are joined as they are. (The prompts are
@@ -274,14 +273,14 @@ class LearnedSearchModel:
         )
         logits = out.logits.float() if every_position else out.logits[:, -1].float()
         logp = torch.log_softmax(logits, dim=-1)
-        return _Extended(logp, out.values[:, -1], out.cache, key_mask, lengths + sizes)
+        return ExtendedRows(logp, out.values[:, -1], out.cache, key_mask, lengths + sizes)
 
-    def _prompt_states(self, prompts: list[list[int]]) -> list[_Prompt]:
+    def _prompt_states(self, prompts: list[list[int]]) -> list[PromptState]:
         """Each prompt's kept state (cache, next-token log-probabilities, V); the new ones
         are computed together, in batches of `value_batch_size`, on top of their base (the
         instruction and s0, shared by every prompt of a search: `_base_length`)."""
         keys = [tuple(p) for p in prompts]
-        found: dict[tuple[int, ...], _Prompt] = {}
+        found: dict[tuple[int, ...], PromptState] = {}
         for key in keys:
             if key in self._prompts:
                 self._prompts.move_to_end(key)
@@ -300,7 +299,7 @@ class LearnedSearchModel:
             run = self._extend(bases, tails)
             rows = self.backbone.cache_rows(run.cache, run.key_mask)
             for i, k in enumerate(chunk):
-                found[k] = _Prompt(rows[i], run.logp[i], float(run.values[i]), len(k))
+                found[k] = PromptState(rows[i], run.logp[i], float(run.values[i]), len(k))
                 self._prompts[k] = found[k]
         while len(self._prompts) > self.prompt_cache_size:
             self._prompts.popitem(last=False)
@@ -431,71 +430,3 @@ class LearnedSearchModel:
             for a, (ctx, node) in zip(aliases, items, strict=True)
         ]
         return [state.value for state in self._prompt_states(queries)] if queries else []
-
-
-class _Extended(NamedTuple):
-    """`_extend`'s forward: the last position's log-probabilities and V, the cache, the key
-    mask (False on padding) and each row's next position."""
-
-    logp: torch.Tensor
-    values: torch.Tensor
-    cache: Any
-    key_mask: torch.Tensor
-    next_position: torch.Tensor
-
-
-@dataclass(frozen=True)
-class _Prompt:
-    """A node query run once: the backbone's cache of it alone, the log-probabilities of
-    the token after it, and V read at its last token."""
-
-    cache: Any
-    logp: torch.Tensor  # (vocab,)
-    value: float
-    length: int  # tokens
-
-
-class _BeamSearch:
-    """One query's beam search state: live beams with their log-probabilities, and the
-    finished edges (a beam that emitted a terminator). It stops once `width` edges have
-    finished and no live beam can beat the worst of them (scores only fall as a beam grows),
-    or after `budget` tokens."""
-
-    def __init__(self, width: int, budget: int) -> None:
-        self.width = width
-        self.budget = budget
-        self.beams: list[list[int]] = [[]]
-        self.scores = torch.zeros(1)
-        self.finished: list[tuple[float, list[int]]] = []
-        self.over = False
-
-    def advance(
-        self, logp: torch.Tensor, rows: list[int], step: int, terminators: frozenset[int]
-    ) -> list[tuple[int, int]]:
-        """Take this step's log-probabilities (one row per live beam, in `rows` of the
-        batch); return the (batch row, token) of each beam that goes on."""
-        total = (self.scores[:, None] + logp).flatten()
-        top = total.topk(min(2 * self.width, total.numel()))
-        keep: list[tuple[int, int]] = []
-        beams: list[list[int]] = []
-        scores: list[float] = []
-        for score, flat in zip(top.values.tolist(), top.indices.tolist(), strict=True):
-            beam, token = divmod(flat, logp.shape[1])
-            if score == -float("inf"):
-                break
-            if token in terminators:
-                self.finished.append((score, self.beams[beam]))
-            elif len(keep) < self.width and step < self.budget:
-                keep.append((rows[beam], token))
-                beams.append([*self.beams[beam], token])
-                scores.append(score)
-        self.finished.sort(key=lambda f: -f[0])
-        del self.finished[self.width :]
-        enough = len(self.finished) >= self.width and (
-            not scores or scores[0] <= self.finished[-1][0]
-        )
-        if not keep or enough:
-            self.over = True
-            return []
-        self.beams, self.scores = beams, torch.tensor(scores)
-        return keep
