@@ -91,7 +91,7 @@ class _SearchSetup:
 
 # The search as the service runs it first; each other column changes one thing, the search
 # before a change that made it faster (decoding token by token; beams running to
-# max_edge_tokens, before the thirteenth session) or cheaper (without the fill).
+# max_edge_tokens, as an earlier search did) or cheaper (without the fill).
 SETUPS = (
     _SearchSetup("service"),
     _SearchSetup("token", drafted=False),

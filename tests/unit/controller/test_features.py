@@ -237,7 +237,7 @@ def test_an_edges_effects_are_the_relations_it_changes_on_its_object() -> None:
 def test_importing_the_controller_first_keeps_offscreen_rendering() -> None:
     """mujoco picks its GL backend when first imported and `sim` sets it (egl): a controller
     module importing mujoco before sim left the evaluation's planner without segmentation
-    boxes (found in this session), so the order is checked in a fresh interpreter."""
+    boxes, so the order is checked in a fresh interpreter."""
     import subprocess
     import sys
 

@@ -7,7 +7,7 @@ training scenes it can write one the edge cannot have led to: the child of
 grasp's child with the gripper still open, or one without another charger's `inside dock`.
 The consistency filter then checks the next edges against that wrong node, and the search
 plans the same insert again and reports the plan complete (`make demo`'s unseen-strip
-scene, seed 1,000,003, in the ninth session). The effects are learned from the training
+scene, seed 1,000,003, did). The effects are learned from the training
 transitions (`SubgoalGrammar.adds`, `clears` and `keeps`), so no task-specific code says
 what an insert does.
 

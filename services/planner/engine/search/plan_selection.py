@@ -18,9 +18,8 @@ Rules, by name:
 Under LM confidence (the Tree and Chain variants) complete plans come first
 (`complete_first`): a confidence says how sure the LM is of the steps taken, not whether
 the rest can be done, so a plan that stops short is not comparable with one that reaches
-`<done>` by it. Ranked by confidence alone, Tree traced plans that stop short in 8 of 45
-seen and 14 of 45 unseen plug insertion episodes (twelfth session), of which one
-succeeded; Chain's plans were all complete. A learned V is a success probability at any
+`<done>` by it. Ranked by confidence alone, Tree traced plans that stop short where Chain's were
+complete (docs/history.md). A learned V is a success probability at any
 node, so Full compares every leaf by it.
 """
 

@@ -19,8 +19,8 @@ Choices where the seed is silent, all in SearchParams:
   by the LM: `score_edges`), marked `source: grammar`. The beam's most probable token
   sequences are what the LM writes best, and off its training scenes (an unseen dock
   placement) they can all be inconsistent while the edge that is wanted sits just below
-  them: the node was a dead end, which ends a greedy chain (41 of 45 unseen plug insertion
-  Chain searches ended without a plan in the eighth session). Only dead ends are filled:
+  them: the node was a dead end, which ends a greedy chain (most unseen plug insertion Chain
+  searches did, before the fill). Only dead ends are filled:
   topping up every node short of k doubled a Full search's time on held-out scenes and
   changed none of its plans' outcomes there (pipelines/planner_probe.py).
 - Children that miss their edge's learned effects (`effects`, child_effects.py): `repair`
