@@ -18,7 +18,7 @@ from starlette.requests import Request
 from starlette.responses import Response, StreamingResponse
 
 from gateway.headers import downstream_response_headers, upstream_request_headers
-from gateway.upstream_path import BadTarget, upstream_path
+from gateway.upstream_path import BadTarget, upstream_path, upstream_query
 from shared.disconnect import ClientGone, unless_disconnected
 from shared.metrics import ServiceMetrics
 from shared.problem import problem_response
@@ -61,9 +61,7 @@ class HttpProxy:
     async def forward(self, request: Request, service: str) -> Response:
         try:
             path = upstream_path(request.scope, service)
-            url = httpx.URL(
-                self.upstreams[service] + path, query=request.scope.get("query_string", b"")
-            )
+            url = httpx.URL(self.upstreams[service] + path, query=upstream_query(request.scope))
         except (BadTarget, httpx.InvalidURL) as exc:
             return problem_response(400, f"bad request target: {exc}", instance=request.url.path)
         headers = upstream_request_headers(

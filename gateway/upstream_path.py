@@ -1,10 +1,15 @@
-"""The upstream path of a proxied request, taken from the raw request target so that
-percent-encoding reaches the service exactly as the client sent it (a decoded path could
-not even be put back into a URL when it holds control or non-ASCII characters)."""
+"""The upstream path and query of a proxied request, taken from the raw request target so
+that percent-encoding reaches the service exactly as the client sent it (a decoded path
+could not even be put back into a URL when it holds control or non-ASCII characters).
+The gateway's own credential, `access_token`, never leaves it: a service never sees a key."""
 
 from __future__ import annotations
 
+from urllib.parse import unquote_plus
+
 from starlette.types import Scope
+
+CREDENTIAL_PARAMS = frozenset({"access_token"})
 
 
 class BadTarget(ValueError):
@@ -22,3 +27,17 @@ def upstream_path(scope: Scope, service: str) -> str:
     if any(ord(c) < 0x21 or c == "\x7f" for c in text):
         raise BadTarget("the request path contains control characters or spaces")
     return text if text.startswith("/") else "/" + text
+
+
+def upstream_query(scope: Scope) -> bytes:
+    """The raw query string without the gateway's credential parameters, every other
+    parameter byte for byte as sent."""
+    raw: bytes = scope.get("query_string", b"")
+    if not raw:
+        return raw
+    kept = [
+        part
+        for part in raw.split(b"&")
+        if unquote_plus(part.split(b"=", 1)[0].decode("latin-1")) not in CREDENTIAL_PARAMS
+    ]
+    return b"&".join(kept)

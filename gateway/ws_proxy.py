@@ -18,7 +18,7 @@ from websockets.asyncio.client import ClientConnection
 from websockets.exceptions import ConnectionClosed, InvalidStatus
 
 from gateway.headers import WS_HANDSHAKE, upstream_request_headers
-from gateway.upstream_path import BadTarget, upstream_path
+from gateway.upstream_path import BadTarget, upstream_path, upstream_query
 from shared.metrics import ServiceMetrics
 from shared.problem import problem_response
 from shared.request_context import current_request_id, new_request_id
@@ -76,7 +76,7 @@ class WebSocketProxy:
         base = (
             self.upstreams[service].replace("http://", "ws://", 1).replace("https://", "wss://", 1)
         )
-        query = websocket.scope.get("query_string", b"").decode("latin-1")
+        query = upstream_query(websocket.scope).decode("latin-1")
         try:
             url = base + upstream_path(websocket.scope, service) + (f"?{query}" if query else "")
         except BadTarget as exc:

@@ -25,6 +25,7 @@ from shared.domain_errors import (
     Unavailable,
 )
 from shared.models.common import FieldError, Problem
+from shared.redis_store import STORE_ERRORS, STORE_RETRY_AFTER_S
 from shared.request_context import current_request_id
 
 PROBLEM_MEDIA_TYPE = "application/problem+json"
@@ -179,6 +180,16 @@ async def _on_domain(request: Request, exc: Exception) -> JSONResponse:
     return await _on_problem(request, problem_from_domain(exc))
 
 
+async def _on_store_down(request: Request, exc: Exception) -> JSONResponse:
+    log.warning("store unavailable", extra={"error": f"{type(exc).__name__}: {exc}"})
+    return problem_response(
+        503,
+        f"the store (Redis) is unavailable ({type(exc).__name__}); retry shortly",
+        headers={"Retry-After": str(STORE_RETRY_AFTER_S)},
+        instance=request.url.path,
+    )
+
+
 async def _on_validation(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, RequestValidationError)
     errors = validation_field_errors(exc.errors())
@@ -211,6 +222,8 @@ async def _on_unexpected(request: Request, exc: Exception) -> JSONResponse:
 def install_problem_handlers(app: FastAPI) -> None:
     app.add_exception_handler(ProblemError, _on_problem)
     app.add_exception_handler(DomainError, _on_domain)
+    for store_error in STORE_ERRORS:
+        app.add_exception_handler(store_error, _on_store_down)
     app.add_exception_handler(RequestValidationError, _on_validation)
     app.add_exception_handler(StarletteHTTPException, _on_http)
     app.add_exception_handler(Exception, _on_unexpected)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import redis.asyncio as aioredis
+import redis.exceptions
 
 # Generic cell rate algorithm, atomic in one script: the key holds the theoretical arrival
 # time (TAT) in ms. A request is allowed when it would not push the TAT more than `burst`
@@ -32,6 +33,16 @@ end
 redis.call('SET', KEYS[1], tostring(new_tat), 'PX', math.ceil(new_tat - now) + 1000)
 return {1, 0}
 """
+
+
+# What a Redis outage raises (the server gone, refusing, or not answering in time). Every
+# app answers them with a 503 and Retry-After (shared.problem), never a 500; redis-py
+# reconnects by itself on the next command once the server is back.
+STORE_ERRORS: tuple[type[Exception], ...] = (
+    redis.exceptions.ConnectionError,
+    redis.exceptions.TimeoutError,
+)
+STORE_RETRY_AFTER_S = 5
 
 
 @dataclass(frozen=True)

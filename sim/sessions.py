@@ -5,6 +5,7 @@ physics runs in worker threads so a long chunk in one session does not stall the
 from __future__ import annotations
 
 import asyncio
+import logging
 import re
 import time
 import uuid
@@ -16,11 +17,13 @@ import numpy as np
 
 from shared.domain_errors import InvalidInput, LimitReached, NotFound
 from shared.models.sim import SessionCreate, SessionReset
+from shared.redis_store import STORE_ERRORS
 from sim.core.tasks import TASKS, load_task
 from sim.core.tasks.base import ManipulationTask, State, TaskConfig
 from sim.episode_recorder import EpisodeRecorder
 from sim.session_store import SessionStore, checkpoint, restore
 
+log = logging.getLogger(__name__)
 _SESSION_ID = re.compile(r"^[0-9a-f]{32}$")
 SESSION_DELETED = 4004  # close code of a stream whose session was deleted
 
@@ -130,7 +133,12 @@ class SessionManager:
             recorder=EpisodeRecorder(task, state),
         )
         self.sessions[session.id] = session
-        await self.save(session)
+        try:
+            await self.save(session)
+        except STORE_ERRORS:
+            # Refused (503) rather than kept: a session no store holds would not outlive us.
+            self.sessions.pop(session.id, None)
+            raise
         return session
 
     async def get(self, session_id: str) -> Session:
@@ -183,6 +191,20 @@ class SessionManager:
         if session.deleted:
             return  # a stream ending after the delete must not bring the session back
         await self.store.save(session.id, session.saved())
+
+    async def save_live(self, session: Session) -> bool:
+        """Checkpoint a live session. A store outage is logged, not raised: the session
+        lives in this process's memory and the next checkpoint tries again, so a stream
+        keeps running while Redis is away."""
+        try:
+            await self.save(session)
+        except STORE_ERRORS as exc:
+            log.warning(
+                "session checkpoint skipped: the store is unavailable",
+                extra={"session_id": session.id, "error": f"{type(exc).__name__}: {exc}"},
+            )
+            return False
+        return True
 
     async def expire_idle(self) -> None:
         now = time.monotonic()

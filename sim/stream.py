@@ -101,7 +101,7 @@ class StreamConnection:
                     await ticker
             if self.session.stream_token is self:
                 self.session.stream_token = None
-                await self.manager.save(self.session)
+                await self.manager.save_live(self.session)
 
     async def close(self, code: int, reason: str) -> None:
         with contextlib.suppress(RuntimeError, WebSocketDisconnect):
@@ -189,7 +189,7 @@ class StreamConnection:
         self.ticks_since_checkpoint += ticks
         if self.ticks_since_checkpoint >= self.settings.checkpoint_every_ticks:
             self.ticks_since_checkpoint = 0
-            await self.manager.save(self.session)
+            await self.manager.save_live(self.session)
 
     async def _paced_clock(self) -> None:
         period = 1.0 / CONTROL_HZ

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from shared import msgpack_numpy
+from shared.models.common import MAX_WIRE_INT
 from sim.core.physics.control import ActionError, ActionLimiter
 
 INVALID_PAYLOAD = 1007
@@ -65,6 +66,9 @@ def parse_command(
     seq = payload.get("seq")
     if isinstance(seq, bool) or not isinstance(seq, int | np.integer):
         raise FrameRejected(INVALID_PAYLOAD, "seq must be an integer")
+    if not 0 <= seq <= MAX_WIRE_INT:
+        # Past it the seq cannot be answered in every encoding (msgpack stops at 64 bits).
+        raise FrameRejected(INVALID_PAYLOAD, f"seq must be in 0..{MAX_WIRE_INT} (2**53 - 1)")
     if seq <= last_seq:
         raise FrameRejected(POLICY_VIOLATION, f"seq must increase; last executed {last_seq}")
     has_one, has_chunk = "action" in payload, "actions" in payload

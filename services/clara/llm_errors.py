@@ -11,9 +11,18 @@ from shared.problem import ProblemError
 
 
 @asynccontextmanager
-async def llm_guard() -> AsyncIterator[None]:
+async def llm_guard(decision_timeout_s: float | None = None) -> AsyncIterator[None]:
+    """Map the LLM's failures to problems; with `decision_timeout_s`, bound the whole
+    decision (wrap the awaited call in `asyncio.wait_for` with it)."""
     try:
         yield
+    except TimeoutError:
+        raise ProblemError(
+            503,
+            f"the LLM server is too slow: no decision within {decision_timeout_s:g} s "
+            "(CLARA_DECISION_TIMEOUT_S)",
+            headers={"Retry-After": "5"},
+        ) from None
     except ClientGone:
         raise ProblemError(499, "the client closed the request; work stopped") from None
     except ServiceUnreachable as exc:

@@ -124,7 +124,7 @@ class ClassifyRequest(BaseModel):
         description="Check parsed actions and objects "
         "against the action set and the scene (our addition).",
     )
-    seed: int | None = Field(default=None, ge=0, description="Reproducible sampling.")
+    seed: int | None = Field(default=None, ge=0, le=2**31 - 1, description="Reproducible sampling.")
     session: bool = Field(default=True, description="Open a dialogue session if ambiguous.")
 
 

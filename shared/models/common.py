@@ -6,6 +6,11 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+# The largest integer every encoding on the wire carries exactly: JSON numbers are doubles
+# in JavaScript (exact to 2**53 - 1) and msgpack stops at 64 bits. Every integer a client
+# sends is bounded by it (tests/unit/test_wire_integers.py).
+MAX_WIRE_INT = 2**53 - 1
+
 
 class FieldError(BaseModel):
     field: str = Field(description="Dotted path of the input at fault, e.g. `body.n`.")

@@ -8,6 +8,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from shared.models.common import MAX_WIRE_INT
+
 Prompt = Annotated[str, Field(max_length=32_000)]
 StopList = Annotated[list[Annotated[str, Field(min_length=1, max_length=64)]], Field(max_length=4)]
 
@@ -34,7 +36,7 @@ class SamplingParams(_Request):
         default=None, description="Up to 4 strings that end a sample."
     )
     seed: int | None = Field(
-        default=None, ge=0, le=2**63 - 1, description="Makes sampling reproducible."
+        default=None, ge=0, le=MAX_WIRE_INT, description="Makes sampling reproducible."
     )
 
     @field_validator("stop")

@@ -10,6 +10,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from shared.models.common import MAX_WIRE_INT
+
 Status = Literal["running", "success", "failure"]
 Vector = list[float]
 
@@ -145,7 +147,7 @@ class StreamMetadata(BaseModel):
 class StreamCommand(BaseModel):
     """A client frame: one action or a chunk of actions, executed tick by tick."""
 
-    seq: int = Field(ge=0, description="Strictly increasing per session.")
+    seq: int = Field(ge=0, le=MAX_WIRE_INT, description="Strictly increasing per session.")
     action: Vector | None = Field(default=None, description="One action of D values.")
     actions: list[Vector] | None = Field(default=None, description="H actions, H x D.")
     render: Literal["scene", "wrist"] | None = Field(

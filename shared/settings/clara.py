@@ -30,7 +30,13 @@ class ClaraSettings(ServiceSettings):
     max_calibration_jobs: int = Field(
         default=4, ge=1, le=64, description="Calibration jobs running or queued (429 above)."
     )
-    llm_timeout_s: float = Field(default=120.0, gt=0)
+    # Timeouts in layers, inner shorter than outer: one LLM call < one decision (several
+    # calls) < the gateway's upstream timeout (120 s), so a slow LLM is named as slow by
+    # CLARA instead of surfacing as the gateway's 504 (tests/unit/test_timeout_layers.py).
+    llm_timeout_s: float = Field(default=45.0, gt=0, description="One LLM call's timeout.")
+    decision_timeout_s: float = Field(
+        default=100.0, gt=0, description="A whole decision's (503 'too slow' above)."
+    )
     max_plan_tokens: int = Field(default=40, ge=8, le=512, description="Tokens per sampled plan.")
     max_text_tokens: int = Field(
         default=32, ge=8, le=512, description="Tokens of the explanation and the question."

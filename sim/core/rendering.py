@@ -3,7 +3,9 @@
 All GL work happens on one dedicated thread: an EGL/OSMesa context is current in one
 thread at a time, and renderers are cached per (model, size) because creating one costs
 ~0.2 s. If no GL backend works, rendering is reported unavailable (503) and everything else
-keeps running.
+keeps running. A size past the scene's offscreen framebuffer (its MJCF `offwidth` and
+`offheight`) is the request's fault, refused before any GL call: one bad request never
+marks rendering unavailable for the others.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import cv2
 import mujoco
 import numpy as np
 
+from shared.domain_errors import InvalidInput
 from sim.core.tasks.base import ROBOT_PREFIX, State
 
 log = logging.getLogger(__name__)
@@ -28,12 +31,28 @@ class RenderingUnavailable(RuntimeError):
     pass
 
 
+class RenderTooLarge(InvalidInput):
+    """The size asked for does not fit the scene's offscreen framebuffer."""
+
+
+def check_render_size(model: mujoco.MjModel, width: int, height: int) -> None:
+    limit_w, limit_h = int(model.vis.global_.offwidth), int(model.vis.global_.offheight)
+    for name, asked, limit in (("width", width, limit_w), ("height", height, limit_h)):
+        if asked > limit:
+            raise RenderTooLarge(
+                f"{name} {asked} is past this scene's offscreen framebuffer "
+                f"({limit_w} x {limit_h})",
+                field=f"query.{name}",
+            )
+
+
 class FrameRenderer:
     def __init__(self, max_cached: int = 8) -> None:
         self._executor = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="render")
         self._renderers: dict[tuple[int, int, int], mujoco.Renderer] = {}
         self._max_cached = max_cached
         self._broken: str | None = None
+        self._ever_rendered = False
 
     def _renderer(self, model: mujoco.MjModel, width: int, height: int) -> mujoco.Renderer:
         key = (id(model), width, height)
@@ -49,12 +68,18 @@ class FrameRenderer:
     ) -> np.ndarray:
         if self._broken:
             raise RenderingUnavailable(self._broken)
+        check_render_size(state.model, width, height)
         try:
             renderer = self._renderer(state.model, width, height)
-        except Exception as exc:  # no GL backend on this machine
-            self._broken = f"offscreen rendering unavailable: {exc}"
+        except Exception as exc:
+            if self._ever_rendered:
+                # GL worked before: this one renderer failed, not the backend.
+                log.warning("renderer creation failed", extra={"error": repr(exc)})
+                raise RenderingUnavailable(f"this render failed: {exc}") from exc
+            self._broken = f"offscreen rendering unavailable: {exc}"  # no GL backend here
             log.warning("rendering unavailable", extra={"error": repr(exc)})
             raise RenderingUnavailable(self._broken) from exc
+        self._ever_rendered = True
         if segmentation:
             renderer.enable_segmentation_rendering()
         try:

@@ -93,8 +93,12 @@ async def render(
     renderer: RendererDep,
     settings: SettingsDep,
     camera: Annotated[Literal["scene", "wrist"], Query(description="Which camera.")] = "scene",
-    width: Annotated[int, Query(ge=16, le=1280, description="Pixels.")] = 320,
-    height: Annotated[int, Query(ge=16, le=960, description="Pixels.")] = 240,
+    width: Annotated[
+        int, Query(ge=16, le=640, description="Pixels; at most the scene's framebuffer, 640.")
+    ] = 320,
+    height: Annotated[
+        int, Query(ge=16, le=480, description="Pixels; at most the scene's framebuffer, 480.")
+    ] = 240,
     format: Annotated[Literal["png", "jpeg"], Query(description="Encoding.")] = "png",
 ) -> Response:
     if width * height > settings.max_render_pixels:

@@ -55,8 +55,16 @@ def _alive(pid: int) -> bool:
     return True
 
 
+AUTH = {"Authorization": f"Bearer {DEV_API_KEY}"}
+
+
+def _robot(gateway: str, name: str) -> httpx.Response:
+    return httpx.get(f"{gateway}/v1/clara/robots/{name}", headers=AUTH, timeout=30)
+
+
 def test_up_status_down(tmp_path: Path) -> None:
     env = _env(tmp_path)
+    gateway = f"http://127.0.0.1:{env['HRI_GATEWAY_PORT']}"
     up = _launcher("up", env)
     try:
         assert up.returncode == 0, up.stdout + up.stderr
@@ -64,7 +72,6 @@ def test_up_status_down(tmp_path: Path) -> None:
         assert state["status"] == "ready"
         assert state["env"]["REDIS_URL"] == f"redis://127.0.0.1:{env['HRI_REDIS_PORT']}/0"
         assert [p["name"] for p in state["processes"]] == ["redis", *SERVICES, "gateway"]
-        gateway = f"http://127.0.0.1:{env['HRI_GATEWAY_PORT']}"
         assert httpx.get(f"{gateway}/readyz").json()["status"] == "ready"
         models = httpx.get(
             f"{gateway}/v1/llm/v1/models", headers={"Authorization": f"Bearer {DEV_API_KEY}"}
@@ -74,12 +81,27 @@ def test_up_status_down(tmp_path: Path) -> None:
         assert status.returncode == 0, status.stdout
         assert status.stdout.count("healthy") == len(SERVICES) + 1
         assert _launcher("up", env).stdout.startswith("already running")
+        # Something a user made, to find again after a restart of the whole platform.
+        tabletop = _robot(gateway, "tabletop").json()
+        profile = {k: tabletop[k] for k in ("type", "description", "actions", "demonstrations")}
+        profile.update(name="arm-kept", actions=["pick_up", "put_down"])
+        made = httpx.post(f"{gateway}/v1/clara/robots", headers=AUTH, json=profile, timeout=30)
+        assert made.status_code == 201, made.text
     finally:
         down = _launcher("down", env)
     assert down.returncode == 0
     assert not any(_alive(p["pid"]) for p in state["processes"])
     assert _launcher("status", env).returncode == 3
     assert (tmp_path / "logs" / "gateway.log").exists()
+    assert any((tmp_path / "redis").glob("appendonly*"))  # one file (Redis 6) or a dir (7)
+
+    again = _launcher("up", env)
+    try:
+        assert again.returncode == 0, again.stdout + again.stderr
+        kept = _robot(gateway, "arm-kept")
+        assert kept.status_code == 200 and kept.json()["actions"] == ["pick_up", "put_down"]
+    finally:
+        assert _launcher("down", env).returncode == 0
 
 
 def test_a_service_that_fails_is_reported_with_its_log(tmp_path: Path) -> None:

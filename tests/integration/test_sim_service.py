@@ -73,6 +73,10 @@ def test_session_lifecycle_state_render_and_episode(gateway_url: str) -> None:
     jpeg = httpx.get(f"{base}/render?camera=wrist&format=jpeg&width=64&height=64", headers=AUTH)
     assert jpeg.content[:2] == b"\xff\xd8"
     assert httpx.get(f"{base}/render?width=1280&height=960", headers=AUTH).status_code == 422
+    # One size past the framebuffer is refused alone; renders go on for everyone after it.
+    refused = httpx.get(f"{base}/render?width=320&height=481", headers=AUTH)
+    assert refused.status_code == 422 and refused.json()["errors"][0]["field"] == "query.height"
+    assert httpx.get(f"{base}/render?width=96&height=72", headers=AUTH).status_code == 200
     episode = msgpack_numpy.unpackb(httpx.get(f"{base}/episode", headers=AUTH).content)
     assert episode["ticks"] == 0 and episode["action"].shape == (0, 8)
     reset = httpx.post(f"{base}/reset", headers=AUTH, json={"seed": 5}).json()
@@ -152,6 +156,28 @@ def test_seq_must_increase(gateway_url: str) -> None:
         with pytest.raises(ConnectionClosed) as closed:
             ws.recv()
     assert closed.value.rcvd.code == 1008
+
+
+def test_a_seq_past_what_msgpack_carries_is_refused_and_the_session_stays_usable(
+    gateway_url: str,
+) -> None:
+    session = _session(gateway_url)
+    q = httpx.get(f"{gateway_url}/v1/sim/sessions/{session['id']}/state", headers=AUTH).json()[
+        "qpos"
+    ]
+    with _stream(gateway_url, session["id"], "json") as ws:
+        ws.recv()
+        ws.send(json.dumps({"seq": 2**64, "action": [*q, 0.0]}))
+        with pytest.raises(ConnectionClosed) as closed:
+            ws.recv()
+    assert closed.value.rcvd.code == 1007 and "2**53" in closed.value.rcvd.reason
+    # Nothing of the refused frame was kept: a msgpack client connects and acts as usual.
+    with _stream(gateway_url, session["id"], "msgpack") as ws:
+        metadata = msgpack_numpy.unpackb(ws.recv())
+        assert metadata["last_seq"] == -1
+        ws.send(msgpack_numpy.packb({"seq": 0, "action": np.array([*q, 0.0])}))
+        reply = msgpack_numpy.unpackb(ws.recv())
+    assert reply["seq"] == 0
 
 
 def test_deleting_a_streamed_session_closes_its_stream_and_it_stays_gone(

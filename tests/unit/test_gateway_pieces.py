@@ -102,3 +102,30 @@ def test_merge_prefixes_paths_and_renames_only_conflicting_schemas() -> None:
     assert {"401", "429", "503", "504"} <= set(b_get["responses"])
     assert b_get["security"] == [{"bearerAuth": []}]
     assert merged["x-unavailable-services"] == ["c"]
+
+
+def test_the_access_token_never_goes_upstream() -> None:
+    from gateway.upstream_path import upstream_query
+
+    scope = {"query_string": b"encoding=json&access_token=hri-dev-key&a=%20b&access%5Ftoken=x"}
+    assert upstream_query(scope) == b"encoding=json&a=%20b"
+    assert upstream_query({"query_string": b""}) == b""
+
+
+def test_log_lines_never_hold_a_key() -> None:
+    import logging
+
+    from shared.structured_logging import JsonFormatter
+
+    record = logging.makeLogRecord(
+        {
+            "name": "uvicorn.error",
+            "msg": '%s - "WebSocket %s" [accepted]',
+            "args": ("127.0.0.1:5", "/v1/sim/sessions/x/stream?access_token=hri-dev-key"),
+            "levelno": logging.INFO,
+            "levelname": "INFO",
+            "headers": "Authorization: Bearer hri-dev-key",
+        }
+    )
+    line = JsonFormatter("gateway").format(record)
+    assert "hri-dev-key" not in line and "access_token=***" in line and "Bearer ***" in line

@@ -227,3 +227,37 @@ def test_no_product_module_holds_several_ideas_unsaid() -> None:
         if text.count("\n") > MAX_MODULE_LINES and "One module because" not in text[:3000]:
             long.append(f"{path.relative_to(REPO_ROOT)}: {text.count(chr(10))} lines")
     assert not long, "modules over the size limit with no reason at their top:\n" + "\n".join(long)
+
+
+HTTP_MODULES = ("fastapi", "starlette", "uvicorn", "shared.problem", "shared.service_app")
+
+
+def engine_http_imports(root: Path) -> list[str]:
+    """Imports of an HTTP framework (or of the problem+json edge) in an engine: the services'
+    `engine/` packages and the simulator's core raise domain errors instead."""
+    engines = [*sorted((root / "services").glob("*/engine")), root / "sim" / "core"]
+    found = []
+    for folder in engines:
+        for path in sorted(folder.rglob("*.py")):
+            tree = ast.parse(path.read_text())
+            for node in ast.walk(tree):
+                names = []
+                if isinstance(node, ast.Import):
+                    names = [a.name for a in node.names]
+                elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+                    names = [node.module]
+                for name in names:
+                    if any(_within(name, m) for m in HTTP_MODULES):
+                        found.append(f"{path.relative_to(root)}:{node.lineno}: {name}")
+    return found
+
+
+def test_engines_have_no_http_in_them() -> None:
+    found = engine_http_imports(REPO_ROOT)
+    assert not found, "HTTP in an engine:\n" + "\n".join(found)
+
+
+def test_http_in_an_engine_is_caught(tmp_path: Path) -> None:
+    _write(tmp_path, "services/clara/engine/stores.py", "from shared.problem import ProblemError\n")
+    _write(tmp_path, "sim/core/tasks/base.py", "import fastapi\n")
+    assert len(engine_http_imports(tmp_path)) == 2

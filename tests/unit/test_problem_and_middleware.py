@@ -39,6 +39,13 @@ async def shelf(name: str) -> None:
     raise ShelfGone(f"no shelf {name!r}")
 
 
+@router.get("/store")
+async def store_down() -> None:
+    import redis.exceptions
+
+    raise redis.exceptions.ConnectionError("Error 111 connecting to 127.0.0.1:6390")
+
+
 @router.get("/boom")
 async def boom() -> None:
     raise RuntimeError("secret internals")
@@ -144,3 +151,9 @@ def test_domain_errors_become_problems_at_the_edge() -> None:
     bad = client.get("/shelves/bad")
     assert bad.status_code == 422
     assert bad.json()["errors"] == [{"field": "path.name", "message": "no such kind of shelf"}]
+
+
+def test_a_store_outage_is_a_503_with_retry_after() -> None:
+    response = _client().get("/store")
+    assert response.status_code == 503 and response.headers["retry-after"] == "5"
+    assert "Redis" in response.json()["detail"]

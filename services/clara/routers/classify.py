@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import asyncio
+
 from fastapi import APIRouter, Request
 
 from services.clara.decision_mapping import classify_response
@@ -32,10 +34,13 @@ async def classify(
         max_plan_tokens=settings.max_plan_tokens,
         max_text_tokens=settings.max_text_tokens,
     )
-    async with gate.interactive(), llm_guard():
-        decision = await unless_disconnected(
-            request,
-            clara.classify(profile, body.goal, body.scene, threshold, options, seed=body.seed),
+    async with gate.interactive(), llm_guard(settings.decision_timeout_s):
+        decision = await asyncio.wait_for(
+            unless_disconnected(
+                request,
+                clara.classify(profile, body.goal, body.scene, threshold, options, seed=body.seed),
+            ),
+            settings.decision_timeout_s,
         )
     session_id = None
     if body.session and decision.label == "ambiguous":

@@ -4,6 +4,7 @@ or the robot has asked its maximum of questions."""
 
 from __future__ import annotations
 
+import asyncio
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Path, Request
@@ -55,18 +56,21 @@ async def answer(
         max_plan_tokens=settings.max_plan_tokens,
         max_text_tokens=settings.max_text_tokens,
     )
-    async with gate.interactive(), llm_guard():
-        decision = await unless_disconnected(
-            request,
-            clara.classify(
-                profile,
-                record["goal"],
-                Scene(**record["scene"]),
-                threshold,
-                options,
-                seed=record["seed"],
-                dialogue=dialogue,
+    async with gate.interactive(), llm_guard(settings.decision_timeout_s):
+        decision = await asyncio.wait_for(
+            unless_disconnected(
+                request,
+                clara.classify(
+                    profile,
+                    record["goal"],
+                    Scene(**record["scene"]),
+                    threshold,
+                    options,
+                    seed=record["seed"],
+                    dialogue=dialogue,
+                ),
             ),
+            settings.decision_timeout_s,
         )
     record["last"] = classify_response(decision, session_id).model_dump()
     if decision.label == "ambiguous":
