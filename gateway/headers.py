@@ -42,5 +42,10 @@ def upstream_request_headers(
     return headers
 
 
+# The gateway's own server writes these on every response; the service's copies would make
+# two of each.
+SERVER_OWN = frozenset({b"date", b"server"})
+
+
 def downstream_response_headers(raw: Iterable[tuple[bytes, bytes]]) -> list[tuple[bytes, bytes]]:
-    return [(k, v) for k, v in raw if k.lower() not in HOP_BY_HOP]
+    return [(k, v) for k, v in raw if k.lower() not in HOP_BY_HOP | SERVER_OWN]

@@ -25,11 +25,13 @@ from pydantic import BaseModel, ValidationError
 
 from gateway.dependencies import ServiceClients
 from shared.clients.base import ServiceError, ServiceUnreachable
+from shared.clients.sim import SimClient
+from shared.domain_errors import InvalidInput
 from shared.models.clara import ClassifyRequest
 from shared.models.controller import FINAL_EXECUTION_STATUSES, ExecutionCreate
 from shared.models.interactions import InteractionCreate, InteractionPublic
 from shared.models.planner import PlanRequest
-from shared.models.sim import SceneGraphPublic, SessionCreate
+from shared.models.sim import SceneGraphPublic, SessionCreate, SessionPublic
 from shared.redis_store import RedisStore
 
 INTERACTION_TTL_S = 3600
@@ -75,6 +77,19 @@ def _request(service: str, model: type[RequestT], fields: dict[str, Any]) -> Req
         raise StepFailed(service, 422, f"body.{where}: {first['msg']}") from None
 
 
+async def _session(sim: SimClient, request: SessionCreate) -> SessionPublic:
+    """The episode's simulator session. A task or config the simulator does not know is the
+    caller's input at fault: a 422 naming its field (the interaction's fields are named as
+    the simulator's), not a failed interaction."""
+    try:
+        return await sim.create_session(request)
+    except ServiceError as exc:
+        errors = exc.problem.errors if exc.problem else []
+        if exc.status == 422 and errors and errors[0].field in ("body.task", "body.config"):
+            raise InvalidInput(errors[0].message, field=errors[0].field) from None
+        raise
+
+
 def _scene_names(graph: SceneGraphPublic) -> list[str]:
     names = [n.name for n in graph.nodes if n.kind != "gripper"]
     return list(dict.fromkeys(names))
@@ -98,12 +113,13 @@ async def run_interaction(
         sim = _needed(services.sim, "sim")
         session = await _step(
             "sim",
-            sim.create_session(
+            _session(
+                sim,
                 _request(
                     "sim",
                     SessionCreate,
                     {"task": body.task, "config": body.config, "seed": body.seed, "paced": False},
-                )
+                ),
             ),
         )
         record["session_id"] = session.id

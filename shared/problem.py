@@ -199,10 +199,44 @@ async def _on_validation(request: Request, exc: Exception) -> JSONResponse:
     )
 
 
+_HTTP_METHODS = frozenset({"get", "put", "post", "delete", "options", "head", "patch", "trace"})
+
+
+def _template_pattern(template: str) -> re.Pattern[str]:
+    parts = re.split(r"(\{[^}]+\})", template)
+    return re.compile(
+        "^"
+        + "".join(
+            (".+" if p.endswith(":path}") else "[^/]+") if p.startswith("{") else re.escape(p)
+            for p in parts
+        )
+        + "$"
+    )
+
+
+def allowed_methods(request: Request) -> list[str]:
+    """Every method the app's document lists for this path. Starlette's 405 names only the
+    first route whose path matched, and one path often has a route per method."""
+    try:
+        paths: dict[str, Any] = request.app.openapi().get("paths", {})
+    except Exception:  # an app without a document: keep Starlette's answer
+        return []
+    methods: set[str] = set()
+    for template, operations in paths.items():
+        if _template_pattern(template).match(request.url.path):
+            methods |= {m.upper() for m in operations if m in _HTTP_METHODS}
+    if "GET" in methods:
+        methods.add("HEAD")
+    return sorted(methods)
+
+
 async def _on_http(request: Request, exc: Exception) -> JSONResponse:
     assert isinstance(exc, StarletteHTTPException)
     detail = exc.detail if isinstance(exc.detail, str) else _TITLES.get(exc.status_code, "")
-    return problem_response(exc.status_code, detail, headers=exc.headers, instance=request.url.path)
+    headers = dict(exc.headers or {})
+    if exc.status_code == 405:
+        headers["Allow"] = ", ".join(allowed_methods(request)) or headers.get("Allow", "")
+    return problem_response(exc.status_code, detail, headers=headers, instance=request.url.path)
 
 
 async def _on_unexpected(request: Request, exc: Exception) -> JSONResponse:

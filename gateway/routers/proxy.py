@@ -10,7 +10,7 @@ from starlette.routing import BaseRoute, Route, WebSocketRoute
 from starlette.websockets import WebSocket
 
 from gateway.dependencies import parts_of
-from shared.problem import problem_response
+from shared.problem import allowed_methods, problem_response
 
 PROXY_METHODS = ["GET", "POST", "PUT", "PATCH", "DELETE", "HEAD", "OPTIONS"]
 
@@ -23,6 +23,14 @@ async def proxy_http(request: Request) -> Response:
             refusal.status, refusal.detail, headers=refusal.headers, instance=request.url.path
         )
     service = request.path_params["service"]
+    own = allowed_methods(request)  # a path of the gateway's own (interactions), wrong method
+    if own:
+        return problem_response(
+            405,
+            f"{request.method} is not allowed here",
+            headers={"Allow": ", ".join(own)},
+            instance=request.url.path,
+        )
     if service not in parts.http_proxy.upstreams:
         return parts.http_proxy.unknown_service(service, request.url.path)
     return await parts.http_proxy.forward(request, service)

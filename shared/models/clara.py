@@ -28,7 +28,7 @@ class Scene(BaseModel):
     """What the robot perceives: names of objects, people and places, each list free of
     duplicates, all names together at most 1500 characters."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     objects: list[Name] = Field(min_length=1, max_length=64, description="Objects present.")
     people: list[Name] = Field(
@@ -74,7 +74,7 @@ class Demonstration(BaseModel):
 
 
 class RobotProfileCreate(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     name: Annotated[str, Field(pattern=r"^[a-z][a-z0-9_-]{1,39}$")] = Field(
         description="Profile id."
@@ -109,7 +109,7 @@ class RobotProfilesPublic(BaseModel):
 
 
 class ClassifyRequest(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     goal: Annotated[str, Field(min_length=1, max_length=500)] = Field(
         description="The user's command."
@@ -157,7 +157,7 @@ class ClassifyResponse(BaseModel):
 
 
 class AnswerRequest(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     answer: Annotated[str, Field(min_length=1, max_length=500)] = Field(
         description="The user's answer to the last question."
@@ -188,7 +188,7 @@ class CalibrationExample(BaseModel):
 
 
 class CalibrateRequest(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     examples: list[CalibrationExample] = Field(
         min_length=3, max_length=200, description="Clear commands for this robot."

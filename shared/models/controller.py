@@ -21,7 +21,7 @@ FINAL_EXECUTION_STATUSES: frozenset[str] = frozenset(
 
 
 class ExecutionOptionsIn(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     kappa_done: float = Field(default=0.5, gt=0, lt=1, description="Advance when p_done >= it.")
     execute_steps: int = Field(
@@ -77,7 +77,7 @@ class ExecutionOptionsIn(BaseModel):
 
 
 class ExecutionCreate(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     session_id: str = Field(pattern=r"^[0-9a-f]{32}$", description="The simulator session.")
     task: TaskName = Field(description="Which trained policy (see GET /policies).")

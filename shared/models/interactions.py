@@ -12,7 +12,7 @@ TaskName = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]{1,39}$")]
 
 
 class InteractionCreate(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     command: str = Field(min_length=1, max_length=300, description="What the user says.")
     task: TaskName = Field(

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator
 
 from shared.models.common import MAX_WIRE_INT
 
@@ -14,10 +14,22 @@ Prompt = Annotated[str, Field(max_length=32_000)]
 StopList = Annotated[list[Annotated[str, Field(min_length=1, max_length=64)]], Field(max_length=4)]
 
 
+def _must_be_false(value: bool) -> bool:
+    if value:
+        raise ValueError("not supported by this server; send false or leave it out")
+    return value
+
+
+# A flag this server does not implement: a strict boolean that must be false (a bare
+# `Literal[False]` would take 0 for false).
+NotSupported = Annotated[bool, AfterValidator(_must_be_false)]
+
+
 class _Request(BaseModel):
     # OpenAI clients send fields we do not implement (e.g. `user`); accept and ignore them
-    # rather than break a client that works against other servers.
-    model_config = ConfigDict(extra="ignore")
+    # rather than break a client that works against other servers. Types are strict: a
+    # `"stream": 0` or a `"seed": true` is refused, not read as false or 1.
+    model_config = ConfigDict(extra="ignore", strict=True)
 
 
 class SamplingParams(_Request):
@@ -63,8 +75,8 @@ class CompletionRequest(SamplingParams):
         description="Return the sampled tokens' logprobs and this "
         "many top alternatives per position.",
     )
-    echo: Literal[False] = Field(default=False, description="Not supported; must be false.")
-    stream: Literal[False] = Field(default=False, description="Not supported; must be false.")
+    echo: NotSupported = Field(default=False, description="Not supported; must be false.")
+    stream: NotSupported = Field(default=False, description="Not supported; must be false.")
 
     def prompts(self) -> list[str]:
         return [self.prompt] if isinstance(self.prompt, str) else list(self.prompt)
@@ -120,7 +132,7 @@ class ChatCompletionRequest(SamplingParams):
     top_logprobs: int | None = Field(
         default=None, ge=0, le=5, description="Alternatives per position (needs logprobs)."
     )
-    stream: Literal[False] = Field(default=False, description="Not supported; must be false.")
+    stream: NotSupported = Field(default=False, description="Not supported; must be false.")
 
 
 class TopLogprob(BaseModel):

@@ -14,7 +14,7 @@ TaskName = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]{1,39}$")]
 class SearchParamsIn(BaseModel):
     """Algorithm 1's knobs. Bounded so one request stays a few seconds of CPU."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     beam: int = Field(
         default=3, ge=1, le=8, description="B: frontier nodes expanded each iteration."
@@ -50,7 +50,7 @@ class SearchParamsIn(BaseModel):
 
 
 class PlanRequest(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     instruction: str = Field(min_length=1, max_length=300, description="What to do.")
     task: TaskName = Field(description="Which trained planner (see GET /planners).")

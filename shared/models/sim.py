@@ -44,7 +44,7 @@ class TasksPublic(BaseModel):
 
 
 class SessionCreate(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     task: str = Field(min_length=1, max_length=64, description="Task name (see GET /tasks).")
     config: str | None = Field(
@@ -59,7 +59,7 @@ class SessionCreate(BaseModel):
 
 
 class SessionReset(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)
 
     seed: int | None = Field(
         default=None, ge=0, le=2**31 - 1, description="New seed; the session's seed if omitted."

@@ -56,6 +56,17 @@ def test_request_is_forwarded_with_path_query_body_and_request_id(gateway_url: s
     assert echoed["headers"]["x-forwarded-prefix"] == "/v1/echo"
     assert "authorization" not in echoed["headers"]  # the API key never reaches a service
     assert response.headers["x-request-id"] == "trace-42"
+    # One date and one server header: the gateway's, not the service's beside it.
+    assert len(response.headers.get_list("date")) == 1
+    assert len(response.headers.get_list("server")) <= 1
+
+
+def test_an_access_token_in_the_query_never_reaches_the_service(gateway_url: str) -> None:
+    url = f"{gateway_url}/v1/echo/echo/q?access_token={TEST_KEY}&keep=1"
+    response = httpx.get(url, headers=AUTH)
+    assert response.status_code == 200
+    echoed = response.json()
+    assert echoed["query"] == "keep=1" and TEST_KEY not in str(echoed)
 
 
 def test_upstream_errors_pass_through_unchanged(gateway_url: str) -> None:

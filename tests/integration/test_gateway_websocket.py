@@ -1,5 +1,8 @@
 """WebSocket proxying through a real gateway process to a real upstream process."""
 
+import time
+from pathlib import Path
+
 import numpy as np
 import pytest
 from websockets.exceptions import ConnectionClosed, InvalidStatus
@@ -54,6 +57,15 @@ def test_query_token_is_accepted_for_browsers(gateway_url: str) -> None:
     with connect(_ws(gateway_url, f"/v1/echo/ws/echo?access_token={TEST_KEY}")) as ws:
         ws.send("hi")
         assert ws.recv() == "hi"
+
+
+def test_a_query_token_reaches_no_service_and_no_log(gateway_url: str, log_dir: Path) -> None:
+    with connect(_ws(gateway_url, f"/v1/echo/ws/echo?access_token={TEST_KEY}&n=1")) as ws:
+        ws.send("hi")
+        assert ws.recv() == "hi"
+    time.sleep(0.2)  # the processes' log lines of that handshake are flushed by now
+    logs = {path.name: path.read_text(errors="replace") for path in log_dir.rglob("*.log")}
+    assert logs and not [name for name, text in logs.items() if TEST_KEY in text]
 
 
 def test_unknown_upstream_route_keeps_its_status(gateway_url: str) -> None:

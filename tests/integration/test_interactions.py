@@ -36,7 +36,26 @@ def test_interactions_need_a_key_and_valid_input(gateway_url: str) -> None:
     assert httpx.post(url, json={"command": "x"}).status_code == 401
     bad = httpx.post(url, headers=AUTH, json={"command": ""})
     assert bad.status_code == 422 and bad.json()["errors"][0]["field"] == "body.command"
+    # A keyless caller is refused before the body is read: it learns nothing of the schema.
+    keyless = httpx.post(url, json={"command": ""})
+    assert keyless.status_code == 401 and "errors" not in keyless.json()
+    # A task the simulator does not know is the caller's input at fault, named.
     unknown = httpx.post(url, headers=AUTH, json={"command": "go", "task": "no_such_task"})
-    assert unknown.status_code == 200 and unknown.json()["status"] == "failed"
-    assert "sim" in unknown.json()["error"]
-    assert httpx.get(f"{url}/{'0' * 32}", headers=AUTH).status_code == 404
+    assert unknown.status_code == 422, unknown.text
+    assert unknown.json()["errors"][0]["field"] == "body.task"
+    assert "known tasks" in unknown.json()["errors"][0]["message"]
+    wrong_method = httpx.put(url, headers=AUTH, json={})
+    assert wrong_method.status_code == 405 and wrong_method.headers["allow"] == "POST"
+    one = httpx.delete(f"{url}/{'0' * 32}", headers=AUTH)
+    assert one.status_code == 405 and one.headers["allow"] == "GET, HEAD"
+
+
+def test_interactions_declare_their_key_in_the_contract(gateway_url: str) -> None:
+    document = httpx.get(f"{gateway_url}/openapi.json").json()
+    post = document["paths"]["/v1/interactions"]["post"]
+    assert post["security"] and "401" in post["responses"]
+
+
+def test_an_unknown_interaction_is_404(gateway_url: str) -> None:
+    url = f"{gateway_url}/v1/interactions/{'0' * 32}"
+    assert httpx.get(url, headers=AUTH).status_code == 404

@@ -4,6 +4,7 @@ network reaching the same physical outcome as in-process."""
 
 import json
 import time
+from collections.abc import Iterator
 
 import httpx
 import numpy as np
@@ -19,11 +20,24 @@ pytestmark = pytest.mark.integration
 AUTH = {"Authorization": f"Bearer {TEST_KEY}"}
 
 
+_CREATED: list[tuple[str, str]] = []
+
+
+@pytest.fixture(autouse=True)
+def _sessions_end_with_their_test() -> Iterator[None]:
+    # The simulator holds SIM_MAX_SESSIONS at once; a test leaves none behind for the next.
+    yield
+    while _CREATED:
+        gateway_url, session_id = _CREATED.pop()
+        httpx.delete(f"{gateway_url}/v1/sim/sessions/{session_id}", headers=AUTH)
+
+
 def _session(gateway_url: str, **body: object) -> dict:
     response = httpx.post(
         f"{gateway_url}/v1/sim/sessions", headers=AUTH, json={"task": "plug_insertion", **body}
     )
     assert response.status_code == 201, response.text
+    _CREATED.append((gateway_url, response.json()["id"]))
     return response.json()
 
 

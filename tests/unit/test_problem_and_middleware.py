@@ -46,6 +46,11 @@ async def store_down() -> None:
     raise redis.exceptions.ConnectionError("Error 111 connecting to 127.0.0.1:6390")
 
 
+@router.delete("/items")
+async def clear_items() -> None:
+    return None
+
+
 @router.get("/boom")
 async def boom() -> None:
     raise RuntimeError("secret internals")
@@ -157,3 +162,10 @@ def test_a_store_outage_is_a_503_with_retry_after() -> None:
     response = _client().get("/store")
     assert response.status_code == 503 and response.headers["retry-after"] == "5"
     assert "Redis" in response.json()["detail"]
+
+
+def test_a_405_allows_every_method_of_the_path() -> None:
+    # /items has a POST route and a DELETE route: Starlette alone would name only one.
+    response = _client().put("/items")
+    assert response.status_code == 405
+    assert response.headers["allow"] == "DELETE, POST"

@@ -63,3 +63,28 @@ def test_a_huge_seq_is_refused() -> None:
     with pytest.raises(ValidationError):
         sim.StreamCommand.model_validate({"seq": 2**64, "action": [0.0] * 8})
     assert sim.StreamCommand.model_validate({"seq": MAX_WIRE_INT, "action": [0.0]}).seq
+
+
+@pytest.mark.parametrize(
+    ("model", "fields"),
+    [
+        (sim.SessionCreate, {"task": "plug_insertion", "seed": True}),
+        (sim.SessionCreate, {"task": "plug_insertion", "paced": 0}),
+        (interactions.InteractionCreate, {"command": "go", "seed": "3"}),
+        (llm.CompletionRequest, {"prompt": "hi", "stream": 0}),
+        (llm.CompletionRequest, {"prompt": "hi", "n": 2.0}),
+        (controller.ExecutionOptionsIn, {"record_video": 1}),
+        (
+            clara.ClassifyRequest,
+            {"goal": "g", "robot": "r", "scene": {"objects": ["a"]}, "seed": True},
+        ),
+    ],
+)
+def test_lax_types_are_refused(model: type[BaseModel], fields: dict[str, Any]) -> None:
+    # A bool is not an integer and 0 is not false: strict types on every request body.
+    with pytest.raises(ValidationError):
+        model.model_validate(fields)
+
+
+def test_a_float_field_still_takes_an_integer() -> None:
+    assert llm.CompletionRequest.model_validate({"prompt": "hi", "temperature": 1}).temperature == 1
