@@ -177,6 +177,13 @@ class EmbeddingRequest(_Request):
     encoding_format: Literal["float", "base64"] = Field(
         default="float", description="`base64` packs little-endian float32."
     )
+    dimensions: int | None = Field(
+        default=None,
+        ge=1,
+        le=65536,
+        description="The model's own dimension, or absent: this model cannot shorten its "
+        "embeddings, so any other value is refused (422).",
+    )
 
     def texts(self) -> list[str]:
         return [self.input] if isinstance(self.input, str) else list(self.input)

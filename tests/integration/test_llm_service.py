@@ -94,6 +94,22 @@ def test_chat_and_embeddings(gateway_url: str) -> None:
     np.testing.assert_allclose(np.linalg.norm(vectors, axis=1), 1.0, atol=1e-4)
     sims = vectors @ vectors.T
     assert sims[0, 1] > sims[0, 2]
+    url = f"{gateway_url}/v1/llm/v1/embeddings"
+    same = httpx.post(url, headers=AUTH, json={"input": "a", "dimensions": 384})
+    assert same.status_code == 200 and len(same.json()["data"][0]["embedding"]) == 384
+    shorter = httpx.post(url, headers=AUTH, json={"input": "a", "dimensions": 256})
+    assert shorter.status_code == 422
+    assert shorter.json()["errors"][0]["field"] == "body.dimensions"
+
+
+def test_one_model_by_id(gateway_url: str) -> None:
+    base = f"{gateway_url}/v1/llm/v1/models"
+    listed = httpx.get(base, headers=AUTH).json()["data"]
+    for card in listed:
+        one = httpx.get(f"{base}/{card['id']}", headers=AUTH)
+        assert one.status_code == 200 and one.json() == card
+    missing = httpx.get(f"{base}/no-such-model", headers=AUTH)
+    assert missing.status_code == 404 and "served" in missing.json()["detail"]
 
 
 @pytest.mark.parametrize(

@@ -75,8 +75,12 @@ def cmd_run(run_dir: Path) -> int:
         flush=True,
     )
     while not stop.wait(1.0):
+        # A dead service is started again after a backoff; meanwhile the platform is degraded.
+        restarted = platform.supervise()
         if failed := platform.failed():
             _write_state(run_dir, {"status": "degraded", "exited": failed, **platform.describe()})
+        elif restarted:
+            _write_state(run_dir, {"status": "ready", **platform.describe()})
     platform.stop()
     _write_state(run_dir, {"status": "stopped"})
     return 0

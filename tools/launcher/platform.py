@@ -8,6 +8,7 @@ import logging
 import os
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 from shared.registry import GATEWAY, SERVICES, ServiceSpec
@@ -22,11 +23,24 @@ def default_run_dir() -> Path:
     return Path(os.environ.get("HRI_RUN_DIR", REPO_ROOT / ".run"))
 
 
+MAX_BACKOFF_S = 30.0
+STABLE_S = 60.0  # a process that ran this long since its restart is back to the first backoff
+
+
+@dataclass
+class RestartRecord:
+    count: int = 0
+    backoff_s: float = 1.0
+    started_at: float = 0.0
+    due_at: float | None = None
+
+
 class Platform:
     def __init__(self, run_dir: Path | None = None, host: str = "127.0.0.1") -> None:
         self.run_dir = run_dir or default_run_dir()
         self.host = host
         self.processes: list[ManagedProcess] = []
+        self.restarts: dict[str, RestartRecord] = {}
         self.env: dict[str, str] = {}
 
     @property
@@ -89,14 +103,14 @@ class Platform:
         for process in group:
             process.start()
             self.processes.append(process)
-            log.info("started", extra={"process": process.name, "pid": process.pid})
+            log.info("started", extra={"service": process.name, "pid": process.pid})
         deadline = {p.name: time.monotonic() + p.startup_timeout_s for p in group}
         pending = list(group)
         while pending:
             for process in list(pending):
                 if self._ready_once(process, deadline[process.name]):
                     pending.remove(process)
-                    log.info("healthy", extra={"process": process.name})
+                    log.info("healthy", extra={"service": process.name})
             time.sleep(0.2)
 
     @staticmethod
@@ -112,10 +126,38 @@ class Platform:
     def failed(self) -> list[str]:
         return [p.name for p in self.processes if not p.alive()]
 
+    def supervise(self, now: float | None = None) -> list[str]:
+        """Restart every process that died, each after its own backoff (1 s, doubling to
+        `MAX_BACKOFF_S`; back to 1 s once it has run `STABLE_S`). Returns the names started
+        again this call. Called about once a second by the supervisor (`make up`)."""
+        now = time.monotonic() if now is None else now
+        restarted = []
+        for process in self.processes:
+            record = self.restarts.setdefault(process.name, RestartRecord())
+            if process.alive():
+                if record.backoff_s > 1.0 and now - record.started_at > STABLE_S:
+                    record.backoff_s = 1.0
+                continue
+            if record.due_at is None:
+                record.due_at = now + record.backoff_s
+                log.warning(
+                    "process exited; restarting",
+                    extra={"service": process.name, "after_s": record.backoff_s},
+                )
+            if now < record.due_at:
+                continue
+            process.start()
+            record.count += 1
+            record.started_at, record.due_at = now, None
+            record.backoff_s = min(MAX_BACKOFF_S, record.backoff_s * 2)
+            restarted.append(process.name)
+            log.info("restarted", extra={"service": process.name, "pid": process.pid})
+        return restarted
+
     def stop(self) -> None:
         for process in reversed(self.processes):
             process.stop()
-            log.info("stopped", extra={"process": process.name})
+            log.info("stopped", extra={"service": process.name})
         self.processes.clear()
 
     def describe(self) -> dict[str, object]:
@@ -125,7 +167,13 @@ class Platform:
             "gateway_url": f"http://127.0.0.1:{gateway_port}",
             "logs": str(self.logs),
             "processes": [
-                {"name": p.name, "pid": p.pid, "log": str(p.log_path)} for p in self.processes
+                {
+                    "name": p.name,
+                    "pid": p.pid,
+                    "log": str(p.log_path),
+                    "restarts": self.restarts[p.name].count if p.name in self.restarts else 0,
+                }
+                for p in self.processes
             ],
             "env": {k: v for k, v in self.env.items() if k != "PYTHONPATH"},
         }

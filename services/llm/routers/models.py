@@ -1,26 +1,52 @@
-"""`GET /v1/models`: what this server serves."""
+"""`GET /v1/models` and `GET /v1/models/{id}`: what this server serves."""
 
-from fastapi import APIRouter
+from typing import Annotated
+
+from fastapi import APIRouter, Path
 
 from services.llm.dependencies import RuntimeDep, SettingsDep
+from shared.domain_errors import NotFound
 from shared.models.llm import ModelCard, ModelList
+from shared.settings.llm import LLMServerSettings
 
 router = APIRouter(prefix="/v1", tags=["models"])
 
 
+class UnknownModel(NotFound):
+    """No model of that id is served here."""
+
+
 @router.get("/models", response_model=ModelList, summary="List served models")
 async def list_models(settings: SettingsDep, runtime: RuntimeDep) -> ModelList:
+    return _served(settings, runtime.loaded_at)
+
+
+@router.get("/models/{model_id:path}", response_model=ModelCard, summary="One served model")
+async def get_model(
+    model_id: Annotated[str, Path(max_length=200, description="A model id of GET /v1/models.")],
+    settings: SettingsDep,
+    runtime: RuntimeDep,
+) -> ModelCard:
+    served = _served(settings, runtime.loaded_at).data
+    for card in served:
+        if card.id == model_id:
+            return card
+    known = ", ".join(card.id for card in served)
+    raise UnknownModel(f"no model {model_id!r} is served here; served: {known}")
+
+
+def _served(settings: LLMServerSettings, loaded_at: int) -> ModelList:
     return ModelList(
         data=[
             ModelCard(
                 id=settings.model_name,
-                created=runtime.loaded_at,
+                created=loaded_at,
                 owned_by="HuggingFaceTB",
                 kind="completion",
             ),
             ModelCard(
                 id=settings.embedding_model_name,
-                created=runtime.loaded_at,
+                created=loaded_at,
                 owned_by="sentence-transformers",
                 kind="embedding",
             ),
