@@ -19,7 +19,13 @@ HOP_BY_HOP = frozenset(
         b"content-length",
     }
 )
-NOT_FORWARDED = HOP_BY_HOP | {b"authorization", b"x-request-id"}
+# The gateway writes its own x-request-id and x-forwarded-*; a client's copies never pass.
+NOT_FORWARDED = HOP_BY_HOP | {
+    b"authorization",
+    b"x-request-id",
+    b"x-forwarded-prefix",
+    b"x-forwarded-for",
+}
 WS_HANDSHAKE = frozenset(
     {
         b"sec-websocket-key",

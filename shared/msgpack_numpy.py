@@ -7,7 +7,8 @@ large arrays (the bytes are copied as one blob) and has implementations in every
 The array encoding is openpi's (`openpi_client.msgpack_numpy`), so openpi clients and
 servers interoperate with ours unchanged: an ndarray is the map
 `{b"__ndarray__": True, b"data": <raw bytes>, b"dtype": <dtype.str>, b"shape": [..]}` and a
-numpy scalar `{b"__npgeneric__": True, b"data": <item>, b"dtype": <dtype.str>}`.
+numpy scalar `{b"__npgeneric__": True, b"data": <item>, b"dtype": <dtype.str>}`. The decoder
+also takes the same maps with string keys, which is what JavaScript encoders write.
 
 Unlike a plain decoder this one checks what it is given: only boolean and numeric dtypes,
 a bounded number of dimensions and elements, and a data length that matches the shape, so
@@ -60,7 +61,15 @@ def _dtype(raw: Any) -> np.dtype[Any]:
     return dtype
 
 
+def _with_byte_keys(obj: dict[Any, Any]) -> dict[Any, Any]:
+    """The map with str keys as bytes: openpi writes bytes keys, and JavaScript encoders
+    (which have no bytes keys) write the same names as strings."""
+    return {k.encode() if isinstance(k, str) else k: v for k, v in obj.items()}
+
+
 def _unpack_hook(obj: dict[Any, Any]) -> Any:
+    if "__ndarray__" in obj or "__npgeneric__" in obj:
+        obj = _with_byte_keys(obj)
     if b"__ndarray__" in obj:
         dtype = _dtype(obj.get(b"dtype"))
         shape = obj.get(b"shape")

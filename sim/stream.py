@@ -57,6 +57,7 @@ def metadata(session: Session, settings: SimSettings) -> StreamMetadata:
         tick=session.state.tick,
         last_seq=session.last_seq,
         observation_keys=OBSERVATION_KEYS,
+        obs=observation_public(session.task, session.state),
     )
 
 

@@ -43,12 +43,17 @@ class Command:
 def decode(message: Mapping[str, Any], max_bytes: int) -> tuple[Any, bool]:
     raw = message.get("bytes")
     if raw is not None:
+        # Empty and oversized frames get their own codes, in both encodings (1003, 1009).
+        if not raw:
+            raise FrameRejected(UNSUPPORTED, "empty frame")
+        if len(raw) > max_bytes:
+            raise FrameRejected(TOO_BIG, f"frame exceeds {max_bytes} bytes")
         try:
             return msgpack_numpy.unpackb(raw, max_bytes=max_bytes), True
         except msgpack_numpy.FrameError as exc:
             raise FrameRejected(INVALID_PAYLOAD, f"bad msgpack frame: {exc}") from None
     text = message.get("text")
-    if text is None:
+    if not text:
         raise FrameRejected(UNSUPPORTED, "empty frame")
     if len(text) > max_bytes:
         raise FrameRejected(TOO_BIG, f"frame exceeds {max_bytes} bytes")

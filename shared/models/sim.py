@@ -142,6 +142,10 @@ class StreamMetadata(BaseModel):
     tick: int = Field(description="Current tick (a reconnect resumes here).")
     last_seq: int = Field(description="Highest seq executed so far; -1 if none.")
     observation_keys: list[str] = Field(description="Keys of `obs` in observation frames.")
+    obs: ObservationPublic | None = Field(
+        default=None,
+        description="The state the first command acts on (no need for GET .../state first).",
+    )
 
 
 class StreamCommand(BaseModel):

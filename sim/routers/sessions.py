@@ -8,6 +8,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Query, Response
 
 from shared import msgpack_numpy
+from shared.forwarded import ForwardedPrefixDep
 from shared.models.sim import (
     ConfigPublic,
     ObservationPublic,
@@ -28,7 +29,7 @@ from sim.sessions import Session
 router = APIRouter(prefix="/sessions", tags=["sessions"])
 
 
-def session_public(session: Session) -> SessionPublic:
+def session_public(session: Session, prefix: str = "") -> SessionPublic:
     config = session.state.config
     return SessionPublic(
         id=session.id,
@@ -40,24 +41,26 @@ def session_public(session: Session) -> SessionPublic:
         outcome=outcome_public(session.state),
         streaming=session.streaming,
         created_at=session.created_at,
-        stream_path=f"/sessions/{session.id}/stream",
+        stream_path=f"{prefix}/sessions/{session.id}/stream",
     )
 
 
 @router.post("", response_model=SessionPublic, status_code=201, summary="Start a session")
-async def create(body: SessionCreate, manager: ManagerDep) -> SessionPublic:
-    return session_public(await manager.create(body))
+async def create(
+    body: SessionCreate, manager: ManagerDep, prefix: ForwardedPrefixDep
+) -> SessionPublic:
+    return session_public(await manager.create(body), prefix)
 
 
 @router.get("", response_model=SessionsPublic, summary="Sessions held by this simulator")
-async def list_sessions(manager: ManagerDep) -> SessionsPublic:
-    data = [session_public(s) for s in manager.sessions.values()]
+async def list_sessions(manager: ManagerDep, prefix: ForwardedPrefixDep) -> SessionsPublic:
+    data = [session_public(s, prefix) for s in manager.sessions.values()]
     return SessionsPublic(data=data, count=len(data))
 
 
 @router.get("/{session_id}", response_model=SessionPublic, summary="One session")
-async def get(session: SessionDep) -> SessionPublic:
-    return session_public(session)
+async def get(session: SessionDep, prefix: ForwardedPrefixDep) -> SessionPublic:
+    return session_public(session, prefix)
 
 
 @router.delete("/{session_id}", status_code=204, summary="End a session")
@@ -67,8 +70,10 @@ async def delete(session: SessionDep, manager: ManagerDep) -> Response:
 
 
 @router.post("/{session_id}/reset", response_model=SessionPublic, summary="New episode")
-async def reset(body: SessionReset, session: SessionDep, manager: ManagerDep) -> SessionPublic:
-    return session_public(await manager.reset(session, body))
+async def reset(
+    body: SessionReset, session: SessionDep, manager: ManagerDep, prefix: ForwardedPrefixDep
+) -> SessionPublic:
+    return session_public(await manager.reset(session, body), prefix)
 
 
 @router.get("/{session_id}/state", response_model=ObservationPublic, summary="Current state")

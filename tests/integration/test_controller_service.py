@@ -70,7 +70,9 @@ def test_an_execution_streams_its_events_and_ends_reported_with_the_arm_held(
     assert response.status_code == 202, response.text
     execution = response.json()
     assert execution["edges"] == plan[1::2] and execution["status"] == "running"
-    ws_url = gateway_url.replace("http", "ws", 1) + "/v1/controller" + execution["events_path"]
+    # Through the gateway the path already carries its prefix (/v1/controller/...).
+    assert execution["events_path"].startswith("/v1/controller/executions/")
+    ws_url = gateway_url.replace("http", "ws", 1) + execution["events_path"]
     events = []
     with websockets.sync.client.connect(ws_url, additional_headers=AUTH) as ws:
         try:

@@ -79,6 +79,8 @@ def test_bad_session_requests_name_the_field(gateway_url: str, body: dict, field
 def test_session_lifecycle_state_render_and_episode(gateway_url: str) -> None:
     session = _session(gateway_url, config="strip2-left", seed=4)
     base = f"{gateway_url}/v1/sim/sessions/{session['id']}"
+    # The stream path is the one the caller reaches: the gateway's, prefix included.
+    assert session["stream_path"] == f"/v1/sim/sessions/{session['id']}/stream"
     state = httpx.get(f"{base}/state", headers=AUTH).json()
     assert set(state["objects"]) == {"charger_small", "charger_rectangular"}
     assert len(state["qpos"]) == 7 and state["outcome"]["status"] == "running"
@@ -107,10 +109,11 @@ def test_stream_metadata_then_observations_in_both_encodings(gateway_url: str) -
         meta = msgpack_numpy.unpackb(ws.recv())
         assert meta["type"] == "metadata" and meta["protocol"] == "hri-sim-stream/1"
         assert meta["action_dim"] == 8 and meta["last_seq"] == -1
+        # The first frame carries the state the first command acts on.
+        state = httpx.get(f"{gateway_url}/v1/sim/sessions/{session['id']}/state", headers=AUTH)
+        assert meta["obs"]["tick"] == 0 and meta["obs"]["qpos"] == state.json()["qpos"]
         hold = np.append(np.zeros(7), 0.0)
-        hold[:7] = httpx.get(
-            f"{gateway_url}/v1/sim/sessions/{session['id']}/state", headers=AUTH
-        ).json()["qpos"]
+        hold[:7] = meta["obs"]["qpos"]
         ws.send(msgpack_numpy.packb({"seq": 0, "actions": np.tile(hold, (5, 1))}))
         reply = msgpack_numpy.unpackb(ws.recv())
         assert (reply["seq"], reply["executed"], reply["obs"]["tick"]) == (0, 5, 5)
@@ -136,6 +139,7 @@ def _expect_close(ws: ClientConnection, frame: bytes | str) -> tuple[int, str]:
     ("frame", "code", "reason"),
     [
         (b"\xc1\x00", 1007, "bad msgpack"),
+        (b"", 1003, "empty frame"),
         ("{nope", 1007, "bad JSON"),
         (json.dumps({"seq": 0, "action": [0.0] * 5}), 1007, "shape"),
         (json.dumps({"seq": 0, "action": [float("nan")] * 8}), 1007, "NaN"),

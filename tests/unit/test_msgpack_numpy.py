@@ -74,3 +74,23 @@ def test_malformed_frames_raise_frame_error(frame: bytes, message: str) -> None:
 def test_oversized_frame_is_refused_before_decoding() -> None:
     with pytest.raises(codec.FrameError, match="exceeds"):
         codec.unpackb(b"\x00" * 100, max_bytes=10)
+
+
+def test_string_keys_as_javascript_encoders_write_them() -> None:
+    import msgpack
+
+    array = np.arange(6, dtype="<f4").reshape(2, 3)
+    frame = msgpack.packb(
+        {
+            "seq": 1,
+            "actions": {
+                "__ndarray__": True,
+                "data": array.tobytes(),
+                "dtype": "<f4",
+                "shape": [2, 3],
+            },
+        },
+        use_bin_type=True,
+    )
+    decoded = codec.unpackb(frame)
+    np.testing.assert_array_equal(decoded["actions"], array)

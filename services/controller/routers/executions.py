@@ -15,6 +15,7 @@ from services.controller.engine.executor import PlanStep
 from services.controller.engine.replanning import plan_steps
 from services.controller.video import frames_to_mp4
 from shared.clients.base import ServiceError, ServiceUnreachable
+from shared.forwarded import ForwardedPrefixDep
 from shared.models.controller import ExecutionCreate, ExecutionPublic
 from shared.problem import ProblemError, problem_response
 from shared.scene_text import node_centers, read_subgoal
@@ -24,6 +25,12 @@ ExecutionId = Annotated[str, Path(pattern=r"^[0-9a-f]{32}$", description="Execut
 
 
 AnswerT = TypeVar("AnswerT")
+
+
+def _seen_from(execution: ExecutionPublic, prefix: str) -> ExecutionPublic:
+    """The execution with its events path as the caller reaches it (through the gateway
+    or not): stored executions hold the service's own path."""
+    return execution.model_copy(update={"events_path": prefix + execution.events_path})
 
 
 async def _answer(what: str, call: Awaitable[AnswerT]) -> AnswerT:
@@ -61,6 +68,7 @@ async def create_execution(
     registry: RegistryDep,
     planner: PlannerDep,
     sim: SimDep,
+    prefix: ForwardedPrefixDep,
 ) -> ExecutionPublic:
     registry.require(body.task, body.policy)
     graph = await _answer(
@@ -79,19 +87,23 @@ async def create_execution(
         steps = plan_steps(body.plan)
         _check_objects(steps, scene, "body.plan")
     execution = await manager.start(body, steps, tree)
-    return execution.public()
+    return _seen_from(execution.public(), prefix)
 
 
 @router.get("/{execution_id}", response_model=ExecutionPublic, summary="One execution")
-async def get_execution(execution_id: ExecutionId, manager: ManagerDep) -> ExecutionPublic:
-    return await manager.public(execution_id)
+async def get_execution(
+    execution_id: ExecutionId, manager: ManagerDep, prefix: ForwardedPrefixDep
+) -> ExecutionPublic:
+    return _seen_from(await manager.public(execution_id), prefix)
 
 
 @router.post(
     "/{execution_id}/stop", response_model=ExecutionPublic, summary="Abort, holding the arm"
 )
-async def stop_execution(execution_id: ExecutionId, manager: ManagerDep) -> ExecutionPublic:
-    return await manager.stop(execution_id)
+async def stop_execution(
+    execution_id: ExecutionId, manager: ManagerDep, prefix: ForwardedPrefixDep
+) -> ExecutionPublic:
+    return _seen_from(await manager.stop(execution_id), prefix)
 
 
 @router.get(
