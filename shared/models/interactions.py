@@ -16,10 +16,15 @@ class InteractionCreate(BaseModel):
 
     command: str = Field(min_length=1, max_length=300, description="What the user says.")
     task: TaskName = Field(
-        default="plug_insertion", description="The simulator task (scene) the arm is in."
+        default="plug_insertion",
+        description="The simulator task (scene) the arm is in, one of GET /v1/sim/tasks; "
+        "another is a 422 naming body.task.",
     )
     config: str | None = Field(
-        default=None, max_length=64, description="The task's config (default: its first)."
+        default=None,
+        min_length=1,
+        max_length=64,
+        description="The task's config (default: its first); another is a 422 naming body.config.",
     )
     seed: int = Field(default=0, ge=0, le=2**31 - 1, description="Episode seed.")
     robot: str = Field(

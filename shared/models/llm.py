@@ -37,12 +37,21 @@ class SamplingParams(_Request):
         default=None, max_length=200, description="Model id; the served model when omitted."
     )
     n: int = Field(
-        default=1, ge=1, le=128, description="Samples per prompt, generated in one batched pass."
+        default=1,
+        ge=1,
+        le=128,
+        description="Samples per prompt, generated in one batched pass. The embedded server "
+        "takes at most LLM_SERVER_MAX_N (32 by default; 422 above) and prompts x n at most "
+        "four times that.",
     )
     temperature: float = Field(default=1.0, ge=0.0, le=2.0, description="0 is greedy decoding.")
     top_p: float = Field(default=1.0, gt=0.0, le=1.0, description="Nucleus sampling mass.")
     max_tokens: int = Field(
-        default=16, ge=1, le=8192, description="Tokens to generate at most (server cap applies)."
+        default=16,
+        ge=1,
+        le=8192,
+        description="Tokens to generate at most; the embedded server takes at most "
+        "LLM_SERVER_MAX_TOKENS_CAP (512 by default; 422 above).",
     )
     stop: str | StopList | None = Field(
         default=None, description="Up to 4 strings that end a sample."

@@ -46,11 +46,18 @@ class TasksPublic(BaseModel):
 class SessionCreate(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True)
 
-    task: str = Field(min_length=1, max_length=64, description="Task name (see GET /tasks).")
+    task: str = Field(
+        min_length=1,
+        max_length=64,
+        description="Task name, one of GET /tasks (plug_insertion, drawer_packing, tabletop); "
+        "another is a 422 naming body.task and listing the known ones.",
+    )
     config: str | None = Field(
         default=None,
+        min_length=1,
         max_length=64,
-        description="Config name; the task's first seen config if omitted.",
+        description="Config name of the task (GET /tasks); the task's first seen config if "
+        "omitted; another is a 422 naming body.config and listing the task's configs.",
     )
     seed: int = Field(default=0, ge=0, le=2**31 - 1, description="Seeds object placements.")
     paced: bool = Field(
