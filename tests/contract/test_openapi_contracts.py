@@ -12,6 +12,7 @@ import httpx
 import pytest
 
 from tests.conftest import TEST_KEY
+from tests.support.timing import deadline_s
 from tools.openapi_export import OPENAPI_DIR
 
 pytestmark = [pytest.mark.contract, pytest.mark.integration]
@@ -39,7 +40,7 @@ def _schemathesis(
         "--seed",
         "7",
         "--request-timeout",
-        "60",
+        str(round(deadline_s(120))),
         "--no-color",
         "--workers",
         "1",
@@ -53,7 +54,9 @@ def _schemathesis(
     # In a fresh directory: schemathesis keeps a crash cache in the working directory and
     # replays it first, which would make one run depend on the last.
     with tempfile.TemporaryDirectory() as workdir:
-        result = subprocess.run(command, capture_output=True, text=True, timeout=1200, cwd=workdir)
+        result = subprocess.run(
+            command, capture_output=True, text=True, timeout=deadline_s(1800), cwd=workdir
+        )
     assert result.returncode == 0, result.stdout[-6000:] + result.stderr[-2000:]
 
 

@@ -2,6 +2,7 @@
 burst beyond the limit is refused with 429 instead of queueing minutes of LLM work."""
 
 import asyncio
+import time
 import uuid
 
 import numpy as np
@@ -15,6 +16,7 @@ from services.clara.interactive_gate import InteractiveGate
 from shared.models.clara import CalibrateRequest
 from shared.problem import ProblemError
 from shared.redis_store import RedisStore
+from tests.support.timing import deadline_s
 
 pytestmark = pytest.mark.integration
 
@@ -42,7 +44,9 @@ def test_jobs_queue_one_at_a_time_and_a_burst_is_refused(redis_url: str) -> None
         request = CalibrateRequest.model_validate({"examples": [example] * 3, "samples": 2})
         first = await jobs.start("tabletop", request)
         second = await jobs.start("tabletop", request)
-        await asyncio.sleep(0.05)
+        deadline = time.monotonic() + deadline_s(30)
+        while first.status != "running" and time.monotonic() < deadline:  # noqa: ASYNC110
+            await asyncio.sleep(0.02)  # a plain status to poll: the job starts late when loaded
         assert first.status == "running" and second.status == "queued"
         with pytest.raises(ProblemError) as refused:
             await jobs.start("tabletop", request)

@@ -9,6 +9,7 @@ import pytest
 
 from tests.conftest import TEST_KEY
 from tests.support.processes import free_port, start_app
+from tests.support.timing import deadline_s
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 AUTH = {"Authorization": f"Bearer {TEST_KEY}"}
@@ -19,7 +20,7 @@ def _classify(gateway_url: str, **body: object) -> httpx.Response:
     return httpx.post(
         f"{gateway_url}/v1/clara/classify",
         headers=AUTH,
-        timeout=120,
+        timeout=deadline_s(300),
         json={"scene": SCENE, "robot": "tabletop", "seed": 1, **body},
     )
 
@@ -82,7 +83,7 @@ def test_calibration_sets_the_percentile_threshold(gateway_url: str) -> None:
     assert response.status_code == 202, response.text
     job = response.json()
     assert job["status"] in ("queued", "running") and job["total"] == 3
-    deadline = time.monotonic() + 180
+    deadline = time.monotonic() + deadline_s(300)
     while job["status"] in ("queued", "running") and time.monotonic() < deadline:
         time.sleep(0.5)
         job = httpx.get(f"{base}/{job['id']}", headers=AUTH).json()
@@ -124,7 +125,7 @@ def test_an_ambiguous_command_opens_a_dialogue_that_the_answer_moves_on(gateway_
     after = httpx.post(
         f"{base}/answer",
         headers=AUTH,
-        timeout=120,
+        timeout=deadline_s(300),
         json={"answer": "the red block, into the green bowl"},
     ).json()
     assert after["turns"][0]["answer"] == "the red block, into the green bowl"
