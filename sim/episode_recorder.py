@@ -28,6 +28,7 @@ class EpisodeRecorder:
         self.gripper: list[float] = []
         self.poses: list[np.ndarray] = []
         self.status: list[str] = []
+        self.stored = 0  # ticks already written to the store (SessionStore.append_ticks)
 
     def record(self, action: np.ndarray, state: State) -> None:
         obs = self.task.observe(state)
@@ -39,6 +40,29 @@ class EpisodeRecorder:
 
     def __len__(self) -> int:
         return len(self.actions)
+
+    def rows(self, start: int = 0) -> list[dict[str, Any]]:
+        """Ticks from `start` on as JSON rows, for the store (the log outlives the process)."""
+        return [
+            {
+                "action": self.actions[i].tolist(),
+                "qpos": self.qpos[i].tolist(),
+                "gripper": self.gripper[i],
+                "poses": self.poses[i].tolist(),
+                "status": self.status[i],
+            }
+            for i in range(start, len(self))
+        ]
+
+    def load_rows(self, rows: list[dict[str, Any]]) -> None:
+        """The stored ticks of a session restored after a restart, before it records more."""
+        for row in rows:
+            self.actions.append(np.asarray(row["action"], dtype=np.float32))
+            self.qpos.append(np.asarray(row["qpos"], dtype=np.float32))
+            self.gripper.append(float(row["gripper"]))
+            self.poses.append(np.asarray(row["poses"], dtype=np.float32))
+            self.status.append(str(row["status"]))
+        self.stored = len(self)
 
     def export(self, final: State) -> dict[str, Any]:
         n, dim, k = len(self), self.task.robot.action_dim, len(self.objects)

@@ -4,6 +4,8 @@ on first use) and other services can see which sessions exist."""
 
 from __future__ import annotations
 
+import json
+import math
 from dataclasses import replace
 from typing import Any
 
@@ -82,4 +84,26 @@ class SessionStore:
         return saved
 
     async def delete(self, session_id: str) -> None:
-        await self.store.delete(self.key(session_id))
+        await self.store.delete(self.key(session_id), self.episode_key(session_id))
+
+    def episode_key(self, session_id: str) -> str:
+        return self.store.key("sim", "episode", session_id)
+
+    async def append_ticks(self, session_id: str, rows: list[dict[str, Any]]) -> None:
+        """Append recorded ticks to the session's episode log (one JSON row per tick)."""
+        key = self.episode_key(session_id)
+        redis = self.store.redis
+        if rows:
+            await redis.rpush(key, *(json.dumps(r, separators=(",", ":")) for r in rows))
+        await redis.pexpire(key, max(1, math.ceil(self.ttl_s * 1000)))
+
+    async def load_ticks(self, session_id: str, ticks: int) -> list[dict[str, Any]]:
+        """The first `ticks` rows of the log: the ones the checkpoint's state had run (a log
+        written ahead of a checkpoint the process did not live to write is cut back)."""
+        key = self.episode_key(session_id)
+        raw = await self.store.redis.lrange(key, 0, ticks - 1) if ticks > 0 else []
+        await self.store.redis.ltrim(key, 0, ticks - 1) if ticks > 0 else None
+        return [json.loads(r) for r in raw]
+
+    async def drop_ticks(self, session_id: str) -> None:
+        await self.store.delete(self.episode_key(session_id))

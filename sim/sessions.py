@@ -52,6 +52,9 @@ class Session:
     last_seq: int = -1
     stream_token: object | None = None  # the connection that currently streams
     deleted: bool = False  # ended over REST: never saved again, its stream is closed
+    # Restored from its checkpoint by a simulator that restarted: ticks acknowledged after
+    # the checkpoint were lost (the stream's metadata says so until the next command).
+    restored: bool = False
     last_active: float = field(default_factory=time.monotonic)
 
     @property
@@ -165,6 +168,9 @@ class SessionManager:
             recorder=EpisodeRecorder(task, state),
             last_seq=int(saved["last_seq"]),
         )
+        rows = await self.store.load_ticks(session_id, state.tick)
+        session.recorder.load_rows(rows)
+        session.restored = True
         self.sessions[session_id] = session
         return session
 
@@ -176,6 +182,7 @@ class SessionManager:
         async with session.lock:
             session.state = await anyio.to_thread.run_sync(session.task.reset, seed, config)
             session.recorder = EpisodeRecorder(session.task, session.state)
+        await self.store.drop_ticks(session.id)
         await self.save(session)
         return session
 
@@ -190,7 +197,12 @@ class SessionManager:
     async def save(self, session: Session) -> None:
         if session.deleted:
             return  # a stream ending after the delete must not bring the session back
-        await self.store.save(session.id, session.saved())
+        # The log first: a checkpoint must never run ahead of the ticks it says were executed.
+        recorder, saved = session.recorder, session.saved()
+        rows = recorder.rows(recorder.stored)
+        await self.store.append_ticks(session.id, rows)
+        recorder.stored += len(rows)
+        await self.store.save(session.id, saved)
 
     async def save_live(self, session: Session) -> bool:
         """Checkpoint a live session. A store outage is logged, not raised: the session

@@ -56,6 +56,7 @@ def metadata(session: Session, settings: SimSettings) -> StreamMetadata:
         paced=session.paced,
         tick=session.state.tick,
         last_seq=session.last_seq,
+        restored=session.restored,
         observation_keys=OBSERVATION_KEYS,
         obs=observation_public(session.task, session.state),
     )
@@ -135,6 +136,7 @@ class StreamConnection:
                 await self.close(rejected.code, rejected.reason)
                 return
             self.session.last_seq = command.seq
+            self.session.restored = False  # the client has resumed from where it stood
             self.held = False
             if self.session.paced:
                 self.in_flight += 1

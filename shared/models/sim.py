@@ -148,6 +148,13 @@ class StreamMetadata(BaseModel):
     paced: bool = Field(description="Whether ticks run in real time.")
     tick: int = Field(description="Current tick (a reconnect resumes here).")
     last_seq: int = Field(description="Highest seq executed so far; -1 if none.")
+    restored: bool = Field(
+        default=False,
+        description="The simulator restarted and resumed this session at its last checkpoint "
+        "(`tick`, `last_seq`, taken every SIM_CHECKPOINT_EVERY_TICKS ticks): commands "
+        "acknowledged after `last_seq` were lost, with their ticks; send again from "
+        "`last_seq + 1`. The episode log holds every tick up to `tick`.",
+    )
     observation_keys: list[str] = Field(description="Keys of `obs` in observation frames.")
     obs: ObservationPublic | None = Field(
         default=None,
