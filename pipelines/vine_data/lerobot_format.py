@@ -42,7 +42,9 @@ def _features(
         "observation.state": {
             "dtype": "float32",
             "shape": [state_dim],
-            "names": [*action_names[:-1], "gripper_opening"],
+            # What the policy endpoint takes as `observation/state`: the joints, the gripper
+            # command in effect (the previous action's; open at the start) and the finger gap.
+            "names": [*action_names[:-1], action_names[-1], "gripper_opening"],
         },
         "observation.objects": {"dtype": "float32", "shape": [n_objects * 7], "names": None},
         "action": {"dtype": "float32", "shape": [action_dim], "names": action_names},
@@ -55,6 +57,36 @@ def _features(
         "subgoal.done": {"dtype": "bool", **scalar},
         "episode.success": {"dtype": "bool", **scalar},
     }
+
+
+def _tasks_table(tasks: list[str]) -> pa.Table:
+    """`meta/tasks.parquet` as LeRobot writes it with pandas: the task text is the frame's
+    index (so `dataset[i]["task"]` is the instruction and `get_task_index(text)` finds it)
+    and `task_index` its one column. The pandas metadata says which column is the index."""
+    table = pa.table({"task_index": pa.array(range(len(tasks)), pa.int64()), "task": tasks})
+    pandas_meta = {
+        "index_columns": ["task"],
+        "column_indexes": [],
+        "columns": [
+            {
+                "name": "task_index",
+                "field_name": "task_index",
+                "pandas_type": "int64",
+                "numpy_type": "int64",
+                "metadata": None,
+            },
+            {
+                "name": "task",
+                "field_name": "task",
+                "pandas_type": "unicode",
+                "numpy_type": "object",
+                "metadata": None,
+            },
+        ],
+        "creator": {"library": "pyarrow", "version": pa.__version__},
+        "pandas_version": "2.2.3",
+    }
+    return table.replace_schema_metadata({b"pandas": json.dumps(pandas_meta).encode()})
 
 
 def _frame_subgoals(episode: dict[str, Any], length: int) -> tuple[np.ndarray, np.ndarray]:
@@ -98,7 +130,10 @@ def export_lerobot(
     slots = max(len(e["objects"]) for e in episodes)
     for e in episodes:
         n = len(e["action"])
-        state = np.concatenate([e["qpos"], e["gripper_opening"][:, None]], axis=1)
+        command = np.concatenate([[0.0], e["action"][:-1, -1]]).astype(np.float32)[:n]
+        state = np.concatenate(
+            [e["qpos"], command[:, None], e["gripper_opening"][:, None]], axis=1
+        ).astype(np.float32)
         sub_index, sub_done = _frame_subgoals(e, n)
         columns["observation.state"].append(state)
         poses = np.full((n, slots, 7), np.nan, dtype=np.float32)
@@ -147,10 +182,7 @@ def export_lerobot(
     )
     pq.write_table(table, root / DATA_PATH.format(chunk_index=0, file_index=0))
     pq.write_table(pa.Table.from_pylist(episode_rows), root / EPISODES_PATH)
-    pq.write_table(
-        pa.table({"task_index": list(range(len(tasks))), "task": tasks}),
-        root / "meta" / "tasks.parquet",
-    )
+    pq.write_table(_tasks_table(tasks), root / "meta" / "tasks.parquet")
     stats = {}
     for name in ("observation.state", "observation.objects", "action"):
         values = np.concatenate(columns[name]).astype(np.float64)
@@ -178,7 +210,7 @@ def export_lerobot(
         "video_path": None,
         "features": _features(
             first["action"].shape[1],
-            first["qpos"].shape[1] + 1,
+            first["qpos"].shape[1] + 2,
             slots,
             action_names,
         ),
@@ -216,7 +248,7 @@ def import_lerobot(root: Path) -> list[dict[str, Any]]:
                 "objects": row.get("objects"),
                 "outcome": {"status": row.get("outcome"), "reason": row.get("outcome_reason")},
                 "action": action[sl],
-                "qpos": state[sl, :-1],
+                "qpos": state[sl, :-2],
                 "gripper_opening": state[sl, -1],
                 "object_poses": objects[sl].reshape(n, -1, 7)[:, : len(row.get("objects") or [])],
                 "subgoals": json.loads(row["subgoals"]) if row.get("subgoals") else [],

@@ -48,7 +48,33 @@ class BadObservation(ValueError):
     pass
 
 
+def observation_spec(max_objects: int) -> dict[str, dict[str, Any]]:
+    n = max_objects
+    return {
+        "qpos": {"shape": [ARM_JOINTS], "dtype": "float", "note": "arm joints (rad)"},
+        "gripper": {"shape": [], "dtype": "float", "note": "gripper command, 0 open .. 1"},
+        "gripper_opening": {"shape": [], "dtype": "float", "note": "finger gap (m)"},
+        "objects": {"shape": ["n", 7], "dtype": "float", "note": f"xyz + wxyz, n <= {n}"},
+        "observation/state": {
+            "shape": [ARM_JOINTS + 2],
+            "dtype": "float",
+            "note": "7 joints, gripper command, finger gap (instead of qpos and gripper)",
+        },
+        "observation/objects": {"shape": ["n * 7"], "dtype": "float", "note": "flat objects"},
+        "prompt": {"type": "string", "note": "the instruction"},
+        "edge": {"type": "string", "note": "the subgoal, verb(arg, ...); optional"},
+        "node": {"type": "string", "note": "the scene-graph text the edge starts from"},
+        "next_node": {"type": "string", "note": "the (predicted) scene-graph text after it"},
+        "edge_ticks": {"type": "integer", "note": "ticks since the edge began; default 0"},
+        "eef_pos": {"shape": [3], "dtype": "float", "note": "end effector (m); optional"},
+        "argument_object": {"type": "integer", "note": "slot in objects; optional"},
+        "samples": {"type": "integer", "note": "1..16; optional"},
+        "flow_steps": {"type": "integer", "note": "1..50; optional"},
+    }
+
+
 def metadata(policy: LoadedPolicy, task: str, name: str) -> dict[str, Any]:
+    spec = observation_spec(policy.spec.max_objects)
     return {
         "protocol": PROTOCOL,
         "task": task,
@@ -58,23 +84,10 @@ def metadata(policy: LoadedPolicy, task: str, name: str) -> dict[str, Any]:
         "action_dim": 8,
         "action_space": "absolute joint-position targets (rad) x 7, gripper 0 open .. 1 closed",
         "max_objects": policy.spec.max_objects,
-        "observation_keys": [
-            "qpos",
-            "gripper",
-            "gripper_opening",
-            "objects",
-            "observation/state",
-            "observation/objects",
-            "prompt",
-            "edge",
-            "node",
-            "next_node",
-            "edge_ticks",
-            "eef_pos",
-            "argument_object",
-            "samples",
-            "flow_steps",
-        ],
+        "observation_keys": list(spec),
+        # What each key holds, so a client written from the metadata alone sends the right
+        # shapes: "shape" for arrays (n: up to max_objects), "type" for the others.
+        "observation_spec": spec,
     }
 
 

@@ -192,6 +192,9 @@ def test_an_unmodified_openpi_client_queries_the_policy(
     policy = WebsocketClientPolicy(host=host)
     metadata = policy.get_server_metadata()
     assert metadata["horizon"] == 16 and metadata["action_dim"] == 8
+    # Every observation key comes with what it holds.
+    assert set(metadata["observation_spec"]) == set(metadata["observation_keys"])
+    assert metadata["observation_spec"]["observation/state"]["shape"] == [9]
     episode = controller_checkpoints[1][0]
     observation = {
         "observation/state": np.append(episode["qpos"][0], [0.0, 0.08]).astype(np.float32),

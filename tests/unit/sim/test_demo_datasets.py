@@ -65,7 +65,13 @@ def test_lerobot_export_round_trips(generated: Path) -> None:
     info = json.loads((root / "meta" / "info.json").read_text())
     assert info["codebase_version"] == "v3.0" and info["fps"] == 20
     assert info["features"]["action"]["shape"] == [8]
-    assert pq.read_table(root / "meta" / "tasks.parquet").num_rows == 1
+    # The policy endpoint's observation/state: 7 joints, gripper command, finger gap.
+    assert info["features"]["observation.state"]["shape"] == [9]
+    tasks = pq.read_table(root / "meta" / "tasks.parquet")
+    assert tasks.num_rows == 1 and tasks.column("task_index").to_pylist() == [0]
+    # The task text is the index a pandas reader (LeRobot's) takes: dataset[i]["task"] is it.
+    pandas_meta = json.loads(tasks.schema.metadata[b"pandas"])
+    assert pandas_meta["index_columns"] == ["task"]
     frames = pq.read_table(root / "data" / "chunk-000" / "file-000.parquet")
     assert frames.num_rows == info["total_frames"]
     assert set(frames.column_names) >= {"subgoal.index", "subgoal.done", "episode.success"}
@@ -74,6 +80,7 @@ def test_lerobot_export_round_trips(generated: Path) -> None:
     for a, b in zip(original, back, strict=True):
         np.testing.assert_array_equal(a["action"], b["action"])
         np.testing.assert_array_equal(a["qpos"], b["qpos"])
+        np.testing.assert_array_equal(a["gripper_opening"], b["gripper_opening"])
         assert a["subgoals"] == b["subgoals"] and a["outcome"]["status"] == b["outcome"]["status"]
     done = np.asarray(frames.column("subgoal.done").to_pylist())
     assert done.sum() == sum(len(e["subgoals"]) for e in original)
