@@ -12,6 +12,8 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import threading
+from collections.abc import AsyncIterator
+from dataclasses import dataclass, replace
 
 import anyio
 from starlette.requests import Request
@@ -21,6 +23,7 @@ from services.llm.engine.generator import (
     GenerationParams,
     GenerationResult,
     PromptTooLong,
+    Sample,
 )
 from services.llm.engine.runtime import LLMRuntime
 from shared.disconnect import wait_for_disconnect
@@ -50,3 +53,98 @@ async def generate(
         watcher.cancel()
         with contextlib.suppress(asyncio.CancelledError):
             await watcher
+
+
+@dataclass(frozen=True)
+class TextDelta:
+    """New text of one sample (its slot: prompt i, sample j), or its end with a reason."""
+
+    prompt_index: int
+    sample_index: int
+    text: str
+    finish_reason: str | None = None
+
+
+def check_prompts(
+    runtime: LLMRuntime, prompts: list[str], params: GenerationParams, field: str
+) -> None:
+    """A too-long prompt as a 422, before a stream's first byte is sent."""
+    try:
+        runtime.generator.check_prompts(prompts, params)
+    except PromptTooLong as exc:
+        where = f"{field}.{exc.index}" if len(prompts) > 1 else field
+        raise ProblemError.invalid_field(where, str(exc)) from None
+
+
+class StreamingGeneration:
+    """A generation read as text deltas while it decodes (server-sent events' source).
+
+    It runs on a worker thread from `start`; `deltas` yields what each decode step settled;
+    `close` (called by the response when it ends, the client gone or not) sets the cancel
+    flag the decode loop checks at every token, waits for the thread and counts a stopped
+    generation. A caller that hangs up mid-stream so frees the model at once."""
+
+    def __init__(
+        self, runtime: LLMRuntime, prompts: list[str], params: GenerationParams, request: Request
+    ) -> None:
+        self.runtime, self.prompts, self.params, self.request = runtime, prompts, params, request
+        self.cancel = threading.Event()
+        self.stopped = threading.Event()  # ended by its cancel flag
+        self.queue: asyncio.Queue[list[TextDelta] | BaseException | None] = asyncio.Queue()
+        self.sent: dict[tuple[int, int], int] = {}
+        self.worker: asyncio.Task[None] | None = None
+
+    def _deltas(self, rows: list[Sample], final: bool) -> list[TextDelta]:
+        out = []
+        for sample in rows:
+            key = (sample.prompt_index, sample.sample_index)
+            if self.sent.get(key, 0) < 0:
+                continue  # already finished
+            finished = final or sample.finish_reason == "stop"
+            text = self.runtime.generator.settled_text(sample, self.params, finished)
+            new = text[self.sent.get(key, 0) :]
+            if new:
+                out.append(TextDelta(*key, new))
+            self.sent[key] = len(text)
+            if finished:
+                reason = "stop" if sample.finish_reason == "stop" else "length"
+                out.append(TextDelta(*key, "", reason))
+                self.sent[key] = -1
+        return out
+
+    def start(self) -> None:
+        loop = asyncio.get_running_loop()
+
+        def put(item: list[TextDelta] | BaseException | None) -> None:
+            loop.call_soon_threadsafe(self.queue.put_nowait, item)
+
+        def run() -> None:
+            params = replace(self.params, on_step=lambda rows: put(self._deltas(rows, False)))
+            try:
+                result = self.runtime.generator.generate(self.prompts, params, self.cancel)
+                put(self._deltas(result.samples, True))
+                put(None)
+            except GenerationCancelled as exc:
+                self.stopped.set()
+                put(exc)
+            except BaseException as exc:  # handed to the reader, raised there
+                put(exc)
+
+        self.worker = asyncio.create_task(anyio.to_thread.run_sync(run))
+
+    async def deltas(self) -> AsyncIterator[TextDelta]:
+        while (item := await self.queue.get()) is not None:
+            if isinstance(item, GenerationCancelled):
+                return
+            if isinstance(item, BaseException):
+                raise item
+            for delta in item:
+                yield delta
+
+    async def close(self) -> None:
+        self.cancel.set()
+        if self.worker is not None:
+            with contextlib.suppress(asyncio.CancelledError):
+                await self.worker
+        if self.stopped.is_set():
+            self.request.app.state.cancelled.inc()

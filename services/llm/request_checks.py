@@ -3,6 +3,8 @@ the field: pydantic bounds describe the API, these describe this deployment."""
 
 from __future__ import annotations
 
+from typing import Any
+
 from shared.models.llm import SamplingParams
 from shared.problem import ProblemError
 from shared.settings.llm import LLMServerSettings
@@ -28,4 +30,19 @@ def check_sampling(
     if params.n * prompts > settings.max_n * 4:
         raise ProblemError.invalid_field(
             "body.prompt", f"prompts x n may be at most {settings.max_n * 4} on this server"
+        )
+
+
+SSE_RESPONSE: dict[int | str, dict[str, Any]] = {
+    200: {
+        "content": {"text/event-stream": {}},
+        "description": "With `stream`: the samples as server-sent events, then `data: [DONE]`.",
+    }
+}
+
+
+def check_streamable(with_logprobs: bool) -> None:
+    if with_logprobs:
+        raise ProblemError.invalid_field(
+            "body.stream", "a stream carries no logprobs; ask without stream for them"
         )

@@ -85,7 +85,11 @@ class CompletionRequest(SamplingParams):
         "many top alternatives per position.",
     )
     echo: NotSupported = Field(default=False, description="Not supported; must be false.")
-    stream: NotSupported = Field(default=False, description="Not supported; must be false.")
+    stream: bool = Field(
+        default=False,
+        description="Send the samples as server-sent events while they are generated "
+        "(`data: {chunk}` lines, then `data: [DONE]`), as OpenAI's API does; not with logprobs.",
+    )
 
     def prompts(self) -> list[str]:
         return [self.prompt] if isinstance(self.prompt, str) else list(self.prompt)
@@ -141,7 +145,11 @@ class ChatCompletionRequest(SamplingParams):
     top_logprobs: int | None = Field(
         default=None, ge=0, le=5, description="Alternatives per position (needs logprobs)."
     )
-    stream: NotSupported = Field(default=False, description="Not supported; must be false.")
+    stream: bool = Field(
+        default=False,
+        description="Send the reply as server-sent events of `chat.completion.chunk`s while "
+        "it is generated, then `data: [DONE]`; not with logprobs.",
+    )
 
 
 class TopLogprob(BaseModel):

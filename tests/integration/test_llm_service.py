@@ -1,12 +1,15 @@
 """The embedded LLM server as a real process with the real models, through the gateway."""
 
 import concurrent.futures
+import json
+import time
 
 import httpx
 import numpy as np
 import pytest
 
 from tests.conftest import TEST_KEY
+from tests.support.timing import deadline_s
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 AUTH = {"Authorization": f"Bearer {TEST_KEY}"}
@@ -161,4 +164,72 @@ def test_an_abandoned_request_stops_generating(llm_url: str) -> None:
         f"{llm_url}/v1/completions", timeout=60, json={"prompt": "Hi", "max_tokens": 2}
     )
     assert response.status_code == 200
+    assert _cancelled(llm_url) == before + 1
+
+
+def _events(response: httpx.Response) -> list[dict]:
+    assert response.headers["content-type"].startswith("text/event-stream")
+    lines = [line for line in response.text.splitlines() if line.startswith("data: ")]
+    assert lines[-1] == "data: [DONE]"
+    return [json.loads(line.removeprefix("data: ")) for line in lines[:-1]]
+
+
+def test_a_completion_streams_as_server_sent_events(gateway_url: str) -> None:
+    body = {"prompt": "1, 2, 3,", "max_tokens": 12, "temperature": 0, "n": 2, "stop": [", 8"]}
+    whole = _complete(gateway_url, **body).json()
+    streamed = httpx.post(
+        f"{gateway_url}/v1/llm/v1/completions",
+        headers=AUTH,
+        timeout=120,
+        json={**body, "stream": True},
+    )
+    chunks = _events(streamed)
+    assert {c["object"] for c in chunks} == {"text_completion"}
+    for choice in whole["choices"]:
+        mine = [c["choices"][0] for c in chunks if c["choices"][0]["index"] == choice["index"]]
+        # The deltas add up to the text the non-streamed call returns (greedy: the same
+        # tokens), and the last one says why it ended.
+        assert "".join(c["text"] for c in mine) == choice["text"]
+        assert mine[-1]["finish_reason"] == choice["finish_reason"]
+        assert all(c["finish_reason"] is None for c in mine[:-1])
+
+
+def test_a_chat_reply_streams_as_chunks(gateway_url: str) -> None:
+    body = {"messages": [{"role": "user", "content": "Count to five."}], "max_tokens": 10}
+    whole = httpx.post(
+        f"{gateway_url}/v1/llm/v1/chat/completions",
+        headers=AUTH,
+        timeout=120,
+        json={**body, "temperature": 0},
+    ).json()
+    streamed = httpx.post(
+        f"{gateway_url}/v1/llm/v1/chat/completions",
+        headers=AUTH,
+        timeout=120,
+        json={**body, "temperature": 0, "stream": True},
+    )
+    chunks = _events(streamed)
+    assert {c["object"] for c in chunks} == {"chat.completion.chunk"}
+    deltas = [c["choices"][0]["delta"] for c in chunks]
+    assert deltas[0]["role"] == "assistant"
+    text = "".join(d.get("content", "") for d in deltas)
+    assert text == whole["choices"][0]["message"]["content"]
+    assert chunks[-1]["choices"][0]["finish_reason"] in ("stop", "length")
+    with_logprobs = httpx.post(
+        f"{gateway_url}/v1/llm/v1/chat/completions",
+        headers=AUTH,
+        json={**body, "stream": True, "logprobs": True},
+    )
+    assert with_logprobs.status_code == 422
+
+
+def test_a_stream_abandoned_midway_stops_generating(llm_url: str) -> None:
+    before = _cancelled(llm_url)
+    body = {"prompt": ["word " * 200] * 4, "n": 16, "max_tokens": 24, "stream": True}
+    with httpx.stream("POST", f"{llm_url}/v1/completions", json=body, timeout=120) as response:
+        assert response.status_code == 200
+        next(response.iter_lines())  # the first event arrived: it is generating; hang up
+    deadline = time.monotonic() + deadline_s(60)
+    while _cancelled(llm_url) < before + 1 and time.monotonic() < deadline:
+        time.sleep(0.2)
     assert _cancelled(llm_url) == before + 1

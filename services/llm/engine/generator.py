@@ -13,6 +13,7 @@ One generation runs at a time (a lock), so concurrent requests never share a cac
 from __future__ import annotations
 
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -45,6 +46,9 @@ class GenerationParams:
     stop: tuple[str, ...] = ()
     top_logprobs: int | None = None  # None: no logprobs at all
     seed: int | None = None
+    # Called on the decoding thread after every step with the batch's rows (streaming):
+    # a row's text so far is `TextGenerator.settled_text(sample, params)`.
+    on_step: Callable[[list[Sample]], None] | None = None
 
 
 @dataclass
@@ -105,14 +109,30 @@ class TextGenerator:
     def decode(self, ids: list[int]) -> str:
         return str(self.tokenizer.decode(ids, skip_special_tokens=False))
 
-    def generate(
-        self, prompts: list[str], params: GenerationParams, cancel: threading.Event | None = None
-    ) -> GenerationResult:
+    def check_prompts(self, prompts: list[str], params: GenerationParams) -> list[list[int]]:
+        """The prompts' token ids; PromptTooLong for one that leaves no room to generate."""
         encoded = [self.encode(p) for p in prompts]
         limit = self.context_length - params.max_tokens
         for i, ids in enumerate(encoded):
             if len(ids) > limit or not ids:
                 raise PromptTooLong(i, len(ids), limit)
+        return encoded
+
+    def settled_text(self, sample: Sample, params: GenerationParams, finished: bool) -> str:
+        """The text of a sample that no later token can take back: while it runs, a tail as
+        long as the longest stop string is held back (it may yet turn out to begin one)."""
+        if sample.text is not None:
+            return sample.text
+        text = self.decode(sample.token_ids)
+        if finished or not params.stop:
+            return text
+        hold = max(len(s) for s in params.stop)
+        return text[: max(0, len(text) - hold)]
+
+    def generate(
+        self, prompts: list[str], params: GenerationParams, cancel: threading.Event | None = None
+    ) -> GenerationResult:
+        encoded = self.check_prompts(prompts, params)
         slots = [Sample(p, j) for p in range(len(prompts)) for j in range(params.n)]
         rng = request_generator(params.seed)
         cancel = cancel or threading.Event()
@@ -223,6 +243,8 @@ class TextGenerator:
                     continue
                 if step + 1 < params.max_tokens:
                     keep.append(r)
+            if params.on_step is not None:
+                params.on_step(rows)
             if not keep:
                 break
             if len(keep) < len(active):

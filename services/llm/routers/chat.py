@@ -6,20 +6,29 @@ from fastapi import APIRouter, Request
 
 from services.llm.dependencies import RuntimeDep, SettingsDep
 from services.llm.engine.generator import GenerationParams, chat_prompt
-from services.llm.generation_call import generate
+from services.llm.event_stream import GenerationResponse, chat_events
+from services.llm.generation_call import StreamingGeneration, check_prompts, generate
 from services.llm.openai_mapping import chat_response
-from services.llm.request_checks import check_model, check_sampling
+from services.llm.request_checks import (
+    SSE_RESPONSE,
+    check_model,
+    check_sampling,
+    check_streamable,
+)
 from shared.models.llm import ChatCompletionRequest, ChatCompletionResponse
 
 router = APIRouter(prefix="/v1", tags=["chat"])
 
 
 @router.post(
-    "/chat/completions", response_model=ChatCompletionResponse, summary="Reply to a conversation"
+    "/chat/completions",
+    response_model=ChatCompletionResponse,
+    summary="Reply to a conversation",
+    responses=SSE_RESPONSE,
 )
 async def create(
     body: ChatCompletionRequest, settings: SettingsDep, runtime: RuntimeDep, request: Request
-) -> ChatCompletionResponse:
+) -> ChatCompletionResponse | GenerationResponse:
     model = check_model(body.model, settings.model_name)
     max_tokens = body.max_completion_tokens or body.max_tokens
     check_sampling(body, settings, max_tokens)
@@ -34,5 +43,11 @@ async def create(
         top_logprobs=top,
         seed=body.seed,
     )
+    if body.stream:
+        check_streamable(body.logprobs)
+        check_prompts(runtime, [prompt], params, "body.messages")
+        generation = StreamingGeneration(runtime, [prompt], params, request)
+        generation.start()
+        return GenerationResponse(chat_events(generation.deltas(), model), generation)
     result = await generate(runtime, [prompt], params, "body.messages", request)
     return chat_response(result, runtime.generator, model, with_logprobs=body.logprobs)

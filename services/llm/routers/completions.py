@@ -6,18 +6,29 @@ from fastapi import APIRouter, Request
 
 from services.llm.dependencies import RuntimeDep, SettingsDep
 from services.llm.engine.generator import GenerationParams
-from services.llm.generation_call import generate
+from services.llm.event_stream import GenerationResponse, completion_events
+from services.llm.generation_call import StreamingGeneration, check_prompts, generate
 from services.llm.openai_mapping import completion_response
-from services.llm.request_checks import check_model, check_sampling
+from services.llm.request_checks import (
+    SSE_RESPONSE,
+    check_model,
+    check_sampling,
+    check_streamable,
+)
 from shared.models.llm import CompletionRequest, CompletionResponse
 
 router = APIRouter(prefix="/v1", tags=["completions"])
 
 
-@router.post("/completions", response_model=CompletionResponse, summary="Complete prompts")
+@router.post(
+    "/completions",
+    response_model=CompletionResponse,
+    summary="Complete prompts",
+    responses=SSE_RESPONSE,
+)
 async def create(
     body: CompletionRequest, settings: SettingsDep, runtime: RuntimeDep, request: Request
-) -> CompletionResponse:
+) -> CompletionResponse | GenerationResponse:
     model = check_model(body.model, settings.model_name)
     prompts = body.prompts()
     check_sampling(body, settings, body.max_tokens, prompts=len(prompts))
@@ -30,6 +41,12 @@ async def create(
         top_logprobs=body.logprobs,
         seed=body.seed,
     )
+    if body.stream:
+        check_streamable(body.logprobs is not None)
+        check_prompts(runtime, prompts, params, "body.prompt")
+        generation = StreamingGeneration(runtime, prompts, params, request)
+        generation.start()
+        return GenerationResponse(completion_events(generation.deltas(), model, body.n), generation)
     result = await generate(runtime, prompts, params, "body.prompt", request)
     return completion_response(
         result, runtime.generator, model, body.n, with_logprobs=body.logprobs is not None
