@@ -12,7 +12,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import threading
-from collections.abc import AsyncIterator
+from collections.abc import AsyncIterator, Sequence
 from dataclasses import dataclass, replace
 
 import anyio
@@ -24,6 +24,7 @@ from services.llm.engine.generator import (
     GenerationResult,
     PromptTooLong,
     Sample,
+    UnknownTokenId,
 )
 from services.llm.engine.runtime import LLMRuntime
 from shared.disconnect import wait_for_disconnect
@@ -36,13 +37,17 @@ async def _watch(request: Request, cancel: threading.Event) -> None:
 
 
 async def generate(
-    runtime: LLMRuntime, prompts: list[str], params: GenerationParams, field: str, request: Request
+    runtime: LLMRuntime,
+    prompts: Sequence[str | list[int]],
+    params: GenerationParams,
+    field: str,
+    request: Request,
 ) -> GenerationResult:
     cancel = threading.Event()
     watcher = asyncio.create_task(_watch(request, cancel))
     try:
         return await anyio.to_thread.run_sync(runtime.generator.generate, prompts, params, cancel)
-    except PromptTooLong as exc:
+    except (PromptTooLong, UnknownTokenId) as exc:
         where = f"{field}.{exc.index}" if len(prompts) > 1 else field
         raise ProblemError.invalid_field(where, str(exc)) from None
     except GenerationCancelled:
@@ -66,12 +71,12 @@ class TextDelta:
 
 
 def check_prompts(
-    runtime: LLMRuntime, prompts: list[str], params: GenerationParams, field: str
+    runtime: LLMRuntime, prompts: Sequence[str | list[int]], params: GenerationParams, field: str
 ) -> None:
-    """A too-long prompt as a 422, before a stream's first byte is sent."""
+    """A prompt too long or of unknown token ids as a 422, before a stream's first byte."""
     try:
         runtime.generator.check_prompts(prompts, params)
-    except PromptTooLong as exc:
+    except (PromptTooLong, UnknownTokenId) as exc:
         where = f"{field}.{exc.index}" if len(prompts) > 1 else field
         raise ProblemError.invalid_field(where, str(exc)) from None
 
@@ -85,7 +90,11 @@ class StreamingGeneration:
     generation. A caller that hangs up mid-stream so frees the model at once."""
 
     def __init__(
-        self, runtime: LLMRuntime, prompts: list[str], params: GenerationParams, request: Request
+        self,
+        runtime: LLMRuntime,
+        prompts: Sequence[str | list[int]],
+        params: GenerationParams,
+        request: Request,
     ) -> None:
         self.runtime, self.prompts, self.params, self.request = runtime, prompts, params, request
         self.cancel = threading.Event()

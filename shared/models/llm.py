@@ -4,13 +4,17 @@ so the same client talks to the embedded server, vLLM, llama.cpp server, Ollama 
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator
 
 from shared.models.common import MAX_WIRE_INT
 
 Prompt = Annotated[str, Field(max_length=32_000)]
+# A prompt as the model's token ids, as OpenAI's completions API also takes it.
+TokenIds = Annotated[
+    list[Annotated[int, Field(ge=0, le=MAX_WIRE_INT)]], Field(min_length=1, max_length=32_000)
+]
 StopList = Annotated[list[Annotated[str, Field(min_length=1, max_length=64)]], Field(max_length=4)]
 
 
@@ -74,8 +78,14 @@ class SamplingParams(_Request):
 
 
 class CompletionRequest(SamplingParams):
-    prompt: Prompt | Annotated[list[Prompt], Field(min_length=1, max_length=64)] = Field(
-        description="One prompt or a list; each gets `n` samples."
+    prompt: (
+        Prompt
+        | Annotated[list[Prompt], Field(min_length=1, max_length=64)]
+        | TokenIds
+        | Annotated[list[TokenIds], Field(min_length=1, max_length=64)]
+    ) = Field(
+        description="One prompt or a list; each gets `n` samples. A prompt is text or the "
+        "model's token ids (an id past the vocabulary is a 422)."
     )
     logprobs: int | None = Field(
         default=None,
@@ -91,8 +101,11 @@ class CompletionRequest(SamplingParams):
         "(`data: {chunk}` lines, then `data: [DONE]`), as OpenAI's API does; not with logprobs.",
     )
 
-    def prompts(self) -> list[str]:
-        return [self.prompt] if isinstance(self.prompt, str) else list(self.prompt)
+    def prompts(self) -> list[str | list[int]]:
+        prompt: Any = self.prompt
+        if isinstance(prompt, str) or isinstance(prompt[0], int):
+            return [prompt]  # one prompt: text, or token ids
+        return list(prompt)
 
 
 class CompletionLogprobs(BaseModel):

@@ -171,7 +171,7 @@ def test_an_unreachable_llm_is_a_clear_503(log_dir: Path, redis_url: str) -> Non
     try:
         response = httpx.post(
             f"{url}/classify",
-            timeout=30,
+            timeout=deadline_s(30),
             json={"goal": "pick a block", "scene": SCENE, "robot": "tabletop"},
         )
         ready = httpx.get(f"{url}/readyz").json()

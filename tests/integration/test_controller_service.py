@@ -19,6 +19,7 @@ import websockets.sync.client
 from openpi_client.websocket_client_policy import WebsocketClientPolicy
 
 from tests.conftest import TEST_KEY
+from tests.support.timing import deadline_s
 
 pytestmark = pytest.mark.integration
 AUTH = {"Authorization": f"Bearer {TEST_KEY}"}
@@ -27,7 +28,9 @@ TASK = "plug_insertion"
 
 def _session(gateway_url: str, seed: int = 7, config: str = "strip3-flap-next-left") -> str:
     body = {"task": TASK, "config": config, "seed": seed, "paced": False}
-    response = httpx.post(f"{gateway_url}/v1/sim/sessions", headers=AUTH, json=body, timeout=60)
+    response = httpx.post(
+        f"{gateway_url}/v1/sim/sessions", headers=AUTH, json=body, timeout=deadline_s(60)
+    )
     assert response.status_code == 201, response.text
     return str(response.json()["id"])
 
@@ -45,7 +48,10 @@ def _demo_plan(controller_checkpoints: tuple[Path, list]) -> list[str]:
 def _execute(gateway_url: str, **body: Any) -> httpx.Response:
     payload = {"task": TASK, "instruction": "plug the chargers into the power strip", **body}
     return httpx.post(
-        f"{gateway_url}/v1/controller/executions", headers=AUTH, json=payload, timeout=60
+        f"{gateway_url}/v1/controller/executions",
+        headers=AUTH,
+        json=payload,
+        timeout=deadline_s(60),
     )
 
 
@@ -77,7 +83,7 @@ def test_an_execution_streams_its_events_and_ends_reported_with_the_arm_held(
     with websockets.sync.client.connect(ws_url, additional_headers=AUTH) as ws:
         try:
             while True:
-                events.append(json.loads(ws.recv(timeout=60)))
+                events.append(json.loads(ws.recv(timeout=deadline_s(60))))
         except websockets.ConnectionClosedOK:
             pass
     kinds = [e["type"] for e in events]
@@ -115,7 +121,9 @@ def test_stop_aborts_with_a_safe_hold(gateway_url: str, controller_checkpoints: 
     assert again.status_code == 409 and execution_id in again.json()["detail"]
     time.sleep(1.0)
     stopped = httpx.post(
-        f"{gateway_url}/v1/controller/executions/{execution_id}/stop", headers=AUTH, timeout=30
+        f"{gateway_url}/v1/controller/executions/{execution_id}/stop",
+        headers=AUTH,
+        timeout=deadline_s(30),
     )
     assert stopped.status_code == 200, stopped.text
     assert _wait(gateway_url, execution_id)["status"] == "aborted"

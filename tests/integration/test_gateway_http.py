@@ -6,6 +6,7 @@ import httpx
 import pytest
 
 from tests.conftest import STRICT_KEY, TEST_KEY
+from tests.support.timing import deadline_s
 
 pytestmark = pytest.mark.integration
 AUTH = {"Authorization": f"Bearer {TEST_KEY}"}
@@ -88,7 +89,8 @@ def test_unknown_service_is_404_listing_the_known_ones(gateway_url: str) -> None
 def test_dead_upstream_is_a_fast_503_with_retry_after(gateway_url: str) -> None:
     started = time.perf_counter()
     response = httpx.get(f"{gateway_url}/v1/dead/anything", headers=AUTH)
-    assert time.perf_counter() - started < 1.0
+    # Refused at connect, not after the upstream read timeout (120 s): the bound is generous.
+    assert time.perf_counter() - started < deadline_s(10)
     assert response.status_code == 503
     assert response.headers["retry-after"].isdigit()
     assert response.headers["content-type"] == "application/problem+json"
@@ -105,7 +107,7 @@ def test_slow_upstream_is_504(strict_gateway_url: str) -> None:
     response = httpx.get(
         f"{strict_gateway_url}/v1/echo/slow?seconds=3",
         headers={"Authorization": f"Bearer {STRICT_KEY}"},
-        timeout=10,
+        timeout=deadline_s(10),
     )
     assert response.status_code == 504
     assert response.headers["retry-after"].isdigit()

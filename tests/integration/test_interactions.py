@@ -9,6 +9,7 @@ import httpx
 import pytest
 
 from tests.conftest import TEST_KEY
+from tests.support.timing import deadline_s
 
 pytestmark = pytest.mark.integration
 AUTH = {"Authorization": f"Bearer {TEST_KEY}"}
@@ -16,7 +17,9 @@ AUTH = {"Authorization": f"Bearer {TEST_KEY}"}
 
 def test_a_command_is_decided_by_clara_and_reported(gateway_url: str) -> None:
     body = {"command": "plug the chargers into the power strip", "samples": 2, "seed": 3}
-    response = httpx.post(f"{gateway_url}/v1/interactions", headers=AUTH, json=body, timeout=300)
+    response = httpx.post(
+        f"{gateway_url}/v1/interactions", headers=AUTH, json=body, timeout=deadline_s(300)
+    )
     assert response.status_code == 200, response.text
     out = response.json()
     assert out["decision"]["label"] in {"clear", "ambiguous", "infeasible"}

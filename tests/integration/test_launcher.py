@@ -11,6 +11,7 @@ import pytest
 from shared.registry import SERVICES
 from shared.settings.gateway import DEV_API_KEY
 from tests.support.launcher import launcher_env, run_launcher
+from tests.support.timing import deadline_s
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
@@ -31,7 +32,7 @@ AUTH = {"Authorization": f"Bearer {DEV_API_KEY}"}
 
 
 def _robot(gateway: str, name: str) -> httpx.Response:
-    return httpx.get(f"{gateway}/v1/clara/robots/{name}", headers=AUTH, timeout=30)
+    return httpx.get(f"{gateway}/v1/clara/robots/{name}", headers=AUTH, timeout=deadline_s(30))
 
 
 def test_up_status_down(tmp_path: Path) -> None:
@@ -57,7 +58,9 @@ def test_up_status_down(tmp_path: Path) -> None:
         tabletop = _robot(gateway, "tabletop").json()
         profile = {k: tabletop[k] for k in ("type", "description", "actions", "demonstrations")}
         profile.update(name="arm-kept", actions=["pick_up", "put_down"])
-        made = httpx.post(f"{gateway}/v1/clara/robots", headers=AUTH, json=profile, timeout=30)
+        made = httpx.post(
+            f"{gateway}/v1/clara/robots", headers=AUTH, json=profile, timeout=deadline_s(30)
+        )
         assert made.status_code == 201, made.text
     finally:
         down = _launcher("down", env)

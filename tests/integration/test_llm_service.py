@@ -16,7 +16,9 @@ AUTH = {"Authorization": f"Bearer {TEST_KEY}"}
 
 
 def _complete(base: str, **body: object) -> httpx.Response:
-    return httpx.post(f"{base}/v1/llm/v1/completions", json=body, headers=AUTH, timeout=120)
+    return httpx.post(
+        f"{base}/v1/llm/v1/completions", json=body, headers=AUTH, timeout=deadline_s(120)
+    )
 
 
 def test_n_samples_are_distinct_and_counted(gateway_url: str) -> None:
@@ -75,7 +77,7 @@ def test_chat_and_embeddings(gateway_url: str) -> None:
     chat = httpx.post(
         f"{gateway_url}/v1/llm/v1/chat/completions",
         headers=AUTH,
-        timeout=60,
+        timeout=deadline_s(60),
         json={
             "messages": [{"role": "user", "content": "Say yes."}],
             "max_tokens": 5,
@@ -161,7 +163,7 @@ def test_an_abandoned_request_stops_generating(llm_url: str) -> None:
     except httpx.TimeoutException:
         pass
     response = httpx.post(
-        f"{llm_url}/v1/completions", timeout=60, json={"prompt": "Hi", "max_tokens": 2}
+        f"{llm_url}/v1/completions", timeout=deadline_s(60), json={"prompt": "Hi", "max_tokens": 2}
     )
     assert response.status_code == 200
     assert _cancelled(llm_url) == before + 1
@@ -180,7 +182,7 @@ def test_a_completion_streams_as_server_sent_events(gateway_url: str) -> None:
     streamed = httpx.post(
         f"{gateway_url}/v1/llm/v1/completions",
         headers=AUTH,
-        timeout=120,
+        timeout=deadline_s(120),
         json={**body, "stream": True},
     )
     chunks = _events(streamed)
@@ -199,13 +201,13 @@ def test_a_chat_reply_streams_as_chunks(gateway_url: str) -> None:
     whole = httpx.post(
         f"{gateway_url}/v1/llm/v1/chat/completions",
         headers=AUTH,
-        timeout=120,
+        timeout=deadline_s(120),
         json={**body, "temperature": 0},
     ).json()
     streamed = httpx.post(
         f"{gateway_url}/v1/llm/v1/chat/completions",
         headers=AUTH,
-        timeout=120,
+        timeout=deadline_s(120),
         json={**body, "temperature": 0, "stream": True},
     )
     chunks = _events(streamed)
@@ -226,10 +228,36 @@ def test_a_chat_reply_streams_as_chunks(gateway_url: str) -> None:
 def test_a_stream_abandoned_midway_stops_generating(llm_url: str) -> None:
     before = _cancelled(llm_url)
     body = {"prompt": ["word " * 200] * 4, "n": 16, "max_tokens": 24, "stream": True}
-    with httpx.stream("POST", f"{llm_url}/v1/completions", json=body, timeout=120) as response:
+    with httpx.stream(
+        "POST", f"{llm_url}/v1/completions", json=body, timeout=deadline_s(120)
+    ) as response:
         assert response.status_code == 200
         next(response.iter_lines())  # the first event arrived: it is generating; hang up
     deadline = time.monotonic() + deadline_s(60)
     while _cancelled(llm_url) < before + 1 and time.monotonic() < deadline:
         time.sleep(0.2)
     assert _cancelled(llm_url) == before + 1
+
+
+def test_a_prompt_of_token_ids_completes_as_its_text(gateway_url: str) -> None:
+    text = "1, 2, 3,"
+    by_text = _complete(gateway_url, prompt=text, max_tokens=6, temperature=0).json()
+    ids = by_text["usage"]["prompt_tokens"]
+    # The same text's ids, from the served model's own tokenizer files.
+    from transformers import AutoTokenizer
+
+    from shared.llm_weights import cached_checkpoint, packaged_gguf
+    from shared.settings.llm import LLMServerSettings
+
+    settings = LLMServerSettings()
+    tokenizer = AutoTokenizer.from_pretrained(
+        cached_checkpoint(packaged_gguf(), settings.cache_dir)
+    )
+    encoded = tokenizer(text)["input_ids"]
+    assert len(encoded) == ids
+    by_ids = _complete(gateway_url, prompt=encoded, max_tokens=6, temperature=0).json()
+    assert by_ids["choices"][0]["text"] == by_text["choices"][0]["text"]
+    two = _complete(gateway_url, prompt=[encoded, encoded], max_tokens=2, temperature=0).json()
+    assert len(two["choices"]) == 2
+    unknown = _complete(gateway_url, prompt=[10**9], max_tokens=2)
+    assert unknown.status_code == 422 and unknown.json()["errors"][0]["field"] == "body.prompt"

@@ -6,6 +6,7 @@ import httpx
 import pytest
 
 from tests.conftest import TEST_KEY
+from tests.support.timing import deadline_s
 from tests.unit.planner import synthetic
 
 pytestmark = pytest.mark.integration
@@ -16,7 +17,9 @@ def _plan(gateway_url: str, **body: object) -> httpx.Response:
     payload = {"instruction": synthetic.INSTRUCTION, "task": "blocks", **body}
     if "scene_graph" not in body and "session_id" not in body:
         payload["scene_graph"] = synthetic.START
-    return httpx.post(f"{gateway_url}/v1/planner/plans", headers=AUTH, json=payload, timeout=60)
+    return httpx.post(
+        f"{gateway_url}/v1/planner/plans", headers=AUTH, json=payload, timeout=deadline_s(60)
+    )
 
 
 def test_full_plans_the_branch_that_succeeded_and_keeps_its_tree(gateway_url: str) -> None:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from shared.registry import SERVICES
 from tests.support.processes import REPO_ROOT, free_port
+from tests.support.timing import deadline_s
 
 
 def launcher_env(run_dir: Path, **extra: str) -> dict[str, str]:
@@ -37,6 +38,6 @@ def run_launcher(command: str, env: dict[str, str]) -> subprocess.CompletedProce
         env=env,
         capture_output=True,
         text=True,
-        timeout=300,
+        timeout=deadline_s(300),
         cwd=REPO_ROOT,
     )

@@ -13,7 +13,7 @@ One generation runs at a time (a lock), so concurrent requests never share a cac
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,6 +27,14 @@ from services.llm.engine.sampling import request_generator, sample_next
 
 class GenerationCancelled(RuntimeError):
     """The caller went away; the batch stopped so queued requests are not kept waiting."""
+
+
+class UnknownTokenId(ValueError):
+    """A prompt given as token ids holds one the model's vocabulary does not."""
+
+    def __init__(self, index: int, token: int, vocabulary: int) -> None:
+        super().__init__(f"token id {token} is not in the vocabulary (0..{vocabulary - 1})")
+        self.index = index
 
 
 class PromptTooLong(ValueError):
@@ -109,9 +117,20 @@ class TextGenerator:
     def decode(self, ids: list[int]) -> str:
         return str(self.tokenizer.decode(ids, skip_special_tokens=False))
 
-    def check_prompts(self, prompts: list[str], params: GenerationParams) -> list[list[int]]:
-        """The prompts' token ids; PromptTooLong for one that leaves no room to generate."""
-        encoded = [self.encode(p) for p in prompts]
+    def check_prompts(
+        self, prompts: Sequence[str | list[int]], params: GenerationParams
+    ) -> list[list[int]]:
+        """The prompts' token ids (a prompt may come as ids already); PromptTooLong for one
+        that leaves no room to generate, UnknownTokenId for an id past the vocabulary."""
+        vocabulary = len(self.tokenizer)
+        encoded = []
+        for i, prompt in enumerate(prompts):
+            if isinstance(prompt, str):
+                encoded.append(self.encode(prompt))
+                continue
+            if unknown := [t for t in prompt if not 0 <= t < vocabulary]:
+                raise UnknownTokenId(i, unknown[0], vocabulary)
+            encoded.append(list(prompt))
         limit = self.context_length - params.max_tokens
         for i, ids in enumerate(encoded):
             if len(ids) > limit or not ids:
@@ -130,7 +149,10 @@ class TextGenerator:
         return text[: max(0, len(text) - hold)]
 
     def generate(
-        self, prompts: list[str], params: GenerationParams, cancel: threading.Event | None = None
+        self,
+        prompts: Sequence[str | list[int]],
+        params: GenerationParams,
+        cancel: threading.Event | None = None,
     ) -> GenerationResult:
         encoded = self.check_prompts(prompts, params)
         slots = [Sample(p, j) for p in range(len(prompts)) for j in range(params.n)]

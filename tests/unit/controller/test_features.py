@@ -17,6 +17,7 @@ from services.controller.engine.features import (
 )
 from services.controller.engine.subgoal_text import hashed_words
 from shared.scene_text import node_centers, read_subgoal
+from tests.support.timing import deadline_s
 
 SCENE = """gripper open at (130, 10)
 small charger at (107, 112) box [101 105 113 119]
@@ -250,5 +251,7 @@ def test_importing_the_controller_first_keeps_offscreen_rendering() -> None:
         "seg = asyncio.run(process_renderer().segmentation(task.reset(0), 'scene', 64, 48))\n"
         "print(seg.shape)\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=deadline_s(120)
+    )
     assert out.returncode == 0 and "(48, 64, 2)" in out.stdout, out.stderr[-2000:]
