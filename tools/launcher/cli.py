@@ -167,9 +167,11 @@ def cmd_status(run_dir: Path) -> int:
             except httpx.HTTPError as exc:
                 health = type(exc).__name__
         healthy &= alive and health in ("healthy", "-")
+        restarts = process.get("restarts", 0)
         print(
             f"  {process['name']:<10} pid {process['pid']:<8} "
-            f"{'running' if alive else 'EXITED':<8} {health:<10} {process['log']}"
+            f"{'running' if alive else 'EXITED':<8} {health:<10} "
+            f"restarts {restarts:<3} {process['log']}"
         )
     return 0 if healthy else 3
 
