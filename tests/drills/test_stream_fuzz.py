@@ -1,6 +1,7 @@
 """Drill: fuzzed frames against a real simulator's action stream. Every frame is either
 answered or closes its socket with a documented code and a reason (1003, 1007, 1008, 1009),
-never an internal error (1011); the process stays healthy and the session usable."""
+never an internal error (1011); the process stays healthy and the session usable. Then an
+oversized render, refused alone (503 for the good one only where no GL backend exists)."""
 
 from __future__ import annotations
 
@@ -80,6 +81,11 @@ def test_fuzzed_frames_close_with_documented_codes_only(tmp_path: Path, redis_ur
                     codes.append(closed.rcvd.code)
         assert set(codes) <= DOCUMENTED | {1000}, sorted(set(codes))
         assert httpx.get(f"{url}/healthz", timeout=10).status_code == 200
+        # An oversized render is refused alone: rendering goes on for everyone after it.
+        render = f"{url}/sessions/{session['id']}/render"
+        refused = httpx.get(f"{render}?width=320&height=481", timeout=30)
+        assert refused.status_code == 422
+        assert httpx.get(f"{render}?width=96&height=72", timeout=30).status_code in (200, 503)
         with connect(f"{stream}?encoding=msgpack") as ws:
             last_seq = msgpack_numpy.unpackb(ws.recv())["last_seq"]
             command = {"seq": last_seq + 1, "action": np.array([*qpos, 0.0])}

@@ -13,7 +13,8 @@ from shared.settings.gateway import DEV_API_KEY
 from tests.support.launcher import launcher_env, run_launcher
 from tests.support.timing import deadline_s
 
-pytestmark = [pytest.mark.integration, pytest.mark.slow]
+# Also a drill: the whole platform restarted with what users made kept (test_up_status_down).
+pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.drill]
 
 
 _env = launcher_env
