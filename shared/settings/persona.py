@@ -28,7 +28,10 @@ class PerceptionSettings(BaseSettings):
         default=1.5, gt=0, description="t_d: close when the nose is nearer (floor plane)."
     )
     wave_speed_m_s: float = Field(
-        default=0.6, gt=0, description="t_v: waving when a hand moves faster."
+        default=0.6, gt=0, description="t_v: waving when a hand moves faster (relative, mean)."
+    )
+    wave_window_s: float = Field(
+        default=0.5, gt=0, description="The window a hand's mean speed is read over."
     )
     approach_speed_m_s: float = Field(
         default=0.15, gt=0, description="t_a: approaching or leaving when faster."

@@ -4,7 +4,8 @@
 - distance: the nose's distance from the robot on the floor plane, close below t_d;
 - gaze: g, the cosine between the normal of the nose-eyes plane (out of the face) and the
   direction from the nose to the robot's head; gaze above t_g;
-- hand motion: a wrist faster than t_v (m/s, between the last two frames);
+- hand motion: a wrist's mean speed relative to the nose over a short window above t_v
+  (hands carried along by walking do not wave; a wave's turning points do not flicker);
 - approach: the nose's speed towards the robot over the last L_v seconds, approaching or
   leaving past t_a, static between.
 """
@@ -43,6 +44,20 @@ def gaze_cosine(keypoints: np.ndarray, layout: KeypointLayout, robot_head: Point
 
 def speed(a: Point, b: Point, dt: float) -> float:
     return float(np.linalg.norm(b - a) / dt) if dt > 0 else 0.0
+
+
+def mean_speeds(track: list[tuple[float, Point, Point]]) -> tuple[float, float]:
+    """Each wrist's path length over the track's time span (m/s), left and right."""
+    if len(track) < 2 or track[-1][0] <= track[0][0]:
+        return 0.0, 0.0
+    span = track[-1][0] - track[0][0]
+    lefts = np.array([p for _, p, _ in track])
+    rights = np.array([p for _, _, p in track])
+
+    def path(points: np.ndarray) -> float:
+        return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+
+    return path(lefts) / span, path(rights) / span
 
 
 def approach_speed(track: list[tuple[float, Point]], window_s: float) -> float:

@@ -39,7 +39,7 @@ class PersonReading:
     heading_rad: float  # the person's bearing in the robot frame (0 straight ahead, + left)
     distance_m: float
     gaze: float  # g(p), a cosine
-    hand_speeds_m_s: tuple[float, float]  # left, right
+    hand_speeds_m_s: tuple[float, float]  # left, right: mean, relative to the head
     approach_m_s: float  # towards the robot, positive
     seen_s: float  # since the track began
 
@@ -67,7 +67,7 @@ class _Track:
     first_seen: float
     last_seen: float
     noses: deque[tuple[float, np.ndarray]] = field(default_factory=deque)
-    wrists: tuple[float, np.ndarray, np.ndarray] | None = None
+    wrists: deque[tuple[float, np.ndarray, np.ndarray]] = field(default_factory=deque)
     shown: dict[str, _Debounced] = field(default_factory=dict)
 
 
@@ -130,12 +130,15 @@ class PerceptionEngine:
         track.noses.append((t, nose))
         while track.noses and t - track.noses[0][0] > s.approach_window_s:
             track.noses.popleft()
-        left, right = keypoints[layout.left_wrist], keypoints[layout.right_wrist]
-        speeds = (0.0, 0.0)
-        if track.wrists is not None:
-            t0, left0, right0 = track.wrists
-            speeds = (cues.speed(left0, left, t - t0), cues.speed(right0, right, t - t0))
-        track.wrists = (t, left, right)
+        # Hands relative to the head (a person walking carries their hands along, and that is
+        # not waving), their mean speed over a short window: a wave swings back and forth,
+        # slowing to nothing twice a cycle, and a per-frame speed would flicker with it.
+        track.wrists.append(
+            (t, keypoints[layout.left_wrist] - nose, keypoints[layout.right_wrist] - nose)
+        )
+        while track.wrists and t - track.wrists[0][0] > s.wave_window_s:
+            track.wrists.popleft()
+        speeds = cues.mean_speeds(list(track.wrists))
         distance = cues.floor_distance(nose)
         gaze = cues.gaze_cosine(keypoints, layout, np.asarray(s.robot_head, dtype=np.float64))
         approach = cues.approach_speed(list(track.noses), s.approach_window_s)
