@@ -59,8 +59,7 @@ async def _step(service: str, call: Awaitable[AnswerT]) -> AnswerT:
     try:
         return await call
     except ServiceUnreachable as exc:
-        slow = "too slow to answer" if exc.timed_out else "unreachable"
-        raise StepFailed(service, 503, f"{slow} ({exc.cause})") from None
+        raise StepFailed(service, 503, f"{exc.state} ({exc.cause})") from None
     except ServiceError as exc:
         detail = exc.problem.detail if exc.problem else str(exc).partition(": ")[2]
         raise StepFailed(service, exc.status, detail) from None

@@ -27,7 +27,7 @@ async def llm_guard(decision_timeout_s: float | None = None) -> AsyncIterator[No
         raise ProblemError(499, "the client closed the request; work stopped") from None
     except ServiceUnreachable as exc:
         # A timeout is a slow server, not a missing one: say which, so the fix is clear.
-        slow = "too slow to answer (CLARA_LLM_TIMEOUT_S)" if exc.timed_out else "unreachable"
+        slow = f"{exc.state} (CLARA_LLM_TIMEOUT_S)" if exc.timed_out else exc.state
         raise ProblemError(
             503,
             f"the LLM server is {slow} ({exc.cause}); check LLM_BASE_URL",

@@ -52,7 +52,7 @@ class SimStreamLink:
                 "GET", f"/sessions/{self.session_id}{path}", params=params
             )
         except ServiceUnreachable as exc:
-            raise LinkError(str(exc).replace(self.base, "the simulator")) from None
+            raise LinkError(f"the simulator is {exc.state} ({exc.cause})") from None
         except ServiceError as exc:
             if exc.status == 404:
                 raise LinkError(f"the simulator session {self.session_id} is gone") from None

@@ -33,6 +33,11 @@ class ServiceUnreachable(Exception):
         self.cause = type(cause).__name__
         self.timed_out = isinstance(cause, httpx.TimeoutException)
 
+    @property
+    def state(self) -> str:
+        """How it failed, in words for a problem detail: a slow service is not a missing one."""
+        return "too slow to answer" if self.timed_out else "unreachable"
+
 
 class ServiceClient:
     def __init__(

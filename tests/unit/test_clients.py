@@ -48,3 +48,4 @@ async def test_a_service_that_is_not_there_is_unreachable() -> None:
         with pytest.raises(ServiceUnreachable) as unreachable:
             await sim.tasks()
     assert not unreachable.value.timed_out and unreachable.value.cause == "ConnectError"
+    assert unreachable.value.state == "unreachable"

@@ -42,9 +42,8 @@ async def _answer(what: str, call: Awaitable[AnswerT]) -> AnswerT:
             raise ProblemError(404, f"no {what}: {exc}") from None
         raise ProblemError(502, f"the {what} request failed: {exc}") from None
     except ServiceUnreachable as exc:
-        slow = "too slow to answer" if exc.timed_out else "unreachable"
         raise ProblemError(
-            503, f"the {what} service is {slow} ({exc.cause})", headers={"Retry-After": "5"}
+            503, f"the {what} service is {exc.state} ({exc.cause})", headers={"Retry-After": "5"}
         ) from None
 
 

@@ -31,10 +31,9 @@ async def _scene_of_session(sim: SimClient, session_id: str, boxes: SceneBoxes) 
             502, f"the simulator refused the scene graph: {exc}", headers={"Retry-After": "5"}
         ) from None
     except ServiceUnreachable as exc:
-        slow = "too slow to answer" if exc.timed_out else "unreachable"
         raise ProblemError(
             503,
-            f"the simulator is {slow} ({exc.cause}); check PLANNER_SIM_URL",
+            f"the simulator is {exc.state} ({exc.cause}); check PLANNER_SIM_URL",
             headers={"Retry-After": "5"},
         ) from None
     return graph.text
