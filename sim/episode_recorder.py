@@ -8,11 +8,11 @@ from typing import Any
 
 import numpy as np
 
-from sim.core.tasks.base import ManipulationTask, State
+from sim.core.tasks.task import State, Task
 
 
 class EpisodeRecorder:
-    def __init__(self, task: ManipulationTask, state: State) -> None:
+    def __init__(self, task: Task, state: State) -> None:
         self.task = task
         self.objects = task.objects(state.config)
         self.meta = {

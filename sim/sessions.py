@@ -9,8 +9,10 @@ import logging
 import re
 import time
 import uuid
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
+from typing import Any
 
 import anyio
 import numpy as np
@@ -19,7 +21,7 @@ from shared.domain_errors import InvalidInput, LimitReached, NotFound
 from shared.models.sim import SessionCreate, SessionReset
 from shared.redis_store import STORE_ERRORS
 from sim.core.tasks import TASKS, load_task
-from sim.core.tasks.base import ManipulationTask, State, TaskConfig
+from sim.core.tasks.task import State, Task, TaskConfig
 from sim.episode_recorder import EpisodeRecorder
 from sim.session_store import SessionStore, checkpoint, restore
 
@@ -43,7 +45,7 @@ class SessionGone(NotFound):
 @dataclass
 class Session:
     id: str
-    task: ManipulationTask
+    task: Task
     state: State
     paced: bool
     created_at: datetime
@@ -74,8 +76,11 @@ class Session:
             },
         )
 
-    def execute(self, actions: np.ndarray) -> int:
-        """Run actions tick by tick (validated by the caller); stops at the episode's end."""
+    def execute(self, actions: np.ndarray, fields: Mapping[str, Any] | None = None) -> int:
+        """Run actions tick by tick (validated by the caller); stops at the episode's end.
+        A command's task-specific fields (checked by the caller) take effect first."""
+        if fields:
+            self.state = self.task.apply_command_fields(self.state, fields)
         executed = 0
         for action in actions:
             if self.state.outcome.done:
@@ -97,7 +102,7 @@ class SessionManager:
         self.sessions: dict[str, Session] = {}
 
     @staticmethod
-    def _task(name: str) -> ManipulationTask:
+    def _task(name: str) -> Task:
         if name not in TASKS:
             raise UnknownTask(
                 f"unknown task {name!r}; known tasks: {', '.join(sorted(TASKS))}",
@@ -106,7 +111,7 @@ class SessionManager:
         return load_task(name)
 
     @staticmethod
-    def _config(task: ManipulationTask, name: str | None) -> TaskConfig:
+    def _config(task: Task, name: str | None) -> TaskConfig:
         if name is None:
             return task.default_config()
         if name not in task.configs():

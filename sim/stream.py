@@ -21,9 +21,10 @@ import numpy as np
 from starlette.websockets import WebSocket, WebSocketDisconnect
 
 from shared.conventions import CONTROL_HZ
+from shared.domain_errors import InvalidInput
 from shared.models.sim import StreamHold, StreamMetadata
 from shared.settings.sim import SimSettings
-from sim.core.observation import OBSERVATION_KEYS, observation_public
+from sim.core.observation import observation_frame, observation_keys, observation_public
 from sim.core.physics.control import PHYSICS_TIMESTEP, SUBSTEPS
 from sim.core.rendering import FrameRenderer, RenderingUnavailable, encode
 from sim.sessions import Session, SessionManager
@@ -47,7 +48,7 @@ def metadata(session: Session, settings: SimSettings) -> StreamMetadata:
         action_names=robot.action_names,
         action_low=robot.action_lower.tolist(),
         action_high=robot.action_upper.tolist(),
-        velocity_limit=robot.velocity_limit.tolist(),
+        velocity_limit=robot.action_velocity_limit.tolist(),
         control_hz=CONTROL_HZ,
         physics_timestep=PHYSICS_TIMESTEP,
         substeps=SUBSTEPS,
@@ -57,7 +58,7 @@ def metadata(session: Session, settings: SimSettings) -> StreamMetadata:
         tick=session.state.tick,
         last_seq=session.last_seq,
         restored=session.restored,
-        observation_keys=OBSERVATION_KEYS,
+        observation_keys=observation_keys(session.task),
         obs=observation_public(session.task, session.state),
     )
 
@@ -90,7 +91,9 @@ class StreamConnection:
         await self.ws.accept()
         ticker = None
         try:
-            await self.send(metadata(self.session, self.settings).model_dump(), self.binary)
+            frame = metadata(self.session, self.settings).model_dump()
+            frame["obs"] = observation_frame(self.session.task, self.session.state)
+            await self.send(frame, self.binary)
             if self.session.paced:
                 ticker = asyncio.create_task(self._paced_clock())
             await self._receive_loop()
@@ -131,6 +134,7 @@ class StreamConnection:
                     self.session.task.limiter,
                     self.session.last_seq,
                     self.settings.max_chunk,
+                    self.session.task.parse_command_fields,
                 )
             except FrameRejected as rejected:
                 await self.close(rejected.code, rejected.reason)
@@ -159,7 +163,9 @@ class StreamConnection:
     async def _execute_now(self, command: Command) -> None:
         started = time.perf_counter()
         async with self.session.lock:
-            executed = await anyio.to_thread.run_sync(self.session.execute, command.actions)
+            executed = await anyio.to_thread.run_sync(
+                self.session.execute, command.actions, command.fields
+            )
             step_ms = (time.perf_counter() - started) * 1000
             await self._reply(command, executed, step_ms, started)
         await self._maybe_checkpoint(executed)
@@ -170,7 +176,7 @@ class StreamConnection:
             "type": "observation",
             "seq": command.seq,
             "executed": executed,
-            "obs": observation_public(session.task, session.state).model_dump(),
+            "obs": observation_frame(session.task, session.state),
         }
         if command.render:
             try:
@@ -180,7 +186,7 @@ class StreamConnection:
                     *STREAM_IMAGE_SIZE,
                 )
                 frame["image"] = encode(image, "jpeg", quality=80)
-            except RenderingUnavailable as exc:
+            except (RenderingUnavailable, InvalidInput) as exc:
                 frame["image_error"] = str(exc)
         frame["server_timing"] = {
             "step_ms": round(step_ms, 3),
@@ -203,6 +209,7 @@ class StreamConnection:
         step_ms = 0.0
         while True:
             deadline += period
+            fields: Any = None
             if current is None and not self.queue.empty():
                 current, index, started, step_ms = (
                     self.queue.get_nowait(),
@@ -210,6 +217,7 @@ class StreamConnection:
                     time.perf_counter(),
                     0.0,
                 )
+                fields = current.fields
             session = self.session
             t0 = time.perf_counter()
             async with session.lock:
@@ -218,7 +226,7 @@ class StreamConnection:
                     index += 1
                 else:  # nothing queued: time passes, the arm keeps its target
                     action = np.append(session.state.arm_target, session.state.gripper)
-                executed = await anyio.to_thread.run_sync(session.execute, action[None, :])
+                executed = await anyio.to_thread.run_sync(session.execute, action[None, :], fields)
                 step_ms += (time.perf_counter() - t0) * 1000
                 if current is not None and (index >= len(current.actions) or executed == 0):
                     await self._reply(current, index if executed else index - 1, step_ms, started)

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import base64
 import json
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -18,6 +18,7 @@ import numpy as np
 from shared import msgpack_numpy
 from shared.models.common import MAX_WIRE_INT
 from sim.core.physics.control import ActionError, ActionLimiter
+from sim.core.tasks.task import CommandRefused
 
 INVALID_PAYLOAD = 1007
 POLICY_VIOLATION = 1008
@@ -38,6 +39,7 @@ class Command:
     actions: np.ndarray  # (H, D), finite, right dimension
     render: str | None
     binary: bool  # answer in the same encoding
+    fields: Mapping[str, Any] = field(default_factory=dict)  # the task's own, checked
 
 
 def decode(message: Mapping[str, Any], max_bytes: int) -> tuple[Any, bool]:
@@ -63,9 +65,18 @@ def decode(message: Mapping[str, Any], max_bytes: int) -> tuple[Any, bool]:
         raise FrameRejected(INVALID_PAYLOAD, f"bad JSON frame: {exc}") from None
 
 
+FieldParser = Callable[[Mapping[str, Any]], dict[str, Any]]
+
+
 def parse_command(
-    payload: Any, binary: bool, limiter: ActionLimiter, last_seq: int, max_chunk: int
+    payload: Any,
+    binary: bool,
+    limiter: ActionLimiter,
+    last_seq: int,
+    max_chunk: int,
+    task_fields: FieldParser | None = None,
 ) -> Command:
+    """A checked command; `task_fields` checks the task's own fields (the stage's people)."""
     if not isinstance(payload, dict):
         raise FrameRejected(INVALID_PAYLOAD, "a frame must be a map with seq and action(s)")
     seq = payload.get("seq")
@@ -91,7 +102,11 @@ def parse_command(
     render = payload.get("render")
     if render not in (None, "scene", "wrist"):
         raise FrameRejected(INVALID_PAYLOAD, "render must be scene, wrist or absent")
-    return Command(int(seq), actions, render, binary)
+    try:
+        fields = task_fields(payload) if task_fields is not None else {}
+    except CommandRefused as exc:
+        raise FrameRejected(INVALID_PAYLOAD, str(exc)) from None
+    return Command(int(seq), actions, render, binary, fields)
 
 
 def encode(frame: dict[str, Any], binary: bool) -> dict[str, Any]:

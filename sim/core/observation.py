@@ -1,10 +1,15 @@
-"""Task state -> the wire's observation and outcome models."""
+"""Task state -> the wire's observation and outcome models.
+
+`ObservationPublic` holds what every task observes; a task's extra keys (the persona
+stage's `face` and `people`) travel beside them in the stream's observation frames."""
 
 from __future__ import annotations
 
+from typing import Any
+
 from shared.conventions import CONTROL_HZ
 from shared.models.sim import ObjectPose, ObservationPublic, OutcomePublic
-from sim.core.tasks.base import ManipulationTask, State
+from sim.core.tasks.task import State, Task
 
 OBSERVATION_KEYS = [
     "tick",
@@ -26,8 +31,23 @@ def outcome_public(state: State) -> OutcomePublic:
     return OutcomePublic(status=state.outcome.status, reason=state.outcome.reason, tick=state.tick)
 
 
-def observation_public(task: ManipulationTask, state: State) -> ObservationPublic:
+def observation_keys(task: Task) -> list[str]:
+    return [*OBSERVATION_KEYS, *task.extra_observation_keys]
+
+
+def observation_frame(task: Task, state: State) -> dict[str, Any]:
+    """The observation as the stream sends it: the common keys, then the task's extra ones."""
     obs = task.observe(state)
+    frame = _public(state, obs).model_dump()
+    frame.update({key: obs[key] for key in task.extra_observation_keys})
+    return frame
+
+
+def observation_public(task: Task, state: State) -> ObservationPublic:
+    return _public(state, task.observe(state))
+
+
+def _public(state: State, obs: dict[str, Any]) -> ObservationPublic:
     return ObservationPublic(
         tick=state.tick,
         time_s=state.tick / CONTROL_HZ,

@@ -5,7 +5,8 @@ thread at a time, and renderers are cached per (model, size) because creating on
 ~0.2 s. If no GL backend works, rendering is reported unavailable (503) and everything else
 keeps running. A size past the scene's offscreen framebuffer (its MJCF `offwidth` and
 `offheight`) is the request's fault, refused before any GL call: one bad request never
-marks rendering unavailable for the others.
+marks rendering unavailable for the others, and neither does a camera the task has not.
+A task may dress a frame before it is drawn (`Task.prepare_scene`: the persona's face).
 """
 
 from __future__ import annotations
@@ -20,10 +21,10 @@ import mujoco
 import numpy as np
 
 from shared.domain_errors import InvalidInput
-from sim.core.tasks.base import ROBOT_PREFIX, State
+from sim.core.tasks import load_task
+from sim.core.tasks.task import State, Task
 
 log = logging.getLogger(__name__)
-CAMERAS = {"scene": "scene", "wrist": ROBOT_PREFIX + "eye_in_hand"}
 Camera = Literal["scene", "wrist"]
 
 
@@ -33,6 +34,20 @@ class RenderingUnavailable(RuntimeError):
 
 class RenderTooLarge(InvalidInput):
     """The size asked for does not fit the scene's offscreen framebuffer."""
+
+
+class NoSuchCamera(InvalidInput):
+    """The task's scene has no camera of that name (the persona stage has no wrist)."""
+
+
+def camera_name(task: Task, camera: str) -> str:
+    """The scene's camera behind one of the service's camera names."""
+    if camera not in task.cameras:
+        known = ", ".join(task.cameras)
+        raise NoSuchCamera(
+            f"{task.name} has no {camera} camera; it has: {known}", field="query.camera"
+        )
+    return task.cameras[camera]
 
 
 def check_render_size(model: mujoco.MjModel, width: int, height: int) -> None:
@@ -69,6 +84,8 @@ class FrameRenderer:
         if self._broken:
             raise RenderingUnavailable(self._broken)
         check_render_size(state.model, width, height)
+        task = load_task(state.task)
+        camera_id = camera_name(task, camera)
         try:
             renderer = self._renderer(state.model, width, height)
         except Exception as exc:
@@ -83,7 +100,8 @@ class FrameRenderer:
         if segmentation:
             renderer.enable_segmentation_rendering()
         try:
-            renderer.update_scene(state.data, camera=CAMERAS[camera])
+            renderer.update_scene(state.data, camera=camera_id)
+            task.prepare_scene(state, renderer.scene)
             return renderer.render().copy()
         finally:
             if segmentation:

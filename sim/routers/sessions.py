@@ -23,6 +23,7 @@ from shared.problem import ProblemError
 from sim.core.observation import observation_public, outcome_public
 from sim.core.rendering import RenderingUnavailable, encode
 from sim.core.scene_graph import build_scene_graph
+from sim.core.tasks.base import ManipulationTask
 from sim.dependencies import ManagerDep, RendererDep, SessionDep, SettingsDep
 from sim.sessions import Session
 
@@ -133,6 +134,10 @@ async def scene_graph(
         Query(description="Boxes from the segmentation render or the 3D state."),
     ] = "segmentation",
 ) -> SceneGraphPublic:
+    task = session.task
+    if not isinstance(task, ManipulationTask):
+        # A scene graph names a gripper and the task's objects: a manipulation task's.
+        raise ProblemError(409, f"{task.name} has no scene graph (no gripper, no objects)")
     async with session.lock:
         segmentation = None
         if boxes == "segmentation":
@@ -141,7 +146,7 @@ async def scene_graph(
             except RenderingUnavailable as exc:
                 raise ProblemError(503, f"{exc}; ask for boxes=projection") from None
         graph = build_scene_graph(
-            session.task, session.state, width=width, height=height, segmentation=segmentation
+            task, session.state, width=width, height=height, segmentation=segmentation
         )
         tick = session.state.tick
     return SceneGraphPublic.model_validate(

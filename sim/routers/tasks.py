@@ -11,12 +11,12 @@ from shared.conventions import CONTROL_HZ
 from shared.models.sim import ConfigPublic, TaskPublic, TasksPublic
 from shared.problem import ProblemError
 from sim.core.tasks import TASKS, load_task
-from sim.core.tasks.base import ManipulationTask
+from sim.core.tasks.task import Task
 
 router = APIRouter(prefix="/tasks", tags=["tasks"])
 
 
-def task_public(task: ManipulationTask) -> TaskPublic:
+def task_public(task: Task) -> TaskPublic:
     configs = [
         ConfigPublic(name=c.name, split=c.split, instruction=c.instruction)
         for c in task.configs().values()

@@ -1,7 +1,8 @@
 """Joint-position control at 20 Hz over a 2 ms physics step (25 substeps per tick), with the
 robot's limits enforced before anything is simulated (section 3.5.1).
 
-An action is 7 arm joint targets and one gripper command in [0, 1]. Non-finite values are
+An action is the robot's joint targets and its channel (a manipulator's gripper command in
+[0, 1], the persona robot's face index). Non-finite values are
 refused (`ActionError`); finite values outside the joint range are clamped to it, and a
 target that moves a joint faster than its velocity limit allows in one tick is moved only
 as far as the limit allows. Both are reported back (`clamped`, `rate_limited`) so a client
@@ -15,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from shared.conventions import CONTROL_HZ
-from sim.core.robots.base import RobotModel
+from sim.core.robots.base import JointRobot
 
 PHYSICS_TIMESTEP = 0.002
 SUBSTEPS = round(1.0 / (CONTROL_HZ * PHYSICS_TIMESTEP))
@@ -28,13 +29,13 @@ class ActionError(ValueError):
 @dataclass(frozen=True)
 class LimitedAction:
     arm_target: np.ndarray
-    gripper: float
+    channel: float  # the last component, clamped to its range
     clamped: bool
     rate_limited: bool
 
 
 class ActionLimiter:
-    def __init__(self, robot: RobotModel) -> None:
+    def __init__(self, robot: JointRobot) -> None:
         self.robot = robot
         self.lower = robot.action_lower
         self.upper = robot.action_upper

@@ -4,13 +4,18 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from sim.core.robots.base import RobotModel
+from sim.core.persona import robot as persona_robot
+from sim.core.robots.base import JointRobot
 from sim.core.robots.panda import build_panda
 
-ROBOTS: dict[str, Callable[[], RobotModel]] = {"panda": build_panda}
+ROBOTS: dict[str, Callable[[], JointRobot]] = {
+    "panda": build_panda,
+    # Looked up when called: the persona module imports this package's base in turn.
+    "gr1_persona": lambda: persona_robot.build_persona_robot(),
+}
 
 
-def load_robot(name: str) -> RobotModel:
+def load_robot(name: str) -> JointRobot:
     try:
         builder = ROBOTS[name]
     except KeyError:

@@ -1,67 +1,41 @@
-"""The task interface (MuJoCo Playground's shape): `default_config()`, `reset(seed, config)
--> State`, `step(state, action) -> State`, plus an explicit success set G and failure set F
-(section 3.3.4): an episode ends on its first entry to either.
-
-`State` is a frozen record of one moment. Its `data` (the MjData) is advanced in place by
-`step` for speed, so a caller that wants to keep a moment takes `state.snapshot()`.
+"""The manipulation tasks' base: an arm with a gripper in a scene of objects, with an
+explicit success set G and failure set F (section 3.3.4): an episode ends on its first entry
+to either. The generic interface (`Task`, `State`) lives in `sim.core.tasks.task`.
 """
 
 from __future__ import annotations
 
-import copy
-from abc import ABC, abstractmethod
+from abc import abstractmethod
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
-from functools import cache
-from pathlib import Path
-from typing import Any, ClassVar, Literal
+from dataclasses import replace
+from typing import Any, ClassVar
 
 import mujoco
 import numpy as np
 
-from sim.core.physics.control import PHYSICS_TIMESTEP, SUBSTEPS, ActionLimiter
-from sim.core.robots import RobotModel, load_robot
+from sim.core.physics.control import SUBSTEPS
+from sim.core.robots import RobotModel
 from sim.core.scene_graph.graph import Entity, Relation
+from sim.core.tasks.task import (
+    ROBOT_PREFIX,
+    Outcome,
+    State,
+    Status,
+    Task,
+    TaskConfig,
+    body_pose,
+)
 
-Status = Literal["running", "success", "failure"]
-ROBOT_PREFIX = "robot/"
-
-
-@dataclass(frozen=True)
-class Outcome:
-    status: Status = "running"
-    reason: str = ""
-
-    @property
-    def done(self) -> bool:
-        return self.status != "running"
-
-
-@dataclass(frozen=True)
-class TaskConfig:
-    name: str
-    split: str  # "seen" or the unseen split's name
-    instruction: str
-    params: Mapping[str, Any] = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class State:
-    task: str
-    config: TaskConfig
-    seed: int
-    model: mujoco.MjModel
-    data: mujoco.MjData
-    tick: int
-    arm_target: np.ndarray
-    gripper: float
-    outcome: Outcome
-    clamped: bool = False
-    rate_limited: bool = False
-    info: Mapping[str, Any] = field(default_factory=dict)
-
-    def snapshot(self) -> State:
-        return replace(self, data=copy.copy(self.data), arm_target=self.arm_target.copy())
+__all__ = [
+    "ROBOT_PREFIX",
+    "ManipulationTask",
+    "Outcome",
+    "RobotBinding",
+    "State",
+    "Status",
+    "TaskConfig",
+    "body_pose",
+]
 
 
 class RobotBinding:
@@ -97,34 +71,26 @@ class RobotBinding:
         return float(np.abs(data.qpos[self.finger_qpos_adr]).sum())
 
 
-def body_pose(model: mujoco.MjModel, data: mujoco.MjData, body: str) -> np.ndarray:
-    """[x, y, z, qw, qx, qy, qz] of a body in the world frame."""
-    b = model.body(body).id
-    return np.concatenate([data.xpos[b], data.xquat[b]])
-
-
-class ManipulationTask(ABC):
+class ManipulationTask(Task):
     """Base of the arm tasks: composes robot and scene, runs the control loop, observes.
 
     A subclass supplies `name`, `scene_file` (MJCF beside its module), `configs()`,
     `customize(spec, config)`, `place_objects(...)`, `evaluate(...)` and `objects`.
     """
 
-    name: ClassVar[str]
-    scene_file: ClassVar[Path]
     robot_name: ClassVar[str] = "panda"
     max_ticks: ClassVar[int] = 1200  # 60 s at 20 Hz: then the episode fails by timeout
 
+    cameras: ClassVar[Mapping[str, str]] = {"scene": "scene", "wrist": ROBOT_PREFIX + "eye_in_hand"}
+    robot: RobotModel
+
     def __init__(self) -> None:
-        self.robot = load_robot(self.robot_name)
-        self.limiter = ActionLimiter(self.robot)
+        super().__init__()
+        if not isinstance(self.robot, RobotModel):
+            raise TypeError(f"{self.name} needs a manipulator; {self.robot_name} is not one")
         self._bindings: dict[int, RobotBinding] = {}
 
     # -- what a subclass provides ------------------------------------------------------
-    @abstractmethod
-    def configs(self) -> dict[str, TaskConfig]:
-        """Every named config, seen and unseen."""
-
     @abstractmethod
     def customize(self, spec: mujoco.MjSpec, config: TaskConfig) -> None:
         """Edit the scene for this config (colours, shapes, placements)."""
@@ -144,10 +110,6 @@ class ManipulationTask(ABC):
         """Whether the state is in G (success), F (failure) or neither, and task facts."""
 
     @abstractmethod
-    def objects(self, config: TaskConfig) -> list[str]:
-        """Names of the bodies that are the task's objects (observed, in scene graphs)."""
-
-    @abstractmethod
     def scene_entities(self, state: State) -> list[Entity]:
         """What the scene graph names, with semantic names ("small charger")."""
 
@@ -156,27 +118,6 @@ class ManipulationTask(ABC):
         """Task relations between named entities (inside, on, blocking)."""
 
     # -- the interface -------------------------------------------------------------------
-    def default_config(self) -> TaskConfig:
-        return next(iter(self.configs().values()))
-
-    def config(self, name: str) -> TaskConfig:
-        configs = self.configs()
-        if name not in configs:
-            known = ", ".join(configs)
-            raise KeyError(f"unknown config {name!r} for task {self.name!r}; known: {known}")
-        return configs[name]
-
-    def model(self, config: TaskConfig) -> mujoco.MjModel:
-        return _compiled(type(self), config.name)
-
-    def build_spec(self, config: TaskConfig) -> mujoco.MjSpec:
-        spec = mujoco.MjSpec.from_file(str(self.scene_file))
-        spec.option.timestep = PHYSICS_TIMESTEP
-        robot = load_robot(self.robot_name)
-        spec.attach(robot.spec, site=spec.site("robot_base"), prefix=ROBOT_PREFIX)
-        self.customize(spec, config)
-        return spec
-
     def binding(self, model: mujoco.MjModel) -> RobotBinding:
         # Models are cached per config, so their ids are stable keys.
         key = id(model)
@@ -218,14 +159,14 @@ class ManipulationTask(ABC):
         (row,) = self.limiter.check_shape(action)
         limited = self.limiter.limit(row, state.arm_target)
         binding = self.binding(state.model)
-        binding.apply(state.data, limited.arm_target, limited.gripper)
+        binding.apply(state.data, limited.arm_target, limited.channel)
         for _ in range(SUBSTEPS):
             mujoco.mj_step(state.model, state.data)
         stepped = replace(
             state,
             tick=state.tick + 1,
             arm_target=limited.arm_target,
-            gripper=limited.gripper,
+            gripper=limited.channel,
             clamped=limited.clamped,
             rate_limited=limited.rate_limited,
         )
@@ -253,11 +194,6 @@ class ManipulationTask(ABC):
             },
         }
 
-    def object_poses(self, state: State) -> np.ndarray:
-        """(objects, 7) the objects' observed poses, in `objects` order (as recorded)."""
-        observed = self.observe(state)["objects"]
-        return np.stack([observed[o] for o in self.objects(state.config)]).astype(np.float32)
-
     def grasped(self, state: State, body: str) -> bool:
         """Both fingertip pads touch the body: it is held."""
         model, data = state.model, state.data
@@ -272,9 +208,3 @@ class ManipulationTask(ABC):
             pairs[:, 1][on_body[:, 0]].tolist()
         )
         return binding.pad_geoms <= touching
-
-
-@cache
-def _compiled(task_type: type[ManipulationTask], config_name: str) -> mujoco.MjModel:
-    task = task_type()
-    return task.build_spec(task.config(config_name)).compile()

@@ -5,14 +5,19 @@ import numpy as np
 import pytest
 
 from sim.core.physics.control import ActionError
-from sim.core.tasks import TASKS, load_task
+from sim.core.tasks import TASKS, ManipulationTask, load_task
+
+# Manipulation tasks have unseen splits and seeded placements; a stage has neither.
+MANIPULATION = sorted(n for n in TASKS if isinstance(load_task(n), ManipulationTask))
 
 
 @pytest.mark.parametrize("name", sorted(TASKS))
 def test_every_config_resets_and_steps_without_nans(name: str) -> None:
     task = load_task(name)
     splits = {c.split for c in task.configs().values()}
-    assert "seen" in splits and len(splits) >= 2  # seen and at least one unseen split
+    assert "seen" in splits
+    if isinstance(task, ManipulationTask):
+        assert len(splits) >= 2  # seen and at least one unseen split
     for config in task.configs().values():
         state = task.reset(seed=1, config=config)
         assert state.outcome.status == "running", (config.name, state.outcome)
@@ -25,7 +30,7 @@ def test_every_config_resets_and_steps_without_nans(name: str) -> None:
         assert state.tick == 5
 
 
-@pytest.mark.parametrize("name", sorted(TASKS))
+@pytest.mark.parametrize("name", MANIPULATION)
 def test_seeds_change_placements_and_repeat_exactly(name: str) -> None:
     task = load_task(name)
     config = task.default_config()
