@@ -17,8 +17,8 @@ import numpy as np
 
 from shared import msgpack_numpy
 from shared.models.common import MAX_WIRE_INT
+from sim.core.commands import CommandRefused
 from sim.core.physics.control import ActionError, ActionLimiter
-from sim.core.tasks.task import CommandRefused
 
 INVALID_PAYLOAD = 1007
 POLICY_VIOLATION = 1008

@@ -52,7 +52,7 @@ def _stream(gateway_url: str, session_id: str, encoding: str = "msgpack") -> Cli
 def test_tasks_list_every_config_with_splits(gateway_url: str) -> None:
     body = httpx.get(f"{gateway_url}/v1/sim/tasks", headers=AUTH).json()
     tasks = {t["name"]: t for t in body["data"]}
-    assert set(tasks) == {"drawer_packing", "plug_insertion", "tabletop"}
+    assert set(tasks) == {"drawer_packing", "persona_stage", "plug_insertion", "tabletop"}
     plug = tasks["plug_insertion"]
     assert sum(c["split"] == "seen" for c in plug["configs"]) == 9
     assert {"unseen_placement", "unseen_colour", "unseen_shape"} <= set(plug["splits"])

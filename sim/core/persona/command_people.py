@@ -12,9 +12,9 @@ from typing import Any
 
 import numpy as np
 
+from sim.core.commands import CommandRefused
 from sim.core.people.skeleton import JOINTS
 from sim.core.persona.people import MAX_PEOPLE
-from sim.core.tasks.task import CommandRefused
 
 REACH_M = 50.0  # keypoints further than this from the robot are not people in its room
 

@@ -62,10 +62,10 @@ def check_trajectory(
     for frame in np.flatnonzero(too_fast.any(axis=1)):
         joints = [robot.arm_joints[j] for j in np.flatnonzero(too_fast[frame])]
         found.append((int(frame) + 1, f"faster than the limits of {', '.join(joints)}"))
-    for frame, q in enumerate(trajectory):
+    for index, q in enumerate(trajectory):
         touching = collision.contacts(q)
         if touching:
-            found.append((frame, "self-contact " + ", ".join(f"{a}-{b}" for a, b in touching)))
+            found.append((index, "self-contact " + ", ".join(f"{a}-{b}" for a, b in touching)))
     return found
 
 

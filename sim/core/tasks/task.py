@@ -23,15 +23,13 @@ from typing import Any, ClassVar, Literal
 import mujoco
 import numpy as np
 
+from sim.core.commands import CommandRefused
 from sim.core.physics.control import PHYSICS_TIMESTEP, ActionLimiter
 from sim.core.robots import JointRobot, load_robot
 
 Status = Literal["running", "success", "failure"]
 ROBOT_PREFIX = "robot/"
-
-
-class CommandRefused(ValueError):
-    """A command's task-specific field cannot be used; the message names the field."""
+__all__ = ["ROBOT_PREFIX", "CommandRefused", "Outcome", "State", "Status", "Task", "TaskConfig"]
 
 
 @dataclass(frozen=True)

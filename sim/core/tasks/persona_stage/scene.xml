@@ -26,6 +26,7 @@
     <geom name="wall_back" type="box" size="0.05 3.6 1.4" pos="-1.5 0 1.4" material="wall"/>
     <geom name="wall_left" type="box" size="3.6 0.05 1.4" pos="2 3.6 1.4" material="wall"/>
     <geom name="wall_right" type="box" size="0.8 0.05 1.4" pos="-0.7 -3.6 1.4" material="wall"/>
+    <geom name="wall_front" type="box" size="0.05 3.6 1.4" pos="5.6 0 1.4" material="wall"/>
     <geom name="counter" type="box" size="0.3 1.6 0.5" pos="-1.0 1.4 0.5" material="wood"/>
     <geom name="counter_top" type="box" size="0.33 1.63 0.02" pos="-1.0 1.4 1.02" material="metal"/>
     <geom name="menu_board" type="box" size="0.02 0.7 0.4" pos="-1.43 -0.9 1.8" rgba="0.15 0.2 0.18 1"/>
@@ -40,8 +41,8 @@
       <geom type="box" size="0.2 0.2 0.22" pos="0 -0.6 0.22" material="wood"/>
     </body>
     <site name="robot_base" pos="0 0 0.974"/>
-    <body name="stage_centre" pos="1.3 0 0.9"/>
-    <camera name="scene" pos="2.9 -3.1 2.1" mode="targetbody" target="stage_centre" fovy="58"/>
+    <body name="stage_centre" pos="1.3 0.2 0.9"/>
+    <camera name="scene" pos="2.4 -3.3 2.2" mode="targetbody" target="stage_centre" fovy="60"/>
     <camera name="front" pos="1.5 -0.35 1.35" xyaxes="0.23 0.97 0 -0.16 0.04 0.99" fovy="45"/>
   </worldbody>
 </mujoco>

@@ -59,6 +59,7 @@ class PersonaStageTask(Task):
     robot_name = "gr1_persona"
     max_ticks = 0
     extra_observation_keys = ("face", "people")
+    cameras = {"scene": "scene", "front": "front"}  # front: the robot up close
     robot: PersonaRobot
     _bindings: ClassVar[dict[int, StageBinding]] = {}
 
