@@ -93,3 +93,14 @@ def test_json_people_and_a_bad_people_frame_closes_1007_leaving_the_session(
         meta = json.loads(ws.recv())
     assert meta["last_seq"] == 0 and meta["obs"]["people"] == ["1"]
     assert meta["obs"]["face"] == "cry"
+
+
+def test_the_stage_renders_its_scene_and_refuses_what_it_has_not(
+    sim_url: str, session: dict
+) -> None:
+    base = f"{sim_url}/sessions/{session['id']}"
+    scene = httpx.get(f"{base}/render", params={"camera": "scene", "width": 160, "height": 120})
+    assert scene.status_code in (200, 503)  # 503 only without a GL backend
+    wrist = httpx.get(f"{base}/render", params={"camera": "wrist"})
+    assert wrist.status_code in (422, 503)
+    assert httpx.get(f"{base}/scene-graph").status_code == 409
