@@ -1,5 +1,5 @@
-"""Run a generation off the event loop, stop it when the caller disconnects, and turn a
-too-long prompt into a 422 naming it.
+"""Run a generation (or a scoring of prompts) off the event loop, stop it when the caller
+disconnects, and turn a too-long prompt into a 422 naming it.
 
 A client that gives up (a timeout, a closed connection) must not keep the model busy: with
 one generation at a time, abandoned requests would otherwise queue up in front of live
@@ -12,8 +12,9 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import threading
-from collections.abc import AsyncIterator, Sequence
+from collections.abc import AsyncIterator, Callable, Sequence
 from dataclasses import dataclass, replace
+from typing import TypeVar
 
 import anyio
 from starlette.requests import Request
@@ -26,9 +27,12 @@ from services.llm.engine.generator import (
     Sample,
     UnknownTokenId,
 )
+from services.llm.engine.prompt_scoring import PromptScore
 from services.llm.engine.runtime import LLMRuntime
 from shared.disconnect import wait_for_disconnect
 from shared.problem import ProblemError
+
+T = TypeVar("T")
 
 
 async def _watch(request: Request, cancel: threading.Event) -> None:
@@ -36,17 +40,16 @@ async def _watch(request: Request, cancel: threading.Event) -> None:
     cancel.set()
 
 
-async def generate(
-    runtime: LLMRuntime,
+async def _off_loop(
+    work: Callable[[threading.Event], T],
     prompts: Sequence[str | list[int]],
-    params: GenerationParams,
     field: str,
     request: Request,
-) -> GenerationResult:
+) -> T:
     cancel = threading.Event()
     watcher = asyncio.create_task(_watch(request, cancel))
     try:
-        return await anyio.to_thread.run_sync(runtime.generator.generate, prompts, params, cancel)
+        return await anyio.to_thread.run_sync(work, cancel)
     except (PromptTooLong, UnknownTokenId) as exc:
         where = f"{field}.{exc.index}" if len(prompts) > 1 else field
         raise ProblemError.invalid_field(where, str(exc)) from None
@@ -58,6 +61,36 @@ async def generate(
         watcher.cancel()
         with contextlib.suppress(asyncio.CancelledError):
             await watcher
+
+
+async def generate(
+    runtime: LLMRuntime,
+    prompts: Sequence[str | list[int]],
+    params: GenerationParams,
+    field: str,
+    request: Request,
+) -> GenerationResult:
+    def work(cancel: threading.Event) -> GenerationResult:
+        return runtime.generator.generate(prompts, params, cancel)
+
+    return await _off_loop(work, prompts, field, request)
+
+
+async def score(
+    runtime: LLMRuntime, encoded: list[list[int]], top_logprobs: int, request: Request
+) -> list[PromptScore]:
+    """Every prompt token's logprob (`echo` with `logprobs`); the prompts checked already."""
+
+    def work(cancel: threading.Event) -> list[PromptScore]:
+        return runtime.scorer.score(encoded, top_logprobs, cancel)
+
+    return await _off_loop(work, encoded, "body.prompt", request)
+
+
+def unsampled(encoded: list[list[int]], n: int) -> GenerationResult:
+    """`max_tokens: 0`: n empty samples per prompt, as if each had hit its length at once."""
+    samples = [Sample(p, j, text="") for p in range(len(encoded)) for j in range(n)]
+    return GenerationResult(samples, prompt_tokens=sum(len(ids) for ids in encoded))
 
 
 @dataclass(frozen=True)
@@ -72,10 +105,11 @@ class TextDelta:
 
 def check_prompts(
     runtime: LLMRuntime, prompts: Sequence[str | list[int]], params: GenerationParams, field: str
-) -> None:
-    """A prompt too long or of unknown token ids as a 422, before a stream's first byte."""
+) -> list[list[int]]:
+    """The prompts' token ids; one too long or of unknown ids as a 422 (before a stream's
+    first byte, or before scoring)."""
     try:
-        runtime.generator.check_prompts(prompts, params)
+        return runtime.generator.check_prompts(prompts, params)
     except (PromptTooLong, UnknownTokenId) as exc:
         where = f"{field}.{exc.index}" if len(prompts) > 1 else field
         raise ProblemError.invalid_field(where, str(exc)) from None

@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import time
 import uuid
+from dataclasses import dataclass
+from itertools import accumulate
 
 from services.llm.engine.generator import GenerationResult, Sample, TextGenerator
+from services.llm.engine.prompt_scoring import PromptScore
 from shared.models.llm import (
     ChatChoice,
     ChatCompletionResponse,
@@ -28,27 +31,76 @@ def _usage(result: GenerationResult) -> Usage:
     )
 
 
-def _completion_logprobs(sample: Sample, gen: TextGenerator) -> CompletionLogprobs:
-    tokens = [gen.decode([t]) for t in sample.token_ids]
-    offsets = [len(gen.decode(sample.token_ids[:i])) for i in range(len(sample.token_ids))]
-    top = [{gen.decode([t]): lp for t, lp in alts.items()} for alts in sample.top_logprobs]
+@dataclass(frozen=True)
+class Echo:
+    """The prompts a completion repeats (`echo`): as text, and scored with `logprobs`."""
+
+    texts: list[str]
+    scores: list[PromptScore] | None = None
+
+
+def echoed_prompts(
+    prompts: list[str | list[int]], gen: TextGenerator, scores: list[PromptScore] | None
+) -> Echo:
+    texts = [p if isinstance(p, str) else gen.decode(p) for p in prompts]
+    return Echo(texts, scores)
+
+
+def _tokens_and_offsets(ids: list[int], gen: TextGenerator) -> tuple[list[str], list[int]]:
+    """Each token's text and its character offset in the decoded whole: the tokens' lengths
+    summed where they add up to that text (as for most text), else the decoded prefix before
+    each token (a character split over two tokens decodes otherwise on its own)."""
+    tokens = [str(t) for t in gen.tokenizer.batch_decode([[t] for t in ids])]
+    if "".join(tokens) == gen.decode(ids):
+        return tokens, list(accumulate((len(t) for t in tokens), initial=0))[:-1]
+    return tokens, [len(gen.decode(ids[:i])) for i in range(len(ids))]
+
+
+def _completion_logprobs(
+    sample: Sample, gen: TextGenerator, prompt: PromptScore | None, shift: int
+) -> CompletionLogprobs:
+    """The sample's tokens, after the prompt's when it is echoed (`shift`: its length)."""
+    tokens, offsets = _tokens_and_offsets(sample.token_ids, gen)
+    top: list[dict[str, float] | None] = [
+        {gen.decode([t]): lp for t, lp in alts.items()} for alts in sample.top_logprobs
+    ]
+    logprobs: list[float | None] = list(sample.token_logprobs)
+    offsets = [shift + o for o in offsets]
+    if prompt is not None:
+        prompt_tokens, prompt_offsets = _tokens_and_offsets(prompt.token_ids, gen)
+        tokens, offsets = prompt_tokens + tokens, prompt_offsets + offsets
+        logprobs = prompt.token_logprobs + logprobs
+        top = [
+            None if alts is None else {gen.decode([t]): lp for t, lp in alts.items()}
+            for alts in prompt.top_logprobs
+        ] + top
     return CompletionLogprobs(
-        tokens=tokens, token_logprobs=sample.token_logprobs, top_logprobs=top, text_offset=offsets
+        tokens=tokens, token_logprobs=logprobs, top_logprobs=top, text_offset=offsets
+    )
+
+
+def _completion_choice(
+    sample: Sample, gen: TextGenerator, n: int, with_logprobs: bool, echo: Echo | None
+) -> CompletionChoice:
+    prompt = echo.texts[sample.prompt_index] if echo is not None else ""
+    score = echo.scores[sample.prompt_index] if echo is not None and echo.scores else None
+    return CompletionChoice(
+        index=sample.prompt_index * n + sample.sample_index,
+        text=prompt + (sample.text or ""),
+        finish_reason="stop" if sample.finish_reason == "stop" else "length",
+        logprobs=_completion_logprobs(sample, gen, score, len(prompt)) if with_logprobs else None,
     )
 
 
 def completion_response(
-    result: GenerationResult, gen: TextGenerator, model: str, n: int, with_logprobs: bool
+    result: GenerationResult,
+    gen: TextGenerator,
+    model: str,
+    n: int,
+    with_logprobs: bool,
+    echo: Echo | None = None,
 ) -> CompletionResponse:
-    choices = [
-        CompletionChoice(
-            index=s.prompt_index * n + s.sample_index,
-            text=s.text or "",
-            finish_reason="stop" if s.finish_reason == "stop" else "length",
-            logprobs=_completion_logprobs(s, gen) if with_logprobs else None,
-        )
-        for s in result.samples
-    ]
+    choices = [_completion_choice(s, gen, n, with_logprobs, echo) for s in result.samples]
     return CompletionResponse(
         id=f"cmpl-{uuid.uuid4().hex}",
         created=int(time.time()),

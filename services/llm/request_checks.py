@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from shared.models.llm import SamplingParams
+from shared.models.llm import CompletionRequest, SamplingParams
 from shared.problem import ProblemError
 from shared.settings.llm import LLMServerSettings
 
@@ -45,4 +45,17 @@ def check_streamable(with_logprobs: bool) -> None:
     if with_logprobs:
         raise ProblemError.invalid_field(
             "body.stream", "a stream carries no logprobs; ask without stream for them"
+        )
+
+
+def check_echo(body: CompletionRequest) -> None:
+    """`max_tokens: 0` asks for the prompt alone, which only `echo` returns; an echoed
+    prompt's logprobs are not streamed either."""
+    if body.max_tokens == 0 and not body.echo:
+        raise ProblemError.invalid_field(
+            "body.max_tokens", "0 only with echo (the prompt alone is returned)"
+        )
+    if body.echo and body.stream:
+        raise ProblemError.invalid_field(
+            "body.stream", "an echoed prompt is not streamed; ask without stream"
         )

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from shared.models.common import MAX_WIRE_INT
 
@@ -16,17 +16,6 @@ TokenIds = Annotated[
     list[Annotated[int, Field(ge=0, le=MAX_WIRE_INT)]], Field(min_length=1, max_length=32_000)
 ]
 StopList = Annotated[list[Annotated[str, Field(min_length=1, max_length=64)]], Field(max_length=4)]
-
-
-def _must_be_false(value: bool) -> bool:
-    if value:
-        raise ValueError("not supported by this server; send false or leave it out")
-    return value
-
-
-# A flag this server does not implement: a strict boolean that must be false (a bare
-# `Literal[False]` would take 0 for false).
-NotSupported = Annotated[bool, AfterValidator(_must_be_false)]
 
 
 class _Request(BaseModel):
@@ -94,11 +83,26 @@ class CompletionRequest(SamplingParams):
         description="Return the sampled tokens' logprobs and this "
         "many top alternatives per position.",
     )
-    echo: NotSupported = Field(default=False, description="Not supported; must be false.")
+    max_tokens: int = Field(
+        default=16,
+        ge=0,
+        le=8192,
+        description="Tokens to generate at most; the embedded server takes at most "
+        "LLM_SERVER_MAX_TOKENS_CAP (512 by default; 422 above). 0 only with `echo`: nothing "
+        "is generated and the prompt alone is returned (scored, with `logprobs`).",
+    )
+    echo: bool = Field(
+        default=False,
+        description="Return the prompt in front of the generated text; with `logprobs`, the "
+        "logprobs cover the prompt's tokens first (the first token's is null). With "
+        "`max_tokens: 0` this scores prompts: the legacy way to rank candidate continuations "
+        "of a prefix. Not with `stream`.",
+    )
     stream: bool = Field(
         default=False,
         description="Send the samples as server-sent events while they are generated "
-        "(`data: {chunk}` lines, then `data: [DONE]`), as OpenAI's API does; not with logprobs.",
+        "(`data: {chunk}` lines, then `data: [DONE]`), as OpenAI's API does; not with logprobs "
+        "or echo.",
     )
 
     def prompts(self) -> list[str | list[int]]:
@@ -109,10 +113,16 @@ class CompletionRequest(SamplingParams):
 
 
 class CompletionLogprobs(BaseModel):
-    tokens: list[str] = Field(description="The generated tokens as text.")
-    token_logprobs: list[float] = Field(description="Log probability of each generated token.")
-    top_logprobs: list[dict[str, float]] | None = Field(
-        default=None, description="Most likely alternatives at each position."
+    tokens: list[str] = Field(
+        description="The tokens as text: the prompt's (with `echo`), then the generated ones."
+    )
+    token_logprobs: list[float | None] = Field(
+        description="Log probability of each token; null for the prompt's first token (with "
+        "`echo`), which has nothing before it."
+    )
+    top_logprobs: list[dict[str, float] | None] | None = Field(
+        default=None,
+        description="Most likely alternatives at each position; null for the prompt's first.",
     )
     text_offset: list[int] = Field(description="Character offset of each token in `text`.")
 
@@ -122,7 +132,9 @@ FinishReason = Literal["stop", "length"]
 
 class CompletionChoice(BaseModel):
     index: int = Field(description="Position: prompt i, sample j has index i * n + j.")
-    text: str = Field(description="The generated text (stop string excluded).")
+    text: str = Field(
+        description="The generated text (stop string excluded), after the prompt with `echo`."
+    )
     logprobs: CompletionLogprobs | None = Field(default=None, description="When requested.")
     finish_reason: FinishReason = Field(description="`stop` (EOS or stop string) or `length`.")
 

@@ -100,7 +100,7 @@ class TextGenerator:
         if tokenizer.eos_token_id is not None:
             eos_ids.add(tokenizer.eos_token_id)
         self.eos_ids = eos_ids
-        self._lock = threading.Lock()
+        self.lock = threading.Lock()  # one forward pass at a time: generation or scoring
         self.prefix_cache = PrefixCache(prefix_cache_entries)
 
     @classmethod
@@ -158,7 +158,7 @@ class TextGenerator:
         slots = [Sample(p, j) for p in range(len(prompts)) for j in range(params.n)]
         rng = request_generator(params.seed)
         cancel = cancel or threading.Event()
-        with self._lock, torch.inference_mode():
+        with self.lock, torch.inference_mode():
             for start in range(0, len(slots), self.max_batch_rows):
                 self._decode_batch(
                     encoded, slots[start : start + self.max_batch_rows], params, rng, cancel
@@ -185,7 +185,7 @@ class TextGenerator:
             logits_to_keep=1,
         )
         expand = torch.tensor([unique.index(s.prompt_index) for s in rows])
-        cache = out.past_key_values
+        cache = out.cache
         cache.batch_select_indices(expand)
         # Without padding no mask is needed at all, and the causal fast path runs each step.
         row_mask = mask[expand] if padded else None
@@ -223,8 +223,8 @@ class TextGenerator:
                 use_cache=True,
                 logits_to_keep=1,
             )
-        self.prefix_cache.store(ids, out.past_key_values)
-        return out.past_key_values, out.logits[:, -1]
+        self.prefix_cache.store(ids, out.cache)
+        return out.cache, out.logits[:, -1]
 
     def _decode_batch(
         self,

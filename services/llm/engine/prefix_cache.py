@@ -21,7 +21,7 @@ import torch
 Layers = list[tuple[torch.Tensor, torch.Tensor]]
 
 
-def _common_prefix(a: Sequence[int], b: Sequence[int]) -> int:
+def common_prefix(a: Sequence[int], b: Sequence[int]) -> int:
     n = min(len(a), len(b))
     i = 0
     while i < n and a[i] == b[i]:
@@ -42,7 +42,7 @@ class PrefixCache:
         is always left to prefill, so the caller gets the last position's logits."""
         best, best_layers = 0, None
         for key, layers in self._store.items():
-            length = min(_common_prefix(key, ids), len(ids) - 1)
+            length = min(common_prefix(key, ids), len(ids) - 1)
             if length > best:
                 best, best_layers = length, layers
         if best < self.min_tokens or best_layers is None:

@@ -10,6 +10,7 @@ import torch
 
 from services.llm.engine.embedder import TextEmbedder
 from services.llm.engine.generator import TextGenerator
+from services.llm.engine.prompt_scoring import PromptScorer
 from shared.llm_weights import cached_checkpoint, packaged_embedding_model, packaged_gguf
 from shared.settings.llm import LLMServerSettings
 
@@ -36,6 +37,7 @@ def resolve_dtype(name: str) -> torch.dtype:
 @dataclass
 class LLMRuntime:
     generator: TextGenerator
+    scorer: PromptScorer
     embedder: TextEmbedder
     loaded_at: int
 
@@ -52,6 +54,9 @@ class LLMRuntime:
             context_length=settings.context_length,
             prefix_cache_entries=settings.prefix_cache_entries,
         )
+        # At most 8 shared prefixes (~12 MB of KV each at 250 tokens in float32), off with
+        # the generator's prefix cache.
+        scorer = PromptScorer(generator, prefix_entries=min(8, settings.prefix_cache_entries))
         embedder = TextEmbedder(packaged_embedding_model())
         log.info(
             "models loaded",
@@ -60,4 +65,6 @@ class LLMRuntime:
                 "dtype": str(generator.model.dtype),
             },
         )
-        return cls(generator=generator, embedder=embedder, loaded_at=int(time.time()))
+        return cls(
+            generator=generator, scorer=scorer, embedder=embedder, loaded_at=int(time.time())
+        )

@@ -1,4 +1,5 @@
-"""`POST /v1/completions`: batched sampling over one or more prompts."""
+"""`POST /v1/completions`: batched sampling over one or more prompts, and with `echo` the
+prompts' own logprobs (candidate scoring, `engine/prompt_scoring.py`)."""
 
 from __future__ import annotations
 
@@ -7,10 +8,17 @@ from fastapi import APIRouter, Request
 from services.llm.dependencies import RuntimeDep, SettingsDep
 from services.llm.engine.generator import GenerationParams
 from services.llm.event_stream import GenerationResponse, completion_events
-from services.llm.generation_call import StreamingGeneration, check_prompts, generate
-from services.llm.openai_mapping import completion_response
+from services.llm.generation_call import (
+    StreamingGeneration,
+    check_prompts,
+    generate,
+    score,
+    unsampled,
+)
+from services.llm.openai_mapping import completion_response, echoed_prompts
 from services.llm.request_checks import (
     SSE_RESPONSE,
+    check_echo,
     check_model,
     check_sampling,
     check_streamable,
@@ -32,6 +40,7 @@ async def create(
     model = check_model(body.model, settings.model_name)
     prompts = body.prompts()
     check_sampling(body, settings, body.max_tokens, prompts=len(prompts))
+    check_echo(body)
     params = GenerationParams(
         n=body.n,
         temperature=body.temperature,
@@ -47,7 +56,17 @@ async def create(
         generation = StreamingGeneration(runtime, prompts, params, request)
         generation.start()
         return GenerationResponse(completion_events(generation.deltas(), model, body.n), generation)
-    result = await generate(runtime, prompts, params, "body.prompt", request)
+    echo = None
+    if body.echo:
+        encoded = check_prompts(runtime, prompts, params, "body.prompt")
+        scores = None
+        if body.logprobs is not None:
+            scores = await score(runtime, encoded, body.logprobs, request)
+        echo = echoed_prompts(prompts, runtime.generator, scores)
+    if body.max_tokens > 0:
+        result = await generate(runtime, prompts, params, "body.prompt", request)
+    else:  # max_tokens 0 comes with echo only (check_echo): the prompts alone
+        result = unsampled(encoded, body.n)
     return completion_response(
-        result, runtime.generator, model, body.n, with_logprobs=body.logprobs is not None
+        result, runtime.generator, model, body.n, body.logprobs is not None, echo
     )
