@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test lint typecheck openapi openapi-check up down status bench data train eval-clara eval-vine clean
+.PHONY: venv demo test lint typecheck openapi openapi-check up down status bench data train eval-clara eval-vine eval-persona clean
 
 $(STAMP): requirements.txt requirements-nodeps.txt pyproject.toml
 	test -x $(PY) || $(PY_BOOT) -m venv $(VENV)
@@ -48,6 +48,7 @@ test: lint typecheck openapi-check
 bench: $(STAMP)
 	$(PY) bench/gateway.py
 	$(PY) bench/llm.py
+	$(PY) bench/llm_scoring.py
 	$(PY) bench/sim.py
 	$(PY) bench/clara.py
 	$(PY) bench/persona.py
@@ -103,6 +104,11 @@ eval-vine: $(STAMP)
 	$(PY) -m pipelines.vine_eval --episodes $(EPISODES)
 
 # CLARA and every baseline on the labelled test set (docs/clara.md); about 45 min on 2 cores.
+# MASK without people: the 10 built-in personas infused on the embedded LLM (about 5 min
+# each on 2 cores, resumable), then identified from behaviour; writes results/persona_eval.json.
+eval-persona: $(STAMP)
+	$(PY) -m pipelines.persona_eval --seeds $(or $(SEEDS),20)
+
 eval-clara: $(STAMP)
 	$(PY) -m pipelines.clara_eval --out results/clara-eval --calibration-stride 3 --test-stride 2
 

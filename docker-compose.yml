@@ -13,6 +13,7 @@ x-service: &service
     HRI_PLANNER_URL: http://planner:8104
     HRI_CONTROLLER_URL: http://controller:8105
     HRI_SIM_URL: http://sim:8102
+    HRI_PERSONA_URL: http://persona:8106
     LLM_BASE_URL: http://llm:8101/v1
 
 services:
@@ -95,6 +96,23 @@ services:
       sim: {condition: service_healthy}
       planner: {condition: service_healthy}
 
+  persona:
+    <<: *service
+    command: ["python", "-m", "shared.serve", "services.persona.app:create_app", "--name", "persona",
+              "--host", "0.0.0.0", "--port", "8106"]
+    expose: ["8106"]
+    environment:
+      <<: *service-env
+    healthcheck:
+      test: ["CMD", "python", "-c", "import urllib.request; urllib.request.urlopen('http://127.0.0.1:8106/healthz')"]
+      interval: 5s
+      timeout: 3s
+      retries: 20
+    depends_on:
+      redis: {condition: service_healthy}
+      llm: {condition: service_healthy}
+      sim: {condition: service_healthy}
+
   sim:
     <<: *service
     command: ["python", "-m", "shared.serve", "sim.app:create_app", "--name", "sim",
@@ -145,6 +163,7 @@ services:
       clara: {condition: service_healthy}
       planner: {condition: service_healthy}
       controller: {condition: service_healthy}
+      persona: {condition: service_healthy}
       sim: {condition: service_healthy}
 
 volumes:

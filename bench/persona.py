@@ -4,25 +4,31 @@ the perception engine (cues and curiosity of every person) and the behaviour sel
 keypoint streams (COCO-17, noise and dropped frames). Target: 10 people under 2 ms a frame
 (30 fps with room to spare).
 
-    .venv/bin/python bench/persona.py [--frames 600]
+Then the time to infuse one persona (section 4.3.2: every answer of its behaviour database
+scored among the legal labels) on the embedded LLM, started here, or on the server at
+--llm-url; --no-infusion skips it.
 
-The time to infuse a persona (the LLM-written behaviour database) is not measured: the
-infuser is not built yet (docs/persona.md).
+    .venv/bin/python bench/persona.py [--frames 600] [--persona sloth] [--no-infusion]
 """
 
 from __future__ import annotations
 
 import argparse
+import asyncio
 import itertools
 import statistics
 import time
 
 import numpy as np
-from _processes import LOG_DIR  # noqa: F401  (puts the repository on sys.path)
+from _processes import LOG_DIR, start_app  # (puts the repository on sys.path)
 
 from services.persona.engine.behaviour_database import BehaviourDatabase
 from services.persona.engine.behaviour_selection import BehaviourSelector
+from services.persona.engine.infuser import PersonaInfuser
 from services.persona.engine.perception import PerceptionEngine
+from services.persona.engine.presets import BUILTIN_BY_NAME
+from services.persona.llm_choices import LLMChoiceModel
+from shared.clients.llm import LLMClient
 from shared.models.persona import FACES, MOTIONS, RobotState, all_observations
 from sim.core.people.behaviours import StreamOptions, pose_stream
 
@@ -57,9 +63,39 @@ def _frames(people: int, count: int) -> list[tuple[float, dict[int, np.ndarray]]
     return frames
 
 
+async def _infuse(url: str, persona: str) -> tuple[float, int, str]:
+    async with LLMClient(url, timeout_s=300) as client:
+        infuser = PersonaInfuser(LLMChoiceModel(client, None))
+        answers: dict[str, object] = {}
+        started = time.perf_counter()
+        await infuser.infuse(BUILTIN_BY_NAME[persona].description, answers)
+        asked = sum(1 for k in answers if not k.startswith("calibration:"))
+        return time.perf_counter() - started, asked, infuser.method or "?"
+
+
+def infusion(url: str | None, persona: str) -> None:
+    process = None
+    if url is None:
+        process, started = start_app("llm", "services.llm.app:create_app", LOG_DIR, timeout_s=600)
+        url = f"{started}/v1"
+    try:
+        seconds, answers, method = asyncio.run(_infuse(url, persona))
+    finally:
+        if process is not None:
+            process.stop()
+    print(f"persona: infusing {persona!r} on {url}")
+    print(
+        f"  {seconds:.0f} s for {answers} answers "
+        f"({seconds / answers * 1000:.0f} ms each, by {method})"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--frames", type=int, default=600)
+    parser.add_argument("--persona", default="sloth", choices=sorted(BUILTIN_BY_NAME))
+    parser.add_argument("--llm-url", default=None)
+    parser.add_argument("--no-infusion", action="store_true")
     args = parser.parse_args()
     print(f"persona: decision latency per pose frame, {args.frames} frames, one process")
     print(f"  {'people':>6}{'p50 (ms)':>10}{'p99 (ms)':>10}{'decisions':>11}")
@@ -75,6 +111,8 @@ def main() -> None:
         p50, p99 = statistics.median(times), float(np.percentile(times, 99))
         print(f"  {people:>6}{p50:>10.3f}{p99:>10.3f}{decisions:>11}")
     print("  (target: 10 people under 2 ms a frame)")
+    if not args.no_infusion:
+        infusion(args.llm_url, args.persona)
 
 
 if __name__ == "__main__":

@@ -8,12 +8,20 @@ writes one frame per tick at 20 fps. The main plays a scripted behaviour of
 `sim.core.people` with a fixed motion sequence from the action library:
 
     python -m pipelines.persona_video --behaviour approach_and_wave --out persona.mp4
+
+With `--database` it plays a persona's behaviour database instead: the people's frames go
+through the same interaction engine as the service's, and its decisions through the motion
+queue that drives the simulator's stage:
+
+    python -m pipelines.persona_video --database results/persona-eval/databases/minion.json \
+        --behaviour approach_and_wave --seed 3 --out docs/media/persona-minion.mp4
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import json
 import math
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
@@ -22,11 +30,14 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
+from services.persona.engine.behaviour_database import BehaviourDatabase
+from services.persona.engine.interaction import Interaction
 from shared.conventions import CONTROL_HZ
 from shared.models.persona import FACES
 from sim.core.people.behaviours import StreamOptions, pose_stream
 from sim.core.persona.action_library import library, yaw_index_for
 from sim.core.persona.faces import draw_face
+from sim.core.persona.motion_queue import MotionQueue
 from sim.core.rendering import FrameRenderer
 from sim.core.tasks import load_task
 
@@ -124,14 +135,47 @@ def scripted_trace(behaviour: str, seed: int = 0) -> tuple[list[Tick], list[str]
     return ticks, captions
 
 
+def persona_trace(
+    database: BehaviourDatabase, behaviour: str, seed: int = 0, duration_s: float = 10.0
+) -> tuple[list[Tick], list[str]]:
+    """The ticks and captions of a persona reacting to `behaviour`'s people: every tick's
+    pose frame through the interaction engine the service runs, its decisions through the
+    same motion queue that drives the simulator's stage."""
+    options = StreamOptions(fps=CONTROL_HZ, duration_s=duration_s)
+    interaction = Interaction(database)
+    motions = MotionQueue(library())
+    ticks: list[Tick] = []
+    captions: list[str] = []
+    for t, people in pose_stream(behaviour, seed, options):
+        decision = interaction.step(t, "coco17", people).decision
+        motions.set(decision.state.motion, decision.state.face, decision.yaw_index)
+        ticks.append((motions.take(1)[0], {str(k): p for k, p in people.items()}))
+        cues = decision.observation
+        seen = (
+            f"{cues.hands} up, {cues.distance}, {cues.hand_motion}, {cues.approach}"
+            if cues
+            else "nobody"
+        )
+        captions.append(f"{decision.state.motion} / {decision.state.face}  [{seen}]")
+    return ticks, captions
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--behaviour", default="approach_and_wave")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--config", default="cafe")
+    parser.add_argument(
+        "--database", type=Path, help="a behaviour database (JSON) to play instead of SEQUENCE"
+    )
+    parser.add_argument("--duration-s", type=float, default=10.0)
     parser.add_argument("--out", type=Path, default=Path("persona_stage.mp4"))
     args = parser.parse_args(argv)
-    ticks, captions = scripted_trace(args.behaviour, args.seed)
+    if args.database is not None:
+        database = BehaviourDatabase.from_json(json.loads(args.database.read_text()))
+        ticks, captions = persona_trace(database, args.behaviour, args.seed, args.duration_s)
+    else:
+        ticks, captions = scripted_trace(args.behaviour, args.seed)
     path = render_trace(ticks, args.out, config=args.config, captions=captions)
     print(f"{len(ticks)} ticks -> {path}")
 

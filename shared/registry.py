@@ -88,6 +88,12 @@ SERVICES: dict[str, ServiceSpec] = {
             "VINE System 1: flow-matching action chunks executed over the simulator stream",
         ),
         ServiceSpec(
+            "persona",
+            "services.persona.app:create_app",
+            8106,
+            "MASK: body poses to persona-consistent motion and facial expression",
+        ),
+        ServiceSpec(
             "sim",
             "sim.app:create_app",
             8102,

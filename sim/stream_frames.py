@@ -17,20 +17,30 @@ import numpy as np
 
 from shared import msgpack_numpy
 from shared.models.common import MAX_WIRE_INT
+from shared.ws_frames import (  # re-exported: the stream's codes and decoding are the shared ones
+    INVALID_PAYLOAD,
+    POLICY_VIOLATION,
+    TOO_BIG,
+    UNSUPPORTED,
+    FrameRejected,
+    decode,
+)
 from sim.core.commands import CommandRefused
 from sim.core.physics.control import ActionError, ActionLimiter
 
-INVALID_PAYLOAD = 1007
-POLICY_VIOLATION = 1008
-TOO_BIG = 1009
-UNSUPPORTED = 1003
+__all__ = [
+    "INVALID_PAYLOAD",
+    "POLICY_VIOLATION",
+    "TOO_BIG",
+    "UNSUPPORTED",
+    "Command",
+    "FrameRejected",
+    "decode",
+    "encode",
+    "parse_command",
+]
 
-
-class FrameRejected(Exception):
-    def __init__(self, code: int, reason: str) -> None:
-        super().__init__(reason)
-        self.code = code
-        self.reason = reason[:120]  # a close reason must fit in 123 bytes
+FieldParser = Callable[[Mapping[str, Any]], dict[str, Any]]
 
 
 @dataclass(frozen=True)
@@ -40,32 +50,6 @@ class Command:
     render: str | None
     binary: bool  # answer in the same encoding
     fields: Mapping[str, Any] = field(default_factory=dict)  # the task's own, checked
-
-
-def decode(message: Mapping[str, Any], max_bytes: int) -> tuple[Any, bool]:
-    raw = message.get("bytes")
-    if raw is not None:
-        # Empty and oversized frames get their own codes, in both encodings (1003, 1009).
-        if not raw:
-            raise FrameRejected(UNSUPPORTED, "empty frame")
-        if len(raw) > max_bytes:
-            raise FrameRejected(TOO_BIG, f"frame exceeds {max_bytes} bytes")
-        try:
-            return msgpack_numpy.unpackb(raw, max_bytes=max_bytes), True
-        except msgpack_numpy.FrameError as exc:
-            raise FrameRejected(INVALID_PAYLOAD, f"bad msgpack frame: {exc}") from None
-    text = message.get("text")
-    if not text:
-        raise FrameRejected(UNSUPPORTED, "empty frame")
-    if len(text) > max_bytes:
-        raise FrameRejected(TOO_BIG, f"frame exceeds {max_bytes} bytes")
-    try:
-        return json.loads(text), False
-    except ValueError as exc:
-        raise FrameRejected(INVALID_PAYLOAD, f"bad JSON frame: {exc}") from None
-
-
-FieldParser = Callable[[Mapping[str, Any]], dict[str, Any]]
 
 
 def parse_command(

@@ -13,12 +13,8 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
-import os
 import signal
 import sys
-import tempfile
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -28,33 +24,13 @@ from pipelines.clara_eval import dataset
 from pipelines.clara_eval.harness import HarnessOptions, calibrate, evaluate_command
 from pipelines.clara_eval.memo_model import MemoModel
 from pipelines.clara_eval.report import roc_plot, tables
+from pipelines.llm_endpoint import language_model_url
 from services.clara.engine.builtin_robots import BUILTIN_ROBOTS, CALIBRATION_FILE
 from services.clara.engine.language_model import OpenAICompatibleModel
 from services.clara.engine.pipeline import Clara
 from shared.clients.llm import LLMClient
-from shared.registry import SERVICES
-from tools.launcher.processes import http_ready, start_app
 
 THRESHOLDS_FILE = CALIBRATION_FILE
-
-
-@contextmanager
-def language_model_url(explicit: str | None) -> Iterator[str]:
-    url = explicit or os.environ.get("LLM_BASE_URL")
-    if url:
-        yield url
-        return
-    platform = SERVICES["llm"].default_url()
-    if http_ready(f"{platform}/healthz")():
-        yield f"{platform}/v1"
-        return
-    log_dir = Path(tempfile.mkdtemp(prefix="clara-eval-"))
-    print(f"starting an embedded llm service (log: {log_dir / 'llm.log'})", flush=True)
-    process, started = start_app("llm", "services.llm.app:create_app", log_dir, timeout_s=600)
-    try:
-        yield f"{started}/v1"
-    finally:
-        process.stop()
 
 
 def _bar(prefix: str) -> Any:
@@ -165,7 +141,7 @@ def main() -> None:
     # SIGTERM unwinds like Ctrl-C, so an embedded llm service started here is stopped too.
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     try:
-        with language_model_url(args.llm_url) as url:
+        with language_model_url(args.llm_url, "clara-eval") as url:
             asyncio.run(run(args, url))
     except dataset.DatasetError as error:
         parser.exit(2, f"error: {error}\n")

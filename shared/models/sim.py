@@ -30,7 +30,10 @@ class TaskPublic(BaseModel):
     name: str = Field(description="Task id (registry name).")
     description: str = Field(description="What the task is and how it ends.")
     robot: str = Field(description="Robot model the task runs.")
-    action_dim: int = Field(description="Action size: arm joint targets, then the gripper.")
+    action_dim: int = Field(
+        description="Action size: joint targets, then the last channel (the gripper of a "
+        "manipulator, the face of the persona robot)."
+    )
     action_names: list[str] = Field(description="Name of each action component.")
     control_hz: float = Field(description="Control ticks per second.")
     max_ticks: int = Field(description="Ticks after which an episode fails by timeout.")
@@ -106,6 +109,12 @@ class ObservationPublic(BaseModel):
     clamped: bool = Field(description="The last action was clamped to the joint limits.")
     rate_limited: bool = Field(description="The last action exceeded a joint velocity limit.")
     outcome: OutcomePublic = Field(description="Episode outcome so far.")
+    face: str | None = Field(
+        default=None, description="persona_stage only: the facial expression shown."
+    )
+    people: list[str] | None = Field(
+        default=None, description="persona_stage only: track ids of the people shown."
+    )
 
 
 class SessionPublic(BaseModel):
@@ -139,7 +148,9 @@ class StreamMetadata(BaseModel):
     action_names: list[str] = Field(description="Name of each action component.")
     action_low: Vector = Field(description="Lower limit of each component (clamped below).")
     action_high: Vector = Field(description="Upper limit of each component (clamped above).")
-    velocity_limit: Vector = Field(description="Arm joint velocity limits (rad/s).")
+    velocity_limit: Vector = Field(
+        description="Velocity limit per action channel (rad/s for joints)."
+    )
     control_hz: float = Field(description="Control rate: one action per tick.")
     physics_timestep: float = Field(description="MuJoCo timestep (s).")
     substeps: int = Field(description="Physics steps per control tick.")

@@ -1,7 +1,8 @@
 """Task state -> the wire's observation and outcome models.
 
-`ObservationPublic` holds what every task observes; a task's extra keys (the persona
-stage's `face` and `people`) travel beside them in the stream's observation frames."""
+`ObservationPublic` holds what every task observes, and the persona stage's `face` and
+`people` (null for the other tasks); in the stream's observation frames a task's extra
+keys travel beside the common ones, and other tasks' frames do not carry them."""
 
 from __future__ import annotations
 
@@ -38,13 +39,15 @@ def observation_keys(task: Task) -> list[str]:
 def observation_frame(task: Task, state: State) -> dict[str, Any]:
     """The observation as the stream sends it: the common keys, then the task's extra ones."""
     obs = task.observe(state)
-    frame = _public(state, obs).model_dump()
+    frame = _public(state, obs).model_dump(exclude={"face", "people"})
     frame.update({key: obs[key] for key in task.extra_observation_keys})
     return frame
 
 
 def observation_public(task: Task, state: State) -> ObservationPublic:
-    return _public(state, task.observe(state))
+    obs = task.observe(state)
+    extra = {k: obs[k] for k in task.extra_observation_keys if k in ObservationPublic.model_fields}
+    return _public(state, obs).model_copy(update=extra)
 
 
 def _public(state: State, obs: dict[str, Any]) -> ObservationPublic:

@@ -78,7 +78,9 @@ class OpenAICompatibleModel:
             Completion(
                 c.text,
                 _first_alternatives(c.logprobs),
-                tuple(c.logprobs.token_logprobs) if c.logprobs else (),
+                tuple(lp for lp in c.logprobs.token_logprobs if lp is not None)
+                if c.logprobs
+                else (),
             )
             for c in ordered
         ]

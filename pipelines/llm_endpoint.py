@@ -1,0 +1,32 @@
+"""Where an offline pipeline finds its language model: --llm-url, else LLM_BASE_URL, else the
+platform's llm service if `make up` runs it, else an embedded one started for the run."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from shared.registry import SERVICES
+from tools.launcher.processes import http_ready, start_app
+
+
+@contextmanager
+def language_model_url(explicit: str | None, purpose: str = "pipeline") -> Iterator[str]:
+    url = explicit or os.environ.get("LLM_BASE_URL")
+    if url:
+        yield url
+        return
+    platform = SERVICES["llm"].default_url()
+    if http_ready(f"{platform}/healthz")():
+        yield f"{platform}/v1"
+        return
+    log_dir = Path(tempfile.mkdtemp(prefix=f"{purpose}-"))
+    print(f"starting an embedded llm service (log: {log_dir / 'llm.log'})", flush=True)
+    process, started = start_app("llm", "services.llm.app:create_app", log_dir, timeout_s=600)
+    try:
+        yield f"{started}/v1"
+    finally:
+        process.stop()
