@@ -81,15 +81,20 @@ def render_trace(
     config: str = "cafe",
     size: tuple[int, int] = (320, 240),
     captions: Sequence[str] | None = None,
-    camera: str = "scene",
+    camera: str | tuple[str, ...] = "scene",
 ) -> Path:
     """Step the stage through `ticks` and write them as an mp4 (mp4v, 20 fps); returns the
-    path. `captions` (one per tick) label the frames, the face's name by default."""
+    path. `captions` (one per tick) label the frames, the face's name by default. Several
+    cameras are rendered side by side (each at `size`)."""
+    cameras = (camera,) if isinstance(camera, str) else camera
     task = load_task("persona_stage")
     state = task.reset(0, task.config(config))
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    writer = cv2.VideoWriter(str(out), cv2.VideoWriter.fourcc(*"mp4v"), CONTROL_HZ, size)
+    width = size[0] * len(cameras)
+    writer = cv2.VideoWriter(
+        str(out), cv2.VideoWriter.fourcc(*"mp4v"), CONTROL_HZ, (width, size[1])
+    )
     renderer = FrameRenderer(max_cached=1)
     try:
         for i, (action, people) in enumerate(tqdm(list(ticks), desc="render", unit="tick")):
@@ -97,7 +102,9 @@ def render_trace(
                 fields = task.parse_command_fields({"people": dict(people)})
                 state = task.apply_command_fields(state, fields)
             state = task.step(state, np.asarray(action, dtype=np.float64))
-            image = asyncio.run(renderer.rgb(state, camera, *size))  # type: ignore[arg-type]
+            image = np.hstack(
+                [asyncio.run(renderer.rgb(state, c, *size)) for c in cameras]  # type: ignore[arg-type]
+            )
             face = int(state.gripper)
             caption = captions[i] if captions is not None else FACES[face]
             writer.write(_decorate(image, face, caption))
@@ -136,7 +143,11 @@ def scripted_trace(behaviour: str, seed: int = 0) -> tuple[list[Tick], list[str]
 
 
 def persona_trace(
-    database: BehaviourDatabase, behaviour: str, seed: int = 0, duration_s: float = 10.0
+    database: BehaviourDatabase,
+    behaviour: str,
+    seed: int = 0,
+    duration_s: float = 10.0,
+    title: str = "",
 ) -> tuple[list[Tick], list[str]]:
     """The ticks and captions of a persona reacting to `behaviour`'s people: every tick's
     pose frame through the interaction engine the service runs, its decisions through the
@@ -156,7 +167,8 @@ def persona_trace(
             if cues
             else "nobody"
         )
-        captions.append(f"{decision.state.motion} / {decision.state.face}  [{seen}]")
+        label = f"{title}: " if title else ""
+        captions.append(f"{label}{decision.state.motion} / {decision.state.face}  [{seen}]")
     return ticks, captions
 
 
@@ -173,10 +185,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     args = parser.parse_args(argv)
     if args.database is not None:
         database = BehaviourDatabase.from_json(json.loads(args.database.read_text()))
-        ticks, captions = persona_trace(database, args.behaviour, args.seed, args.duration_s)
+        title = args.database.stem
+        ticks, captions = persona_trace(database, args.behaviour, args.seed, args.duration_s, title)
+        cameras: tuple[str, ...] = ("scene", "front")
     else:
         ticks, captions = scripted_trace(args.behaviour, args.seed)
-    path = render_trace(ticks, args.out, config=args.config, captions=captions)
+        cameras = ("scene",)
+    path = render_trace(ticks, args.out, config=args.config, captions=captions, camera=cameras)
     print(f"{len(ticks)} ticks -> {path}")
 
 

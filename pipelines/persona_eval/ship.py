@@ -18,14 +18,18 @@ from services.persona.shipped_databases import SHIPPED_DIR, shipped_record
 from services.persona.stores import database_version
 
 
+class IncompleteAnswers(RuntimeError):
+    pass
+
+
 class NoModel:
     """Stands where the language model would: every answer must be stored already."""
 
     async def label_scores(self, prefix: str, labels: Sequence[str]) -> list[float] | None:
-        raise RuntimeError("an answer is missing from the stored answers")
+        raise IncompleteAnswers("an answer is missing from the stored answers")
 
     async def complete(self, prompt: str, max_tokens: int, seed: int) -> str:
-        raise RuntimeError("an answer is missing from the stored answers")
+        raise IncompleteAnswers("an answer is missing from the stored answers")
 
 
 async def ship(answers_dir: Path, out: Path, model: str, method: str) -> list[str]:
@@ -35,7 +39,11 @@ async def ship(answers_dir: Path, out: Path, model: str, method: str) -> list[st
         if not source.exists():
             continue
         answers: dict[str, Any] = json.loads(source.read_text())
-        database, motions = await PersonaInfuser(NoModel()).infuse(persona.description, answers)
+        try:
+            database, motions = await PersonaInfuser(NoModel()).infuse(persona.description, answers)
+        except IncompleteAnswers:
+            print(f"{persona.name}: its answers are not complete yet; skipped")
+            continue
         record = shipped_record(
             persona.name, model, database_version(persona, model), method, database, motions
         )

@@ -116,8 +116,8 @@ class SessionManager:
             if self.driver_factory is None:
                 raise LimitReached("this service drives no simulator", field="body.drive_sim")
             session.driver = await self.driver_factory(body.seed)
-            session.sim_session_id = session.driver.sim_session_id
             await session.driver.start(session.interaction.state)
+            session.sim_session_id = session.driver.sim_session_id
         self.live[session.id] = session
         await self.save(session)
         return session

@@ -1,6 +1,7 @@
-"""The persona service as a real process on a real Redis and the real embedded LLM: personas,
-one full infusion (every answer scored among the legal labels), an infusion that cannot
-reach its LLM, sessions and the pose stream with good and bad frames, and a restart."""
+"""The persona service as a real process on a real Redis, the real embedded LLM and the real
+simulator: personas, one full infusion (every answer scored among the legal labels), an
+infusion that cannot reach its LLM, the shipped databases of the built-in personas,
+sessions and the pose stream with good and bad frames, a driven persona robot, a restart."""
 
 from __future__ import annotations
 
@@ -26,10 +27,14 @@ from tools.launcher.processes import ManagedProcess
 
 pytestmark = pytest.mark.integration
 PERSONA = f"shy-{uuid.uuid4().hex[:6]}"
+SHIPPED = "cowardly-lion"  # models/persona/ ships its database on the embedded model
 
 
-def _persona(log_dir: Path, redis_url: str, llm: str, name: str) -> tuple[ManagedProcess, str]:
+def _persona(
+    log_dir: Path, redis_url: str, llm: str, name: str, sim: str = ""
+) -> tuple[ManagedProcess, str]:
     env = {
+        "PERSONA_SIM_URL": sim,
         "REDIS_URL": redis_url,
         "LLM_BASE_URL": llm,
         "PERSONA_LLM_ATTEMPTS": "2",
@@ -40,8 +45,10 @@ def _persona(log_dir: Path, redis_url: str, llm: str, name: str) -> tuple[Manage
 
 
 @pytest.fixture(scope="module")
-def persona(log_dir: Path, redis_url: str, llm_url: str) -> Iterator[tuple[ManagedProcess, str]]:
-    process, url = _persona(log_dir, redis_url, f"{llm_url}/v1", "persona")
+def persona(
+    log_dir: Path, redis_url: str, llm_url: str, sim_url: str
+) -> Iterator[tuple[ManagedProcess, str]]:
+    process, url = _persona(log_dir, redis_url, f"{llm_url}/v1", "persona", sim_url)
     yield process, url
     process.stop()
 
@@ -156,31 +163,28 @@ def _send(ws: Any, frame: dict[str, Any], binary: bool) -> dict[str, Any]:
 
 
 @pytest.mark.parametrize("encoding", ["json", "msgpack"])
-def test_pose_frames_in_decisions_out(
-    persona_url: str, infused: dict[str, Any], encoding: str
-) -> None:
-    session = httpx.post(f"{persona_url}/sessions", json={"persona": PERSONA}).json()
+def test_pose_frames_in_decisions_out(persona_url: str, encoding: str) -> None:
+    shipped = httpx.get(f"{persona_url}/personas/{SHIPPED}/database").json()
+    session = httpx.post(f"{persona_url}/sessions", json={"persona": SHIPPED}).json()
     assert session["stream_path"] == f"/sessions/{session['id']}/stream"
     with _stream(persona_url, session["id"], encoding) as ws:
         first = ws.recv(timeout=deadline_s(20))
         metadata = msgpack_numpy.unpackb(first) if encoding == "msgpack" else json.loads(first)
-        assert metadata["type"] == "metadata" and metadata["persona"] == PERSONA
+        assert metadata["type"] == "metadata" and metadata["persona"] == SHIPPED
         decisions = [_send(ws, f, encoding == "msgpack") for f in _frames(seed=3)]
     assert all(d["type"] == "decision" for d in decisions)
     assert [d["seq"] for d in decisions] == list(range(len(decisions)))
     attended = [d for d in decisions if d["person_of_interest"] == "1"]
     assert attended and attended[-1]["people"]["1"]["cues"]["approach"] in ("approach", "static")
-    states = {(s["motion"], s["face"]) for s in infused["states"]}
+    states = {(s["motion"], s["face"]) for s in shipped["states"]}
     assert all((d["state"]["motion"], d["state"]["face"]) in states for d in decisions)
     assert all(0 <= d["yaw_index"] <= 6 for d in decisions)
     after = httpx.get(f"{persona_url}/sessions/{session['id']}").json()
     assert after["frames"] == len(decisions)
 
 
-def test_bad_frames_are_answered_and_the_session_goes_on(
-    persona_url: str, infused: dict[str, Any]
-) -> None:
-    session = httpx.post(f"{persona_url}/sessions", json={"persona": PERSONA}).json()
+def test_bad_frames_are_answered_and_the_session_goes_on(persona_url: str) -> None:
+    session = httpx.post(f"{persona_url}/sessions", json={"persona": SHIPPED}).json()
     frames = _frames(seed=5, seconds=1.0)
     good = frames[0]
     person = next(iter(good["people"]))
@@ -210,11 +214,9 @@ def test_bad_frames_are_answered_and_the_session_goes_on(
     assert kept["frames"] == 2
 
 
-def test_a_session_survives_a_restart(
-    persona: tuple[ManagedProcess, str], infused: dict[str, Any]
-) -> None:
+def test_a_session_survives_a_restart(persona: tuple[ManagedProcess, str]) -> None:
     process, url = persona
-    session = httpx.post(f"{url}/sessions", json={"persona": PERSONA}).json()
+    session = httpx.post(f"{url}/sessions", json={"persona": SHIPPED}).json()
     with _stream(url, session["id"], "msgpack") as ws:
         ws.recv(timeout=deadline_s(20))
         for frame in _frames(seed=7, seconds=2.0):
@@ -228,3 +230,27 @@ def test_a_session_survives_a_restart(
     with _stream(url, session["id"], "msgpack") as ws:
         metadata = msgpack_numpy.unpackb(ws.recv(timeout=deadline_s(20)))
         assert metadata["last_seq"] == before["frames"] - 1
+
+
+def test_the_builtin_personas_have_their_shipped_databases(persona_url: str) -> None:
+    database = httpx.get(f"{persona_url}/personas/{SHIPPED}/database").json()
+    assert database["model"] == "SmolLM2-135M-Instruct" and database["method"] == "logprob"
+    assert len(database["transitions"]) == 72 * len(database["states"])
+
+
+def test_decisions_drive_the_simulated_persona_robot(persona_url: str, sim_url: str) -> None:
+    body = {"persona": SHIPPED, "drive_sim": True, "seed": 1}
+    session = httpx.post(f"{persona_url}/sessions", json=body, timeout=60).json()
+    sim_id = session["sim_session_id"]
+    assert sim_id
+    frames = _frames(seed=3, seconds=3.0)
+    with _stream(persona_url, session["id"], "msgpack") as ws:
+        ws.recv(timeout=deadline_s(20))
+        decisions = [_send(ws, frame, True) for frame in frames]
+    assert all("sim_error" not in d for d in decisions), decisions[-1]
+    ticks = [d["sim_tick"] for d in decisions]
+    assert ticks == sorted(ticks) and ticks[-1] == int(frames[-1]["t"] * 20)
+    state = httpx.get(f"{sim_url}/sessions/{sim_id}/state").json()
+    assert state["tick"] == ticks[-1]
+    assert state["face"] == decisions[-1]["state"]["face"]
+    assert state["people"] == ["1"] or frames[-1]["people"] == {}
