@@ -17,6 +17,8 @@ from shared.settings.gateway import DEV_API_KEY
 from sim.core.people.behaviours import StreamOptions, pose_stream
 
 DEMO_PERSONA = "cowardly-lion"
+CUSTOM_PERSONA = "demo-curious"
+CUSTOM_DESCRIPTION = "a curious robot who loves meeting new people"
 HEADERS = {"Authorization": f"Bearer {DEV_API_KEY}"}
 
 
@@ -24,7 +26,7 @@ async def _database(gateway: str, http: httpx.AsyncClient, persona: str) -> dict
     base = f"{gateway}/v1/persona/personas/{persona}"
     found = await http.get(f"{base}/database", headers=HEADERS)
     if found.status_code == 200:
-        print("  behaviour database: built before, read from Redis")
+        print("  behaviour database: complete (shipped in models/persona/, or infused before)")
         return dict(found.json())
     job = (await http.post(f"{base}/infusions", headers=HEADERS, json={})).json()
     started = time.perf_counter()
@@ -40,6 +42,26 @@ async def _database(gateway: str, http: httpx.AsyncClient, persona: str) -> dict
     if job["status"] != "done":
         raise RuntimeError(f"infusion failed: {job['error']}")
     return dict((await http.get(f"{base}/database", headers=HEADERS)).json())
+
+
+async def _custom_infusion(gateway: str, http: httpx.AsyncClient, watch_s: float = 12.0) -> None:
+    """A custom persona's infusion, watched for a few seconds: it goes on in the background,
+    and a stopped platform resumes it at its next start."""
+    base = f"{gateway}/v1/persona/personas"
+    body = {"name": CUSTOM_PERSONA, "title": "Curious", "description": CUSTOM_DESCRIPTION}
+    await http.post(base, headers=HEADERS, json=body)  # 409 when an earlier demo made it
+    job = (await http.post(f"{base}/{CUSTOM_PERSONA}/infusions", headers=HEADERS, json={})).json()
+    started = time.perf_counter()
+    while job["status"] in ("queued", "running") and time.perf_counter() - started < watch_s:
+        await asyncio.sleep(2.0)
+        job = (
+            await http.get(f"{base}/{CUSTOM_PERSONA}/infusions/{job['id']}", headers=HEADERS)
+        ).json()
+    print(
+        f"  custom persona {CUSTOM_PERSONA!r} ({CUSTOM_DESCRIPTION}): infusion {job['status']}, "
+        f"{job['stage']} {job['done']}/{job['total']} answers by {job['method']} after "
+        f"{time.perf_counter() - started:.0f} s; it goes on in the background"
+    )
 
 
 async def step_persona(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> None:
@@ -90,3 +112,4 @@ async def step_persona(gateway: str, http: httpx.AsyncClient, llm: LLMClient) ->
         f"  the simulated robot shows {sim_state.get('face')!r} to people {sim_state.get('people')}"
     )
     await http.delete(f"{gateway}/v1/persona/sessions/{session['id']}", headers=HEADERS)
+    await _custom_infusion(gateway, http)
