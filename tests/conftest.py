@@ -228,6 +228,22 @@ def contract_clara_url(log_dir: Path, redis_url: str, llm_url: str) -> Iterator[
 
 
 @pytest.fixture(scope="module")
+def contract_persona_url(
+    log_dir: Path, redis_url: str, llm_url: str, sim_url: str
+) -> Iterator[str]:
+    """The persona service for the contract run alone, on the contract's Redis database: the
+    personas and sessions schemathesis makes stay there."""
+    env = {
+        "REDIS_URL": redis_url.rsplit("/", 1)[0] + "/14",
+        "LLM_BASE_URL": f"{llm_url}/v1",
+        "PERSONA_SIM_URL": sim_url,
+    }
+    process, url = start_app("persona-contract", "services.persona.app:create_app", log_dir, env)
+    yield url
+    process.stop()
+
+
+@pytest.fixture(scope="module")
 def contract_gateway_url(
     log_dir: Path,
     redis_url: str,
@@ -236,6 +252,7 @@ def contract_gateway_url(
     sim_url: str,
     planner_url: str,
     controller_url: str,
+    contract_persona_url: str,
 ) -> Iterator[str]:
     """A gateway in front of exactly the registered services, as the committed document says."""
     upstreams = {
@@ -244,6 +261,7 @@ def contract_gateway_url(
         "sim": sim_url,
         "planner": planner_url,
         "controller": controller_url,
+        "persona": contract_persona_url,
     }
     process, url = _gateway(log_dir, "gateway-contract", redis_url, upstreams)
     yield url

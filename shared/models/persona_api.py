@@ -9,7 +9,6 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from shared.models.common import MAX_WIRE_INT
 from shared.models.persona import Motion, Observation, RobotState
 
 PersonaGroup = Literal["big_five", "character", "custom"]
@@ -124,7 +123,9 @@ class PersonaSessionCreate(_Strict):
         description="Create a simulator session (task persona_stage) and drive its persona "
         "robot with every decision over the simulator's action stream.",
     )
-    seed: int = Field(default=0, ge=0, le=MAX_WIRE_INT, description="The simulator session's seed.")
+    seed: int = Field(
+        default=0, ge=0, le=2**31 - 1, description="The simulator session's seed (drive_sim)."
+    )
 
 
 class PersonaSessionPublic(BaseModel):

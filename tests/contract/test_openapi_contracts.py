@@ -68,11 +68,13 @@ def test_gateway_honours_the_aggregated_document(contract_gateway_url: str) -> N
     # POST /v1/interactions opens a simulator session and runs CLARA, the planner and the
     # controller per request: fuzzing it would hold the LLM for minutes and fill the
     # simulator's sessions. tests/integration/test_interactions.py covers it, bad input too.
+    # An infusion job holds the LLM for minutes, and a stopped process's jobs resume at its
+    # next start: tests/integration/test_persona_service.py covers the route instead.
     _schemathesis(
         OPENAPI_DIR / "gateway.json",
         contract_gateway_url,
         f"Authorization: Bearer {TEST_KEY}",
-        exclude=("/v1/interactions",),
+        exclude=("/v1/interactions", "/v1/persona/personas/{name}/infusions"),
     )
 
 
