@@ -13,6 +13,7 @@ from pathlib import Path
 import httpx
 import pytest
 
+from tests.support.persona import forget_stopped_jobs
 from tests.support.processes import start_app
 from tests.support.timing import deadline_s
 
@@ -26,6 +27,7 @@ def _job(url: str, name: str, job_id: str) -> dict:
 def test_a_killed_infusion_resumes_from_its_stored_answers(
     log_dir: Path, redis_url: str, llm_url: str
 ) -> None:
+    forget_stopped_jobs(redis_url)
     env = {"REDIS_URL": redis_url, "LLM_BASE_URL": f"{llm_url}/v1"}
     process, url = start_app("persona-drill", "services.persona.app:create_app", log_dir, env)
     name = f"drill-{uuid.uuid4().hex[:6]}"

@@ -21,6 +21,7 @@ from websockets.sync.client import connect
 from shared import msgpack_numpy
 from shared.models.persona import all_observations
 from sim.core.people.behaviours import StreamOptions, pose_stream
+from tests.support.persona import forget_stopped_jobs
 from tests.support.processes import free_port, start_app
 from tests.support.timing import deadline_s
 from tools.launcher.processes import ManagedProcess
@@ -33,6 +34,7 @@ SHIPPED = "cowardly-lion"  # models/persona/ ships its database on the embedded 
 def _persona(
     log_dir: Path, redis_url: str, llm: str, name: str, sim: str = ""
 ) -> tuple[ManagedProcess, str]:
+    forget_stopped_jobs(redis_url)
     env = {
         "PERSONA_SIM_URL": sim,
         "REDIS_URL": redis_url,
