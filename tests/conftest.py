@@ -175,6 +175,14 @@ def _gateway(
 
 
 @pytest.fixture(scope="session")
+def gateway_persona_url(log_dir: Path, redis_url: str, llm_url: str, sim_url: str) -> Iterator[str]:
+    env = {"REDIS_URL": redis_url, "LLM_BASE_URL": f"{llm_url}/v1", "PERSONA_SIM_URL": sim_url}
+    process, url = start_app("persona-gateway", "services.persona.app:create_app", log_dir, env)
+    yield url
+    process.stop()
+
+
+@pytest.fixture(scope="session")
 def gateway_url(
     log_dir: Path,
     redis_url: str,
@@ -184,12 +192,14 @@ def gateway_url(
     echo_url: str,
     planner_url: str,
     controller_url: str,
+    gateway_persona_url: str,
 ) -> Iterator[str]:
     upstreams = {
         "llm": llm_url,
         "clara": clara_url,
         "planner": planner_url,
         "controller": controller_url,
+        "persona": gateway_persona_url,
         "sim": sim_url,
         "echo": echo_url,
         "dead": f"http://127.0.0.1:{free_port()}",

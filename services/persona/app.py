@@ -55,9 +55,9 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     )
     try:
         await load_shipped(app.state.databases, settings.llm_model)
-        await app.state.infusion_jobs.resume_stopped()
-    except STORE_ERRORS:  # Redis down at start: both happen at the next start
+    except STORE_ERRORS:  # Redis down at start: they are loaded at the next start
         pass
+    app.state.infusion_jobs.start_resuming()
     try:
         yield
     finally:

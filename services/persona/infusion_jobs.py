@@ -4,8 +4,12 @@
 one at a time (they share one language model), the others wait `queued`, and at most
 `max_pending` exist (429 beyond). A second request for a persona and version already being
 infused returns the running job instead of starting another. Every answer is stored as it
-comes, so a job that failed (the LLM away) or was cut by a restart resumes where it was:
-jobs left `queued` or `running` by a stopped process are picked up again at start-up."""
+comes, so a job that failed (the LLM away) or was cut by a restart resumes where it was.
+
+A process that runs a job holds its lease in Redis (`LEASE_S`, renewed with every answer);
+every process looks for active jobs without a lease every `RESUME_EVERY_S` and takes them
+over, so the jobs of a process that died (or was stopped: it gives its leases back) are
+resumed by the next one, and a job is never run by two processes at once."""
 
 from __future__ import annotations
 
@@ -21,9 +25,11 @@ from services.persona.stores import JOB_TTL_S, DatabaseStore, PersonaStore, data
 from shared.clients.base import ServiceError
 from shared.domain_errors import LimitReached, NotFound
 from shared.models.persona_api import InfusionJob, InfusionRequest
-from shared.redis_store import RedisStore
+from shared.redis_store import STORE_ERRORS, RedisStore
 
 log = logging.getLogger(__name__)
+LEASE_S = 20.0
+RESUME_EVERY_S = 5.0
 
 
 class UnknownJob(NotFound):
@@ -49,9 +55,21 @@ class InfusionJobs:
         self.tasks: dict[str, asyncio.Task[None]] = {}
         self.running = asyncio.Lock()
         self._active = store.key("persona", "jobs", "active")
+        self.owner = uuid.uuid4().hex
+        self._resumer: asyncio.Task[None] | None = None
 
     def _key(self, job_id: str) -> str:
         return self.store.key("persona", "job", job_id)
+
+    def _lease(self, job_id: str) -> str:
+        return self.store.key("persona", "job-lease", job_id)
+
+    async def _claim(self, job_id: str) -> bool:
+        px = int(LEASE_S * 1000)
+        return bool(await self.store.redis.set(self._lease(job_id), self.owner, nx=True, px=px))
+
+    async def _renew(self, job_id: str) -> None:
+        await self.store.redis.set(self._lease(job_id), self.owner, px=int(LEASE_S * 1000))
 
     async def _save(self, job: InfusionJob) -> None:
         job.updated_at = datetime.now(UTC)
@@ -100,6 +118,7 @@ class InfusionJobs:
             updated_at=now,
         )
         await self._save(job)
+        await self._claim(job.id)
         await self.store.redis.sadd(self._active, job.id)
         self._spawn(job, restart=request.restart)
         return job
@@ -110,15 +129,31 @@ class InfusionJobs:
         task.add_done_callback(lambda _: self.tasks.pop(job.id, None))
 
     async def resume_stopped(self) -> int:
-        """Pick up the jobs a stopped process left queued or running; returns how many."""
+        """Take over the active jobs no live process holds; returns how many."""
         resumed = 0
         for job in await self._active_jobs():
-            if job.status in ("queued", "running") and job.id not in self.tasks:
-                job.status = "queued"
-                await self._save(job)
-                self._spawn(job, restart=False)
-                resumed += 1
+            if job.status not in ("queued", "running") or job.id in self.tasks:
+                continue
+            if not await self._claim(job.id):
+                continue  # another process runs it
+            job.status = "queued"
+            await self._save(job)
+            self._spawn(job, restart=False)
+            resumed += 1
         return resumed
+
+    def start_resuming(self) -> None:
+        self._resumer = asyncio.create_task(self._resume_forever())
+
+    async def _resume_forever(self) -> None:
+        while True:
+            try:
+                await self.resume_stopped()
+                for job_id in list(self.tasks):
+                    await self._renew(job_id)  # queued jobs wait without answering
+            except STORE_ERRORS:
+                pass  # Redis away: the next round tries again
+            await asyncio.sleep(RESUME_EVERY_S)
 
     async def _run(self, job: InfusionJob, restart: bool) -> None:
         async with self.running:
@@ -134,6 +169,7 @@ class InfusionJobs:
                 job.status, job.error = "failed", f"{type(exc).__name__}: {exc}"[:400]
             await self._save(job)
             await self.store.redis.srem(self._active, job.id)
+            await self.store.delete(self._lease(job.id))
 
     async def _infuse(self, job: InfusionJob, restart: bool) -> None:
         persona = await self.personas.get(job.persona)
@@ -148,6 +184,7 @@ class InfusionJobs:
 
         async def progress(p: Progress) -> None:
             await answers.flush()
+            await self._renew(job.id)
             job.stage, job.done, job.total, job.method = p.stage, p.done, p.total, p.method
             await self._save(job)
 
@@ -160,9 +197,18 @@ class InfusionJobs:
         )
 
     async def close(self) -> None:
+        """Stop every job and give its lease back, so the next process resumes it at once."""
+        if self._resumer is not None:
+            self._resumer.cancel()
+        held = list(self.tasks)
         for task in list(self.tasks.values()):
             task.cancel()
         await asyncio.gather(*self.tasks.values(), return_exceptions=True)
+        for job_id in held:
+            try:
+                await self.store.delete(self._lease(job_id))
+            except STORE_ERRORS:
+                pass
 
 
 def _failure(exc: Exception) -> str:
