@@ -10,6 +10,7 @@ distance (close, far), gaze (gaze, no gaze), hand motion (waving, not waving) an
 from __future__ import annotations
 
 import itertools
+import math
 from typing import Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field
@@ -51,6 +52,17 @@ Face = Literal[
 ]
 MOTIONS: tuple[str, ...] = get_args(Motion)
 FACES: tuple[str, ...] = get_args(Face)
+
+# The waist's seven yaw variants theta_w = -pi/3 + pi * i / 9, i = 0..6 (section 4.3.5): a
+# decision's `yaw_index` indexes them, and the action library turns every motion by them.
+WAIST_YAWS: tuple[float, ...] = tuple(-math.pi / 3 + math.pi * i / 9 for i in range(7))
+
+
+def nearest_yaw(heading_rad: float) -> int:
+    """The yaw variant nearest a heading in the robot frame (0 ahead, positive to the left);
+    headings past +-60 degrees take the outermost variant."""
+    wrapped = math.atan2(math.sin(heading_rad), math.cos(heading_rad))
+    return min(range(len(WAIST_YAWS)), key=lambda i: abs(WAIST_YAWS[i] - wrapped))
 
 
 class Observation(BaseModel):

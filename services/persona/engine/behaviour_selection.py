@@ -19,15 +19,12 @@ theta_w = -pi/3 + pi * i / 9 (i = 0..6, section 4.3.5).
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from services.persona.engine.behaviour_database import BehaviourDatabase
 from services.persona.engine.perception import PersonReading
-from shared.models.persona import Observation, RobotState
-
-WAIST_YAWS = tuple(-math.pi / 3 + math.pi * i / 9 for i in range(7))
+from shared.models.persona import WAIST_YAWS, Observation, RobotState, nearest_yaw
 
 
 @dataclass(frozen=True)
@@ -58,10 +55,6 @@ class Decision:
     @property
     def yaw_rad(self) -> float:
         return WAIST_YAWS[self.yaw_index]
-
-
-def nearest_yaw(heading_rad: float) -> int:
-    return min(range(len(WAIST_YAWS)), key=lambda i: abs(WAIST_YAWS[i] - heading_rad))
 
 
 @dataclass

@@ -13,29 +13,22 @@ at 20 Hz, every row inside the joint limits and every step under the velocity li
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterator
 from functools import cache
 
 import numpy as np
 
-from shared.models.persona import MOTIONS
+from shared.models.persona import MOTIONS, WAIST_YAWS, nearest_yaw
 from sim.core.persona.motions import KEYFRAMES
 from sim.core.persona.robot import WAIST_YAW, PersonaRobot, build_persona_robot
 from sim.core.persona.trajectory import in_between, sample_keyframes
 
-YAWS = tuple(-math.pi / 3 + math.pi * i / 9 for i in range(7))
+YAWS = WAIST_YAWS
+yaw_index_for = nearest_yaw  # the contract's one rule, by the library's name
 
 
 class UnknownMotion(KeyError):
     """No motion of that name in the library."""
-
-
-def yaw_index_for(heading_rad: float) -> int:
-    """The yaw variant nearest a heading in the robot frame (0 ahead, positive to the left);
-    headings past +-60 degrees take the outermost variant."""
-    wrapped = math.atan2(math.sin(heading_rad), math.cos(heading_rad))
-    return int(np.argmin([abs(wrapped - yaw) for yaw in YAWS]))
 
 
 class ActionLibrary:
