@@ -119,30 +119,31 @@ MOTION_DATA := $(DATA_DIR)/motion/synthetic
 motion-data: $(STAMP)
 	$(PY) -m pipelines.motion_corpus --out $(MOTION_DATA)
 
-# Every MoLaM model on the corpus' train split, within a CPU budget of about 110 min on 2
-# cores: two chains of one thread each. Chain 1: the RQ-VAE tokenizer (stage 1, 20 min), alignment
+# Every MoLaM model on the corpus' train split, within a CPU budget of about 2 h on 2 cores:
+# two chains of one thread each. Chain 1: the RQ-VAE tokenizer (stage 1, 20 min), alignment
 # (stage 2, 25 min) and instruction tuning (stage 3, 25 min) into $(CHECKPOINT_DIR)/motionlm,
-# the bundle the service serves. Chain 2: the depth-1 VQ tokenizer (20 min), the evaluation's
-# retrieval model (12 min), the two-stage baseline (25 + 25 min, MoLaM's language-model
-# budget) and the VQ ablation's stages 2-3 (12 + 12 min). Each step resumes where it stopped; the budget is each step's
-# --budget-minutes (docs/motion-language-model.md says what it buys).
+# the bundle the service serves, then the evaluation's retrieval model (12 min). Chain 2: the
+# depth-1 VQ tokenizer (20 min), the two-stage baseline (25 + 25 min) and the VQ ablation's
+# stages 2-3 (25 + 25 min): both get MoLaM's language-model budget. Each step resumes where
+# it stopped; the budget is each step's --budget-minutes (docs/motion-language-model.md says
+# what it buys).
 MOTION_TOKENIZER := $(PY) -m services.motionlm.train.tokenizer --data $(MOTION_DATA) --threads 1 --budget-minutes 20
 MOTION_LM := $(PY) -m services.motionlm.train.language --data $(MOTION_DATA) --threads 1 --bf16 --max-len 512 --lr 5e-4
 MOTION_CHAIN_MOLAM = $(MOTION_TOKENIZER) --out $(CHECKPOINT_DIR)/motion-tokenizer \
 	&& $(MOTION_LM) --stage align --tokenizer $(CHECKPOINT_DIR)/motion-tokenizer --init packaged \
 		--out $(CHECKPOINT_DIR)/motionlm-align --budget-minutes 25 \
 	&& $(MOTION_LM) --stage instruct --tokenizer $(CHECKPOINT_DIR)/motion-tokenizer \
-		--init $(CHECKPOINT_DIR)/motionlm-align --out $(CHECKPOINT_DIR)/motionlm --budget-minutes 25
-MOTION_CHAIN_BASELINES = $(MOTION_TOKENIZER) --depth 1 --out $(CHECKPOINT_DIR)/motion-tokenizer-vq1 \
+		--init $(CHECKPOINT_DIR)/motionlm-align --out $(CHECKPOINT_DIR)/motionlm --budget-minutes 25 \
 	&& $(PY) -m pipelines.motionlm_eval.train_retrieval --corpus $(MOTION_DATA) \
-		--out $(CHECKPOINT_DIR)/motion-retrieval --minutes 12 --threads 1 --resume \
+		--out $(CHECKPOINT_DIR)/motion-retrieval --minutes 12 --threads 1 --resume
+MOTION_CHAIN_BASELINES = $(MOTION_TOKENIZER) --depth 1 --out $(CHECKPOINT_DIR)/motion-tokenizer-vq1 \
 	&& $(PY) -m pipelines.motionlm_eval.two_stage.train --corpus $(MOTION_DATA) \
 		--tokenizer $(CHECKPOINT_DIR)/motion-tokenizer --out $(CHECKPOINT_DIR)/motion-two-stage \
 		--threads 1 --minutes-captioner 25 --minutes-generator 25 --resume \
 	&& $(MOTION_LM) --stage align --tokenizer $(CHECKPOINT_DIR)/motion-tokenizer-vq1 --init packaged \
-		--out $(CHECKPOINT_DIR)/motionlm-vq1-align --budget-minutes 12 \
+		--out $(CHECKPOINT_DIR)/motionlm-vq1-align --budget-minutes 25 \
 	&& $(MOTION_LM) --stage instruct --tokenizer $(CHECKPOINT_DIR)/motion-tokenizer-vq1 \
-		--init $(CHECKPOINT_DIR)/motionlm-vq1-align --out $(CHECKPOINT_DIR)/motionlm-vq1 --budget-minutes 12
+		--init $(CHECKPOINT_DIR)/motionlm-vq1-align --out $(CHECKPOINT_DIR)/motionlm-vq1 --budget-minutes 25
 train-motion: $(STAMP)
 	@test -s $(MOTION_DATA)/manifest.json || $(PY) -m pipelines.motion_corpus --out $(MOTION_DATA)
 	@printf '%s\n' "$(MOTION_CHAIN_MOLAM)" "$(MOTION_CHAIN_BASELINES)" | xargs -d '\n' -P 2 -I{} bash -c '{}'
