@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test lint typecheck openapi openapi-check up down status bench data train eval-clara eval-vine eval-persona motion-data train-motion eval-motionlm clean
+.PHONY: venv demo test test-e2e lint typecheck openapi openapi-check up down status bench data train eval-clara eval-vine eval-persona motion-data train-motion eval-motionlm clean
 
 $(STAMP): requirements.txt requirements-nodeps.txt pyproject.toml
 	test -x $(PY) || $(PY_BOOT) -m venv $(VENV)
@@ -44,6 +44,11 @@ typecheck: $(STAMP)
 
 test: lint typecheck openapi-check
 	$(PY) -m pytest
+
+# The operator console in headless Chromium against the whole platform (also part of `make
+# test`; skipped, saying why, where /usr/bin/chromium is missing: apt-get install chromium).
+test-e2e: $(STAMP)
+	$(PY) -m pytest -m e2e tests/e2e
 
 bench: $(STAMP)
 	$(PY) bench/gateway.py
