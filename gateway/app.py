@@ -1,8 +1,9 @@
 """App factory of the gateway: the platform's one front door.
 
-Its own operations (health, readiness, metrics, the aggregated OpenAPI document and docs)
-are open; everything under `/v1/<service>/...` needs an API key, is rate limited per key
-in Redis and is forwarded to the service, over HTTP or WebSocket.
+Its own operations (health, readiness, metrics, the aggregated OpenAPI document, docs and
+the operator console at `/console/`) are open; everything under `/v1/<service>/...` needs
+an API key, is rate limited per key in Redis and is forwarded to the service, over HTTP or
+WebSocket.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import httpx
 from fastapi import FastAPI
 
 from gateway.access import AccessControl
+from gateway.console_files import console_routes
 from gateway.dependencies import GatewayParts, ServiceClients
 from gateway.http_proxy import HttpProxy
 from gateway.openapi_source import AggregatedOpenAPI
@@ -115,5 +117,6 @@ def create_app(settings: GatewaySettings | None = None) -> FastAPI:
         readiness_checks=[redis_ready, *(_upstream_check(n) for n in sorted(settings.upstreams))],
         serve_openapi=False,
     )
+    app.router.routes.extend(console_routes())
     app.router.routes.extend(proxy_routes())
     return app
