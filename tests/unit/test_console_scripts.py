@@ -76,7 +76,7 @@ def _node(script: str) -> object:
 def test_the_plan_tree_layout_and_chosen_path() -> None:
     answer = _node(
         """
-        import { layoutTree, pathNodeIds, followEdges } from "%(plan_tree)s";
+        import { layoutTree, pathNodeIds, followEdges, goalNodeId } from "%(plan_tree)s";
         const node = (id, parent, depth, rank = null) =>
           ({ id, parent, depth, rank, value: 0.5, q: 0.5, visits: 1, scene: "" });
         const nodes = [
@@ -90,9 +90,13 @@ def test_the_plan_tree_layout_and_chosen_path() -> None:
         const plan = { edges: ["b", "c"], tree: { nodes, edges, rejected: [] } };
         const bare = nodes.map((n) => ({ ...n, rank: null }));
         const unranked = { edges: ["b", "d"], tree: { nodes: bare, edges } };
+        // A complete plan: its leaf is the <done> child, not one of the plan's nodes.
+        const done = nodes.map((n) => (n.id === 3 ? { ...n, terminal: true } : n));
+        const complete = { edges: ["b"], complete: true, tree: { nodes: done, edges } };
         console.log(JSON.stringify({
           columns, rows, pos: Object.fromEntries(pos), path: pathNodeIds(plan),
           unranked: pathNodeIds(unranked), follow: followEdges(edges, 0, ["b", "zz"]),
+          complete: pathNodeIds(complete), goal: goalNodeId(complete), noGoal: goalNodeId(plan),
         }));
         """
     )
@@ -106,6 +110,7 @@ def test_the_plan_tree_layout_and_chosen_path() -> None:
     assert answer["path"] == [0, 2, 3]
     assert answer["unranked"] == [0, 2, 4]
     assert answer["follow"] == [2]
+    assert (answer["complete"], answer["goal"], answer["noGoal"]) == ([0, 2], 3, None)
 
 
 @needs_node

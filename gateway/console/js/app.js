@@ -13,6 +13,7 @@ import * as sim from "./sim.js";
 import * as talk from "./talk.js";
 
 const VIEWS = { sim, talk, plan, persona, motion, health };
+const OPEN_VIEWS = new Set(["health"]); // /readyz and /metrics need no key; the others wait for one
 const DEFAULT_VIEW = "sim";
 const started = new Map(); // view name -> the promise of its init
 let current = null;
@@ -44,6 +45,7 @@ async function select(name) {
     if (view === name) tab.setAttribute("aria-current", "page");
     else tab.removeAttribute("aria-current");
   }
+  if (!getKey() && !OPEN_VIEWS.has(name)) return; // started once a key is given
   await start(name);
   if (current === name) VIEWS[name].show?.();
 }
@@ -70,11 +72,12 @@ function wireKey() {
     setKey(input.value.trim());
     input.value = "";
     clearError();
-    // Views that found nothing without a key fetch it again now.
+    // Views started before fetch again with the key; the one shown starts if it waited.
     for (const [name, promise] of started) {
       await promise;
       await VIEWS[name].onKey?.();
     }
+    if (current && !started.has(current)) await select(current);
   }));
   if (!getKey()) input.focus();
 }

@@ -42,8 +42,10 @@ export function layoutTree(nodes, edges, rejected = []) {
   return { pos, columns: Math.max(column, 1), rows: deepest + 1 };
 }
 
-/** Node ids of the chosen path, root first: the leaf ranked 0 and its ancestors, or (a plan
- * from a planner that does not rank) the edges of `plan.edges` followed from the root. */
+/** Node ids of the chosen path, root first, one per edge of `plan.edges` after it (the
+ * plan's n_0 ... n_K): the leaf ranked 0 and its ancestors, less the <done> leaf of a
+ * complete plan (its goal, drawn apart), or, from a planner that does not rank, the edges
+ * of `plan.edges` followed from the root. */
 export function pathNodeIds(plan) {
   const { nodes, edges } = plan.tree;
   const byId = new Map(nodes.map((n) => [n.id, n]));
@@ -51,10 +53,18 @@ export function pathNodeIds(plan) {
   if (leaf) {
     const ids = [];
     for (let n = leaf; n; n = n.parent === null ? null : byId.get(n.parent)) ids.unshift(n.id);
-    return ids;
+    return ids.slice(0, plan.edges.length + 1);
   }
   const root = nodes.find((n) => n.parent === null);
   return root ? [root.id, ...followEdges(edges, root.id, plan.edges)] : [];
+}
+
+/** The <done> leaf a complete plan ends in, if it is in the tree. */
+export function goalNodeId(plan) {
+  const path = pathNodeIds(plan);
+  const last = path[path.length - 1];
+  const goal = plan.tree.nodes.find((n) => n.terminal && n.parent === last && (n.rank === 0 || n.rank === undefined || n.rank === null));
+  return plan.complete && goal ? goal.id : null;
 }
 
 /** The nodes reached from `start` by following edges with these texts, as far as they go. */
@@ -85,6 +95,7 @@ export function drawTree(root, plan, { showRejected, onSelect }) {
   const rejected = showRejected ? plan.tree.rejected : [];
   const { pos, columns, rows } = layoutTree(nodes, edges, rejected);
   const onPath = new Set(pathNodeIds(plan));
+  const goal = goalNodeId(plan);
   root.setAttribute("width", String(Math.max(600, columns * COL + 2 * MARGIN)));
   root.setAttribute("height", String(rows * ROW + NODE_H + MARGIN));
   const layers = { edges: svg("g", { class: "edges" }), nodes: svg("g", { class: "nodes" }) };
@@ -92,7 +103,9 @@ export function drawTree(root, plan, { showRejected, onSelect }) {
     const a = pos.get(edge.parent);
     const b = pos.get(edge.child);
     if (!a || !b) continue;
-    layers.edges.append(edgeShape(edge, centre(a), centre(b), onPath.has(edge.parent) && onPath.has(edge.child)));
+    const shape = edgeShape(edge, centre(a), centre(b), onPath.has(edge.parent) && onPath.has(edge.child));
+    if (edge.child === goal) shape.classList.add("to-goal");
+    layers.edges.append(shape);
   }
   rejected.forEach((r, i) => {
     const a = pos.get(r.parent);
@@ -101,7 +114,10 @@ export function drawTree(root, plan, { showRejected, onSelect }) {
   });
   for (const node of nodes) {
     const p = pos.get(node.id);
-    if (p) layers.nodes.append(nodeShape(node, centre(p), onPath.has(node.id), onSelect));
+    if (!p) continue;
+    const shape = nodeShape(node, centre(p), onPath.has(node.id), onSelect);
+    if (node.id === goal) shape.classList.add("goal");
+    layers.nodes.append(shape);
   }
   root.replaceChildren(layers.edges, layers.nodes);
   return nodes.filter((n) => pos.has(n.id)).length;
