@@ -106,7 +106,7 @@ def test_the_plan_tree_layout_and_chosen_path() -> None:
     # Children by score: b (node 2) before a (node 1); a parent over its children.
     assert pos["2"]["col"] < pos["1"]["col"]
     assert pos["2"]["col"] == (pos["3"]["col"] + pos["4"]["col"]) / 2
-    assert pos["r0"] == {"col": 2, "row": 2}  # the rejected proposal is a leaf below node 1
+    assert pos["r1"] == {"col": 2, "row": 2}  # node 1's rejected proposals: a leaf below it
     assert answer["path"] == [0, 2, 3]
     assert answer["unranked"] == [0, 2, 4]
     assert answer["follow"] == [2]

@@ -67,8 +67,10 @@ export function gatewayCounts(samples) {
   return counts;
 }
 
+/** Requests in flight in a process, less the scrape that read it (counted as it runs). */
 function inFlight(samples) {
-  return samples.filter((s) => s.name === "http_requests_in_flight").reduce((sum, s) => sum + s.value, 0);
+  const total = samples.filter((s) => s.name === "http_requests_in_flight").reduce((sum, s) => sum + s.value, 0);
+  return Math.max(0, total - 1);
 }
 
 async function serviceInFlight(service) {
@@ -82,18 +84,22 @@ async function serviceInFlight(service) {
 }
 
 async function refresh() {
-  const [readiness, metricsText] = await Promise.all([
-    call("GET", "/readyz", { auth: false, allow: [503] }).then((r) => r.json()),
-    call("GET", "/metrics", { auth: false }).then((r) => r.text()),
-  ]);
-  const samples = parseMetrics(metricsText);
+  // One after the other, so the gateway's in-flight count holds only the metrics scrape.
+  const readiness = await (await call("GET", "/readyz", { auth: false, allow: [503] })).json();
+  const samples = parseMetrics(await (await call("GET", "/metrics", { auth: false })).text());
   const counts = gatewayCounts(samples);
-  const rows = [{ name: "gateway", service: "gateway", ok: readiness.status === "ready",
-    detail: readiness.status, inFlight: inFlight(samples) }];
+  const total = { requests: 0, c4xx: 0, c5xx: 0, sockets: 0 };
+  for (const c of counts.values()) for (const k of Object.keys(total)) total[k] += c[k];
+  counts.set("gateway", total);
+  const failing = readiness.checks.filter((c) => !c.ok).length;
+  // The gateway answered both: it is up, whatever its dependencies say.
+  const rows = [{ name: "gateway", service: "gateway", ok: true, inFlight: inFlight(samples), counted: true,
+    detail: failing ? `answering; ${failing} of ${readiness.checks.length} checks failing` : "answering; every check passes" }];
   for (const check of readiness.checks) {
     const service = check.name.replace(/^service:/, "");
+    const upstream = check.name.startsWith("service:");
     rows.push({ name: check.name, service, ok: check.ok, detail: check.detail || (check.ok ? "ok" : "down"),
-      latency: check.latency_ms, upstream: check.name.startsWith("service:") });
+      latency: check.latency_ms, upstream, counted: upstream });
   }
   await Promise.all(rows.filter((r) => r.upstream && r.ok).map(async (r) => {
     r.inFlight = await serviceInFlight(r.service);
@@ -110,10 +116,10 @@ async function refresh() {
     el("td", { class: "ready-cell", text: row.ok ? "ready" : "down" }),
     el("td", { text: `${row.detail}${row.latency === undefined || row.latency === null ? "" : ` (${fmt(row.latency, 1)} ms)`}` }),
     el("td", { text: c.sockets ? `${flight} + ${c.sockets} ws` : flight }),
-    el("td", { text: row.upstream ? String(c.requests) : "" }),
-    el("td", { text: row.upstream ? String(c.c4xx) : "" }),
-    el("td", { text: row.upstream ? String(c.c5xx) : "" }),
-    el("td", { class: fresh > 0 ? "errors" : "", text: row.upstream ? String(fresh) : "" }));
+    el("td", { text: row.counted ? String(c.requests) : "" }),
+    el("td", { text: row.counted ? String(c.c4xx) : "" }),
+    el("td", { text: row.counted ? String(c.c5xx) : "" }),
+    el("td", { class: fresh > 0 ? "errors" : "", text: row.counted ? String(fresh) : "" }));
   }));
   last5xx = seen;
   ui.updated.textContent = `updated ${new Date().toLocaleTimeString()}: ${readiness.status}`;

@@ -111,8 +111,10 @@ function show(made) {
 
 function redraw() {
   if (!plan) return;
-  const drawn = drawTree(ui.tree, plan, { showRejected: ui["show-rejected"].checked, onSelect: detail });
+  const { drawn, rootX } = drawTree(ui.tree, plan, { showRejected: ui["show-rejected"].checked, onSelect: detail });
   ui.tree.dataset.nodes = String(drawn);
+  const wrap = ui.tree.parentElement;
+  if (wrap && wrap.scrollWidth > wrap.clientWidth) wrap.scrollLeft = Math.max(0, rootX - wrap.clientWidth / 2);
   ui.tree.dataset.progress = String(run?.done ?? 0);
   drawPath();
   if (run) remark();

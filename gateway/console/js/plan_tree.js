@@ -10,8 +10,10 @@ const ROW = 112;
 const NODE_W = 132;
 const NODE_H = 44;
 const MARGIN = 24;
+const LINE = 14; // a rejected proposal's line in its parent's stack
 
-/** Columns and rows of every node (and of each rejected proposal, when given). Pure. */
+/** Columns and rows of every node and, when rejected proposals are given, of each parent's
+ * stack of them (id `r<parent>`, a leaf of its own below the parent). Pure. */
 export function layoutTree(nodes, edges, rejected = []) {
   const children = new Map();
   const link = (parent, child) => {
@@ -21,7 +23,7 @@ export function layoutTree(nodes, edges, rejected = []) {
   const score = new Map(edges.map((e) => [e.child, e.score]));
   for (const node of nodes) if (node.parent !== null && node.parent !== undefined) link(node.parent, node.id);
   for (const list of children.values()) list.sort((a, b) => (score.get(b) ?? 0) - (score.get(a) ?? 0) || a - b);
-  rejected.forEach((r, i) => link(r.parent, `r${i}`));
+  for (const parent of new Set(rejected.map((r) => r.parent))) link(parent, `r${parent}`);
   const depthOf = new Map(nodes.map((n) => [n.id, n.depth]));
   const pos = new Map();
   let column = 0;
@@ -97,7 +99,6 @@ export function drawTree(root, plan, { showRejected, onSelect }) {
   const onPath = new Set(pathNodeIds(plan));
   const goal = goalNodeId(plan);
   root.setAttribute("width", String(Math.max(600, columns * COL + 2 * MARGIN)));
-  root.setAttribute("height", String(rows * ROW + NODE_H + MARGIN));
   const layers = { edges: svg("g", { class: "edges" }), nodes: svg("g", { class: "nodes" }) };
   for (const edge of edges) {
     const a = pos.get(edge.parent);
@@ -107,11 +108,15 @@ export function drawTree(root, plan, { showRejected, onSelect }) {
     if (edge.child === goal) shape.classList.add("to-goal");
     layers.edges.append(shape);
   }
-  rejected.forEach((r, i) => {
-    const a = pos.get(r.parent);
-    const b = pos.get(`r${i}`);
-    if (a && b) layers.nodes.append(ghostShape(r, centre(a), centre(b)));
-  });
+  let deepestStack = 0;
+  for (const parent of new Set(rejected.map((r) => r.parent))) {
+    const a = pos.get(parent);
+    const b = pos.get(`r${parent}`);
+    const stack = rejected.filter((r) => r.parent === parent);
+    if (!a || !b) continue;
+    layers.nodes.append(stackShape(stack, centre(a), centre(b)));
+    deepestStack = Math.max(deepestStack, centre(b).y + stack.length * LINE);
+  }
   for (const node of nodes) {
     const p = pos.get(node.id);
     if (!p) continue;
@@ -120,7 +125,9 @@ export function drawTree(root, plan, { showRejected, onSelect }) {
     layers.nodes.append(shape);
   }
   root.replaceChildren(layers.edges, layers.nodes);
-  return nodes.filter((n) => pos.has(n.id)).length;
+  root.setAttribute("height", String(Math.max(rows * ROW + NODE_H, deepestStack) + MARGIN));
+  const top = nodes.find((n) => n.parent === null || n.parent === undefined);
+  return { drawn: nodes.filter((n) => pos.has(n.id)).length, rootX: top && pos.has(top.id) ? centre(pos.get(top.id)).x : 0 };
 }
 
 function edgeShape(edge, a, b, chosen) {
@@ -152,13 +159,16 @@ function nodeShape(node, c, chosen, onSelect) {
   return group;
 }
 
-function ghostShape(proposal, a, c) {
-  return svg("g", { class: "plan-rejected", "data-testid": "plan-rejected", "data-parent": proposal.parent },
-    svg("path", { d: `M${a.x},${a.y + NODE_H} L${c.x},${c.y}` }),
-    svg("rect", { x: c.x - NODE_W / 2, y: c.y, width: NODE_W, height: NODE_H, rx: 6 }),
-    svg("text", { x: c.x, y: c.y + 17, class: "node-title", text: `✗ ${clip(proposal.text, 18)}` }),
-    svg("text", { x: c.x, y: c.y + 34, class: "node-numbers", text: `P ${fmt(proposal.probability)}` }),
-    svg("title", { text: `${proposal.text}: ${proposal.reason}` }));
+/** A parent's rejected proposals: a dashed link and one line each, most probable first. */
+function stackShape(stack, a, c) {
+  const sorted = [...stack].sort((x, y) => y.probability - x.probability);
+  return svg("g", { class: "plan-rejected-stack", "data-parent": stack[0].parent },
+    svg("path", { class: "rejected-link", d: `M${a.x},${a.y + NODE_H} L${c.x},${c.y}` }),
+    svg("rect", { x: c.x - NODE_W / 2, y: c.y, width: NODE_W, height: stack.length * LINE + 6, rx: 4 }),
+    sorted.map((proposal, i) => svg("g", { class: "plan-rejected", "data-testid": "plan-rejected",
+      "data-parent": proposal.parent },
+    svg("text", { x: c.x, y: c.y + 14 + i * LINE, text: `✗ ${clip(proposal.text, 16)} P ${fmt(proposal.probability)}` }),
+    svg("title", { text: `${proposal.text} (P ${fmt(proposal.probability, 3)}): ${proposal.reason}` }))));
 }
 
 /** Mark an edge of the drawing: "done", "active", "abandoned" or "replanned". */
