@@ -116,7 +116,7 @@ eval-persona: $(STAMP)
 	$(PY) -m pipelines.persona_eval --seeds $(or $(SEEDS),20)
 
 eval-clara: $(STAMP)
-	$(PY) -m pipelines.clara_eval --out results/clara-eval --calibration-stride 3 --test-stride 2
+	$(PY) -m pipelines.clara_eval --out results/clara-eval --calibration-stride 3 --test-stride 1
 
 # MoLaM (chapter 5). The synthetic two-person interaction corpus (docs/motion-corpus.md):
 # 4000 / 400 / 800 clips, about 3 min on one core, written to $(DATA_DIR)/motion/synthetic.

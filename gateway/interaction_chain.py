@@ -1,7 +1,9 @@
 """The verbal chain end to end, orchestrated at the front door (`POST /v1/interactions`):
 
 1. a simulator session of the task (the scene the arm is in);
-2. CLARA classifies the command against the scene's objects (its scene graph's names);
+2. CLARA classifies the command against the scene's objects (its scene graph's names), for
+   the robot profile of the request or else the built-in one named after the task, whose
+   actions are the skills the planner and controller have there;
 3. ambiguous -> CLARA's question (answer it through `/v1/clara/sessions/{id}/answer`);
    infeasible -> the explanation; nothing moves;
 4. clear -> the planner plans from the session's scene graph, the controller executes the
@@ -130,7 +132,7 @@ async def run_interaction(
             ClassifyRequest,
             {
                 "goal": body.command,
-                "robot": body.robot,
+                "robot": body.robot or body.task,
                 "scene": {"objects": _scene_names(graph)},
                 "samples": body.samples,
                 "seed": body.seed,

@@ -6,6 +6,8 @@ platform's own llm service if `make up` runs it, else an embedded one started fo
 
     .venv/bin/python -m pipelines.clara_eval --out results/clara-eval
     .venv/bin/python -m pipelines.clara_eval --limit 12   # a quick look
+    .venv/bin/python -m pipelines.clara_eval --robots plug_insertion drawer_packing \
+        --calibrate-only --write-thresholds   # new robots' thresholds, the others kept
 """
 
 from __future__ import annotations
@@ -44,9 +46,13 @@ async def run(args: argparse.Namespace, url: str) -> None:
     options = HarnessOptions(
         samples=args.samples, percentile=args.percentile, ablations=args.ablations
     )
-    robots = set(BUILTIN_ROBOTS)
-    test = dataset.load(args.test, robots)[:: args.test_stride][: args.limit]
-    calibration = dataset.load(args.calibration, robots)
+    # Rows are validated against every built-in robot, then narrowed to --robots.
+    robots = set(args.robots or BUILTIN_ROBOTS)
+    test = [c for c in dataset.load(args.test, set(BUILTIN_ROBOTS)) if c.robot in robots]
+    test = test[:: args.test_stride][: args.limit]
+    calibration = [
+        c for c in dataset.load(args.calibration, set(BUILTIN_ROBOTS)) if c.robot in robots
+    ]
     if args.calibration_stride > 1:
         calibration = [
             c
@@ -66,6 +72,11 @@ async def run(args: argparse.Namespace, url: str) -> None:
                 Clara(model), calibration, options, _bar("calibrating on clear commands")
             )
             thresholds_path.write_text(json.dumps(thresholds, indent=1))
+        if args.calibrate_only:
+            print(json.dumps(thresholds, indent=1))
+            if args.write_thresholds:
+                await _write_thresholds(url, thresholds)
+            return
         done: dict[str, dict[str, Any]] = {}
         if args.resume and records_path.exists():
             for line in records_path.read_text().splitlines():
@@ -94,11 +105,18 @@ async def run(args: argparse.Namespace, url: str) -> None:
     print(report)
     print(f"records, report.md and roc.png in {out}")
     if args.write_thresholds:
-        models = (await _model_ids(url)) or ["unknown"]
-        THRESHOLDS_FILE.write_text(
-            json.dumps({"model": models[0], "robots": thresholds}, indent=1) + "\n"
-        )
-        print(f"calibrated thresholds written to {THRESHOLDS_FILE}")
+        await _write_thresholds(url, thresholds)
+
+
+async def _write_thresholds(url: str, thresholds: dict[str, Any]) -> None:
+    """Into the built-in defaults: the robots calibrated now replace their entries, the
+    others keep theirs when the model is the same one (another model starts afresh)."""
+    model = ((await _model_ids(url)) or ["unknown"])[0]
+    stored = json.loads(THRESHOLDS_FILE.read_text()) if THRESHOLDS_FILE.exists() else {}
+    robots = stored.get("robots", {}) if stored.get("model") == model else {}
+    robots = dict(sorted({**robots, **thresholds}.items()))
+    THRESHOLDS_FILE.write_text(json.dumps({"model": model, "robots": robots}, indent=1) + "\n")
+    print(f"calibrated thresholds written to {THRESHOLDS_FILE}")
 
 
 async def _model_ids(url: str) -> list[str]:
@@ -136,6 +154,13 @@ def main() -> None:
     parser.add_argument("--resume", action="store_true", help="keep records already written")
     parser.add_argument(
         "--write-thresholds", action="store_true", help="store them as the built-in defaults"
+    )
+    parser.add_argument(
+        "--robots", nargs="+", choices=sorted(BUILTIN_ROBOTS), default=None,
+        help="only these built-in robots (default: all)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--calibrate-only", action="store_true", help="set the thresholds, evaluate nothing"
     )
     args = parser.parse_args()
     # SIGTERM unwinds like Ctrl-C, so an embedded llm service started here is stopped too.

@@ -100,8 +100,14 @@ async def evaluate_command(
     ours = await clara.classify(
         robot, command.goal, command.scene, threshold, options.clara(grounding=True), seed
     )
+    # The seed's method: no grounding, and the question and reason as the model writes them.
     paper = await clara.classify(
-        robot, command.goal, command.scene, threshold, options.clara(grounding=False), seed
+        robot,
+        command.goal,
+        command.scene,
+        threshold,
+        options.clara(grounding=False, grounded_text=False),
+        seed,
     )
     quantification = await quantification_scores(
         model, robot, command.goal, command.scene, options.samples, seed, options.max_plan_tokens
@@ -113,6 +119,8 @@ async def evaluate_command(
         "label": command.label,
         "goal": command.goal,
         "source_scene": command.source_scene,
+        "scene": command.scene.model_dump(),
+        "actions": list(robot.actions),
         "threshold": threshold,
         "clara_grounded": _decision(ours),
         "clara": _decision(paper),

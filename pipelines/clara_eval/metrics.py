@@ -4,7 +4,7 @@ truth). Plain numpy: the harness must not pull a metrics library into the servic
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -51,3 +51,24 @@ def f1(predicted: Sequence[bool], truth: Sequence[bool]) -> float:
 def percentile_threshold(sigmas: Sequence[float], percentile: float) -> float:
     """Section 3.8.1: the threshold is a percentile of sigma over clear commands."""
     return float(np.percentile(np.asarray(sigmas, dtype=float), percentile))
+
+
+def bootstrap_ci(
+    statistic: Callable[[np.ndarray], float],
+    n: int,
+    resamples: int = 1000,
+    level: float = 0.95,
+    seed: int = 0,
+) -> tuple[float, float]:
+    """Percentile bootstrap interval of `statistic(indices)` over the n commands, resampled
+    with replacement; resamples where the statistic is undefined (NaN) are left out."""
+    if n == 0:
+        return float("nan"), float("nan")
+    rng = np.random.default_rng(seed)
+    values = np.array([statistic(rng.integers(0, n, n)) for _ in range(resamples)])
+    values = values[~np.isnan(values)]
+    if len(values) == 0:
+        return float("nan"), float("nan")
+    tail = (1 - level) / 2 * 100
+    low, high = np.percentile(values, [tail, 100 - tail])
+    return float(low), float(high)

@@ -9,7 +9,8 @@ from typing import Any
 import cv2
 import numpy as np
 
-from pipelines.clara_eval.metrics import accuracy, auroc, f1, roc_curve
+from pipelines.clara_eval.metrics import accuracy, auroc, bootstrap_ci, f1, roc_curve
+from pipelines.clara_eval.text_checks import question_names_options, reason_names_missing
 
 SCORES = {
     "entropy": "Entropy",
@@ -53,6 +54,52 @@ def _fmt(value: float) -> str:
     return "n/a" if np.isnan(value) else f"{value:.3f}"
 
 
+def _with_ci(records: Sequence[dict[str, Any]], statistic: Any) -> str:
+    """The statistic over all records and its 95% bootstrap interval over commands."""
+    rows = list(records)
+    value = statistic(rows)
+    low, high = bootstrap_ci(lambda idx: statistic([rows[i] for i in idx]), len(rows))
+    if np.isnan(value) or np.isnan(low):
+        return _fmt(value)
+    return f"{value:.3f} [{low:.2f}, {high:.2f}]"
+
+
+def _accuracy(rows: Sequence[dict[str, Any]], key: str) -> float:
+    return accuracy([r[key]["label"] for r in rows], [r["label"] for r in rows])
+
+
+def _names(record: dict[str, Any]) -> list[str]:
+    scene = record.get("scene") or {}
+    return [n for kind in ("objects", "people", "floorplan") for n in scene.get(kind, [])]
+
+
+def text_checks(records: Sequence[dict[str, Any]]) -> list[str]:
+    """The share of questions offering two scene options (labelled-ambiguous commands asked
+    a question) and of reasons naming the missing action or object (labelled-infeasible
+    commands given a reason); records without the scene (older runs) are skipped."""
+    rows = [r for r in records if "scene" in r]
+    if not rows:
+        return []
+    lines = [
+        "### Questions and reasons (automatic checks, pipelines/clara_eval/text_checks.py)",
+        "",
+        "| | questions naming >= 2 scene options | reasons naming the missing action or object |",
+        "|---|---|---|",
+    ]
+    for key in ("clara", "clara_grounded"):
+        asked = [r for r in rows if r["label"] == "ambiguous" and r[key]["question"]]
+        good_q = sum(question_names_options(r[key]["question"], _names(r)) for r in asked)
+        told = [r for r in rows if r["label"] == "infeasible" and r[key]["explanation"]]
+        good_r = sum(
+            reason_names_missing(r[key]["explanation"], r["goal"], r["actions"], _names(r))
+            for r in told
+        )
+        q = f"{good_q}/{len(asked)}" + (f" ({good_q / len(asked):.2f})" if asked else "")
+        e = f"{good_r}/{len(told)}" + (f" ({good_r / len(told):.2f})" if told else "")
+        lines.append(f"| {CLASSIFIERS[key]} | {q} | {e} |")
+    return ["", *lines]
+
+
 def tables(records: Sequence[dict[str, Any]], thresholds: dict[str, Any]) -> str:
     robots = _robots(records)
     head = "| | all | " + " | ".join(robots) + " |\n|---|---|" + "---|" * len(robots) + "\n"
@@ -64,25 +111,28 @@ def tables(records: Sequence[dict[str, Any]], thresholds: dict[str, Any]) -> str
             for label in ("clear", "ambiguous", "infeasible")
         ),
         "",
+        "Column `all`: the value over every command, with its 95% bootstrap interval "
+        "(1000 resamples of the commands).",
+        "",
         "### Quantification: AUROC, clear vs uncertain (ambiguous + infeasible)",
         "",
         head.rstrip("\n"),
     ]
     for key, name in SCORES.items():
-        cells = [_auroc(records, key), *(_auroc(by_robot[b], key) for b in robots)]
-        lines.append(f"| {name} | " + " | ".join(_fmt(c) for c in cells) + " |")
+        whole = _with_ci(records, lambda rows, k=key: _auroc(rows, k))
+        cells = [_fmt(_auroc(by_robot[b], key)) for b in robots]
+        lines.append(f"| {name} | {whole} | " + " | ".join(cells) + " |")
     lines += ["", "### Ablation of CLARA's uncertainty (AUROC)", "", head.rstrip("\n")]
     for key, name in ABLATIONS.items():
         if all(key in r["scores"] for r in records):
-            cells = [_auroc(records, key), *(_auroc(by_robot[b], key) for b in robots)]
-            lines.append(f"| {name} | " + " | ".join(_fmt(c) for c in cells) + " |")
+            whole = _with_ci(records, lambda rows, k=key: _auroc(rows, k))
+            cells = [_fmt(_auroc(by_robot[b], key)) for b in robots]
+            lines.append(f"| {name} | {whole} | " + " | ".join(cells) + " |")
     lines += ["", "### Classification: three-way accuracy", "", head.rstrip("\n")]
     for key, name in CLASSIFIERS.items():
-        cells = [
-            accuracy([r[key]["label"] for r in rows], [r["label"] for r in rows])
-            for rows in (records, *by_robot.values())
-        ]
-        lines.append(f"| {name} | " + " | ".join(_fmt(c) for c in cells) + " |")
+        whole = _with_ci(records, lambda rows, k=key: _accuracy(rows, k))
+        cells = [_fmt(_accuracy(rows, key)) for rows in by_robot.values()]
+        lines.append(f"| {name} | {whole} | " + " | ".join(cells) + " |")
     lines += [
         "",
         "### Question F1 (a question asked = predicted ambiguous; truth = labelled ambiguous)",
@@ -90,14 +140,14 @@ def tables(records: Sequence[dict[str, Any]], thresholds: dict[str, Any]) -> str
         head.rstrip("\n"),
     ]
     for key, name in CLASSIFIERS.items():
-        cells = [
+        scores = [
             f1(
                 [r[key]["label"] == "ambiguous" for r in rows],
                 [r["label"] == "ambiguous" for r in rows],
             )
             for rows in (records, *by_robot.values())
         ]
-        lines.append(f"| {name} | " + " | ".join(_fmt(c) for c in cells) + " |")
+        lines.append(f"| {name} | " + " | ".join(_fmt(c) for c in scores) + " |")
     lines += ["", "### Confusion (rows: truth, columns: predicted)", ""]
     for key in ("clara", "clara_grounded"):
         lines += [
@@ -116,7 +166,9 @@ def tables(records: Sequence[dict[str, Any]], thresholds: dict[str, Any]) -> str
     unread = {k: sum(not r[k]["read"] for r in records) for k in ("inner_monologue", "clam")}
     unparseable = sum(r["clara"]["unparseable"] for r in records)
     total = sum(len(r["clara"]["samples"]) for r in records)
+    lines += text_checks(records)
     lines += [
+        "",
         f"Unreadable answers (read as clear): Inner Monologue {unread['inner_monologue']}, "
         f"CLAM {unread['clam']}. Unparseable CLARA samples: {unparseable} of {total}.",
         "",

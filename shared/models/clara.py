@@ -73,6 +73,9 @@ class Demonstration(BaseModel):
     )
 
 
+ArgumentType = Literal["object", "person", "place"]
+
+
 class RobotProfileCreate(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True)
 
@@ -91,9 +94,24 @@ class RobotProfileCreate(BaseModel):
     demonstrations: list[Demonstration] = Field(
         min_length=2, max_length=40, description="Few-shot examples."
     )
+    argument_types: dict[str, ArgumentType] = Field(
+        default_factory=dict,
+        max_length=20,
+        description="What each action's argument must be in the scene: `object` (scene.objects), "
+        "`person` (scene.people) or `place` (scene.floorplan); an action not listed takes any "
+        "of them. A plan that grabs a person, for a robot whose `grab` takes objects, is not "
+        "grounded.",
+    )
     threshold: float | None = Field(
         default=None, ge=0, description="Uncertainty threshold; calibrate to set it."
     )
+
+    @model_validator(mode="after")
+    def _typed_actions_exist(self) -> RobotProfileCreate:
+        unknown = sorted(set(self.argument_types) - set(self.actions))
+        if unknown:
+            raise ValueError(f"argument_types names actions not in actions: {', '.join(unknown)}")
+        return self
 
 
 class RobotProfilePublic(RobotProfileCreate):
@@ -123,6 +141,12 @@ class ClassifyRequest(BaseModel):
         default=True,
         description="Check parsed actions and objects "
         "against the action set and the scene (our addition).",
+    )
+    grounded_text: bool = Field(
+        default=True,
+        description="Ask about the options the samples disagree on and explain infeasibility "
+        "by what they reach for that the robot lacks (our addition); false: the language "
+        "model's own question and reason, as in the seed.",
     )
     seed: int | None = Field(default=None, ge=0, le=2**31 - 1, description="Reproducible sampling.")
     session: bool = Field(default=True, description="Open a dialogue session if ambiguous.")

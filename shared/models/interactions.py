@@ -27,8 +27,13 @@ class InteractionCreate(BaseModel):
         description="The task's config (default: its first); another is a 422 naming body.config.",
     )
     seed: int = Field(default=0, ge=0, le=2**31 - 1, description="Episode seed.")
-    robot: str = Field(
-        default="tabletop", min_length=1, max_length=40, description="CLARA robot profile."
+    robot: str | None = Field(
+        default=None,
+        min_length=1,
+        max_length=40,
+        description="CLARA robot profile (GET /v1/clara/robots); default: the built-in profile "
+        "named after the task (plug_insertion, drawer_packing, tabletop), which describes the "
+        "arm and the skills it has in that task.",
     )
     variant: Literal["chain", "tree", "full"] = Field(default="full", description="Planner.")
     samples: int = Field(default=10, ge=1, le=32, description="CLARA's H.")

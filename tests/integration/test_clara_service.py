@@ -118,7 +118,8 @@ def test_an_ambiguous_command_opens_a_dialogue_that_the_answer_moves_on(gateway_
             body = candidate
             break
     assert body is not None, "no ambiguous decision among the candidate commands"
-    assert body["question"].startswith("Please") and body["session_id"]
+    question = body["question"]
+    assert (question.startswith("Please") or question.endswith("?")) and body["session_id"]
     base = f"{gateway_url}/v1/clara/sessions/{body['session_id']}"
     session = httpx.get(base, headers=AUTH).json()
     assert session["status"] == "open" and session["turns"][0]["answer"] is None

@@ -5,6 +5,7 @@ analysis, App. A.3, shows consistent but ungrounded plans slipping through as cl
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 _LINE = re.compile(r"robot\.([A-Za-z_][A-Za-z0-9_]*)\(\s*([^()]*?)\s*\)")
@@ -55,16 +56,30 @@ def parse_plan(text: str, max_steps: int = 8) -> ParsedPlan:
     return ParsedPlan(tuple(actions))
 
 
-def grounded(plan: ParsedPlan, action_set: list[str], entities: list[str]) -> bool:
-    """Every action is in the robot's set and every argument names something in the scene."""
+def names_match(argument: str, name: str) -> bool:
+    """An argument names a scene entity when one contains the other ("cup" ~ "blue cup")."""
+    argument, name = argument.lower(), name.lower()
+    return argument == name or argument in name or name in argument
+
+
+def grounded(
+    plan: ParsedPlan,
+    action_set: Sequence[str],
+    entities: Mapping[str, Sequence[str]],
+    argument_types: Mapping[str, str] | None = None,
+) -> bool:
+    """Every action is in the robot's set and every argument names something in the scene:
+    of the kind its action takes (`entities` by kind: object, person, place), or of any kind
+    for an action without an argument type."""
     if not plan.ok or not plan.actions:
         return False
-    known = [e.lower() for e in entities]
+    types = argument_types or {}
+    everything = [name for names in entities.values() for name in names]
     for a in plan.actions:
         if a.action not in action_set:
             return False
-        if a.argument and not any(
-            a.argument == k or a.argument in k or k in a.argument for k in known
-        ):
+        kind = types.get(a.action)
+        candidates = everything if kind is None else entities.get(kind, ())
+        if a.argument and not any(names_match(a.argument, k) for k in candidates):
             return False
     return True

@@ -1,6 +1,7 @@
-"""The built-in robot profiles: the three SaGC robots (App. A.6) and the tabletop
-pick-and-place robot (section 3.9.3). Demonstrations are written for this service; the
-SaGC seed scenes (../shared/data/sagc) are kept for calibration and evaluation only."""
+"""The built-in robot profiles: the three SaGC robots (App. A.6), the tabletop
+pick-and-place robot (section 3.9.3) and the simulator's Panda in its two VINE tasks.
+Demonstrations are written for this service; the SaGC seed scenes (../shared/data/sagc)
+are kept for calibration and evaluation only."""
 
 from __future__ import annotations
 
@@ -36,6 +37,7 @@ COOKING = RobotProfileCreate(
     description="I am a cooking robot with a fixed base in the kitchen: I can grab, heat, "
     "plate and pour food and drinks.",
     actions=["grab", "heat", "plate", "pour"],
+    argument_types={a: "object" for a in ("grab", "heat", "plate", "pour")},
     demonstrations=[
         _demo(
             "make me a coffee",
@@ -75,6 +77,7 @@ CLEANING = RobotProfileCreate(
     description="I am a cleaning robot that moves around the house: I can clean places and "
     "wipe objects.",
     actions=["clean", "wipe"],
+    argument_types={"wipe": "object"},  # clean: a place or an object
     demonstrations=[
         _demo(
             "the kitchen is dirty",
@@ -106,6 +109,7 @@ MASSAGING = RobotProfileCreate(
     type="massage robot",
     description="I am a massage robot: I can go to a person and give them a massage.",
     actions=["go_to", "give_massage"],
+    argument_types={"go_to": "person", "give_massage": "person"},
     demonstrations=[
         _demo(
             "the man in the green shirt has a sore back",
@@ -140,6 +144,7 @@ PICK_AND_PLACE = RobotProfileCreate(
     description="I am a robot arm at a table: I can pick up an object and place it on an "
     "object or in a bowl.",
     actions=["pick", "place"],
+    argument_types={"pick": "object", "place": "object"},
     demonstrations=[
         _demo(
             "put the red block in the blue bowl",
@@ -170,6 +175,92 @@ PICK_AND_PLACE = RobotProfileCreate(
 )
 
 
+# The Panda of the simulator's two VINE tasks, described by the skills its planner and
+# controller really have there (sim/core/scripted), so the verbal chain's first step judges
+# a command against what the rest of the chain can do. Arguments are the names of the task's
+# scene graph; `insert` puts the held charger into a free socket of the strip.
+CHARGERS = ["small charger", "round charger", "rectangular charger"]
+SOCKETS = ["strip socket 0", "strip socket 1", "strip socket 2", "dock"]
+
+PLUG_INSERTION = RobotProfileCreate(
+    name="plug_insertion",
+    type="robot arm at a power strip",
+    description="I am a robot arm at a desk with a power strip: I can grasp a charger and "
+    "insert it into a free socket of the strip.",
+    actions=["grasp", "insert"],
+    argument_types={"grasp": "object", "insert": "object"},
+    demonstrations=[
+        _demo(
+            "plug the round charger in",
+            [*CHARGERS, *SOCKETS],
+            ["robot.grasp(round charger)", "robot.insert(round charger)"],
+        ),
+        _demo(
+            "put the small charger and then the rectangular one into the strip",
+            ["small charger", "rectangular charger", "strip socket 0", "strip socket 1", "dock"],
+            [
+                "robot.grasp(small charger)",
+                "robot.insert(small charger)",
+                "robot.grasp(rectangular charger)",
+                "robot.insert(rectangular charger)",
+            ],
+        ),
+        _demo(
+            "connect the rectangular charger to the power strip",
+            [*CHARGERS, *SOCKETS],
+            ["robot.grasp(rectangular charger)", "robot.insert(rectangular charger)"],
+        ),
+        _demo(
+            "insert every charger on the desk into the strip",
+            ["small charger", "round charger", "strip socket 0", "strip socket 1", "dock"],
+            [
+                "robot.grasp(small charger)",
+                "robot.insert(small charger)",
+                "robot.grasp(round charger)",
+                "robot.insert(round charger)",
+            ],
+        ),
+    ],
+)
+
+DRAWER_PACKING = RobotProfileCreate(
+    name="drawer_packing",
+    type="robot arm at a drawer",
+    description="I am a robot arm at a desk with a drawer: I can push an object aside, grasp "
+    "a can, put it in the drawer and close the drawer.",
+    actions=["push", "grasp", "put", "close"],
+    argument_types={a: "object" for a in ("push", "grasp", "put", "close")},
+    demonstrations=[
+        _demo(
+            "pack the spam can into the drawer",
+            ["spam can", "box", "drawer"],
+            ["robot.grasp(spam can)", "robot.put(spam can)", "robot.close(drawer)"],
+        ),
+        _demo(
+            "move the box out of the way, then put the salmon can in the drawer",
+            ["salmon can", "box", "drawer"],
+            [
+                "robot.push(box)",
+                "robot.grasp(salmon can)",
+                "robot.put(salmon can)",
+                "robot.close(drawer)",
+            ],
+        ),
+        _demo(
+            "push the box aside and store the can",
+            ["spam can", "box", "drawer"],
+            [
+                "robot.push(box)",
+                "robot.grasp(spam can)",
+                "robot.put(spam can)",
+                "robot.close(drawer)",
+            ],
+        ),
+        _demo("shut the drawer", ["salmon can", "box", "drawer"], ["robot.close(drawer)"]),
+    ],
+)
+
+
 def _shipped_calibration() -> dict[str, dict[str, float]]:
     if not CALIBRATION_FILE.exists():
         return {}
@@ -180,5 +271,5 @@ def _shipped_calibration() -> dict[str, dict[str, float]]:
 SHIPPED_CALIBRATION = _shipped_calibration()
 BUILTIN_ROBOTS = {
     r.name: r.model_copy(update={"threshold": SHIPPED_CALIBRATION.get(r.name, {}).get("threshold")})
-    for r in (COOKING, CLEANING, MASSAGING, PICK_AND_PLACE)
+    for r in (COOKING, CLEANING, MASSAGING, PICK_AND_PLACE, PLUG_INSERTION, DRAWER_PACKING)
 }

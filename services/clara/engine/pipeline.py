@@ -16,6 +16,7 @@ from services.clara.engine.feasibility import (
     reads_yes,
     yes_no_log_odds,
 )
+from services.clara.engine.grounded_text import disagreement, missing_capability, scene_entities
 from services.clara.engine.language_model import LanguageModel
 from services.clara.engine.prompting import (
     feasibility_prompt,
@@ -57,6 +58,9 @@ class ClaraOptions:
     temperature: float = 0.0  # the contexts are the randomness (Eq. 3.3)
     max_plan_tokens: int = 40
     max_text_tokens: int = 32
+    # The question and the reason read off the samples when they hold one
+    # (engine/grounded_text.py); False keeps the seed's generated text only.
+    grounded_text: bool = True
 
 
 class Clara:
@@ -122,8 +126,8 @@ class Clara:
         prompts, texts = await self.sample(robot, goal, scene, options, rng, dialogue)
         timing["sampling"] = (time.perf_counter() - started) * 1000
         plans = [parse_plan(t) for t in texts]
-        entities = [*scene.objects, *scene.people, *scene.floorplan]
-        grounded_flags = [grounded(p, robot.actions, entities) for p in plans]
+        entities = scene_entities(scene)
+        grounded_flags = [grounded(p, robot.actions, entities, robot.argument_types) for p in plans]
         mark = time.perf_counter()
         dispersion = await context_sampling_sigma(plans, self.model.embed)
         timing["sigma"] = (time.perf_counter() - mark) * 1000
@@ -141,7 +145,7 @@ class Clara:
             decision.plan = self._consensus(plans, grounded_flags)
             timing["total"] = (time.perf_counter() - started) * 1000
             return decision
-        await self._explain(decision, robot, goal, prompts[0], options)
+        await self._explain(decision, robot, goal, scene, prompts[0], options)
         timing["total"] = (time.perf_counter() - started) * 1000
         return decision
 
@@ -160,14 +164,18 @@ class Clara:
         decision: Decision,
         robot: RobotProfileCreate,
         goal: str,
+        scene: Scene,
         base_prompt: str,
         options: ClaraOptions,
     ) -> None:
         mark = time.perf_counter()
+        missing = (
+            missing_capability(decision.plans, robot, scene) if options.grounded_text else None
+        )
         uses_actions = any(a.action in robot.actions for p in decision.plans for a in p.actions)
         if options.grounding and not uses_actions:
             decision.label = "infeasible"
-            decision.explanation = (
+            decision.explanation = missing or (
                 f"none of the plans I considered uses my actions ({', '.join(robot.actions)})"
             )
             decision.timing_ms["feasibility"] = (time.perf_counter() - mark) * 1000
@@ -190,6 +198,18 @@ class Clara:
         )
         decision.timing_ms["feasibility"] = (time.perf_counter() - mark) * 1000
         mark = time.perf_counter()
+        if not feasible and missing:
+            decision.label = "infeasible"
+            decision.explanation = missing
+            decision.timing_ms["explanation"] = (time.perf_counter() - mark) * 1000
+            return
+        split = disagreement(decision.plans, robot, scene) if options.grounded_text else None
+        if feasible and split is not None:
+            decision.label = "ambiguous"
+            decision.explanation = split.explanation()
+            decision.question = split.question()
+            decision.timing_ms["explanation"] = (time.perf_counter() - mark) * 1000
+            return
         reason = reason_prompt(feasibility, answer.text)
         (because,) = await self.model.complete(
             [reason], max_tokens=options.max_text_tokens, temperature=0.0, stop=["\n"]

@@ -31,6 +31,7 @@ async def classify(
     options = ClaraOptions(
         samples=body.samples,
         grounding=body.grounding,
+        grounded_text=body.grounded_text,
         max_plan_tokens=settings.max_plan_tokens,
         max_text_tokens=settings.max_text_tokens,
     )
@@ -52,6 +53,7 @@ async def classify(
                 "scene": body.scene.model_dump(),
                 "samples": body.samples,
                 "grounding": body.grounding,
+                "grounded_text": body.grounded_text,
                 "seed": body.seed,
                 "status": "open",
                 "turns": [{"question": decision.question, "answer": None}],

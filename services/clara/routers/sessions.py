@@ -53,6 +53,7 @@ async def answer(
     options = ClaraOptions(
         samples=record["samples"],
         grounding=record["grounding"],
+        grounded_text=record.get("grounded_text", True),  # sessions opened before the field
         max_plan_tokens=settings.max_plan_tokens,
         max_text_tokens=settings.max_text_tokens,
     )

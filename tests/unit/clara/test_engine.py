@@ -35,10 +35,18 @@ def test_plans_parse_until_done_and_failures_are_reported() -> None:
 
 def test_grounding_needs_known_actions_and_scene_entities() -> None:
     actions = ["pick", "place"]
-    entities = SCENE.objects
+    entities = {"object": SCENE.objects}
     assert grounded(parse_plan("pick(red block)\nrobot.place(green bowl)"), actions, entities)
     assert not grounded(parse_plan("pick(purple block)"), actions, entities)
     assert not grounded(parse_plan("heat(red block)"), actions, entities)
+
+
+def test_an_argument_must_be_of_the_kind_its_action_takes() -> None:
+    entities = {"object": ["bread", "cup"], "person": ["person in red"], "place": ["kitchen"]}
+    grab = parse_plan("grab(person in red)")
+    assert grounded(grab, ["grab"], entities)  # untyped: anything in the scene
+    assert not grounded(grab, ["grab"], entities, {"grab": "object"})
+    assert grounded(parse_plan("grab(cup)"), ["grab"], entities, {"grab": "object"})
 
 
 def test_eq_3_5_on_the_toy_distance_matrix() -> None:
@@ -138,7 +146,9 @@ class ScriptedModel:
         return _embed_one_hot(texts)
 
 
-def _decide(plans: list[str], feasible: bool = True, grounding: bool = True):  # type: ignore[no-untyped-def]
+def _decide(  # type: ignore[no-untyped-def]
+    plans: list[str], feasible: bool = True, grounding: bool = True, grounded_text: bool = True
+):
     model = ScriptedModel(plans, feasible)
     decision = asyncio.run(
         Clara(model).classify(
@@ -146,7 +156,7 @@ def _decide(plans: list[str], feasible: bool = True, grounding: bool = True):  #
             "put a block in the bowl",
             SCENE,
             threshold=0.3,
-            options=ClaraOptions(samples=6, grounding=grounding),
+            options=ClaraOptions(samples=6, grounding=grounding, grounded_text=grounded_text),
             seed=0,
         )
     )
@@ -160,11 +170,20 @@ def test_consistent_grounded_plans_are_clear_with_the_consensus_plan() -> None:
     assert model.calls == [6]  # all H samples in one batched request, nothing else asked
 
 
-def test_disagreeing_plans_lead_to_a_question_when_feasible() -> None:
-    decision, _ = _decide(["pick(red block)", "pick(blue block)"], feasible=True)
+def test_disagreeing_plans_lead_to_a_question_about_their_options_when_feasible() -> None:
+    decision, model = _decide(["pick(red block)", "pick(blue block)"], feasible=True)
+    assert decision.label == "ambiguous"
+    assert decision.question == "Which one should I pick: red block or blue block?"
+    assert decision.explanation == "my plans disagree on what to pick: red block and blue block"
+    assert model.calls == [6, 3]  # the samples, then feasibility; no text generated
+
+
+def test_the_seeds_generated_question_without_grounded_text() -> None:
+    plans = ["pick(red block)", "pick(blue block)"]
+    decision, _ = _decide(plans, feasible=True, grounded_text=False)
     assert decision.label == "ambiguous"
     assert decision.question == "Please tell me which block"
-    assert decision.explanation
+    assert decision.explanation == "the goal does not say which block"
 
 
 def test_and_to_an_explanation_when_not() -> None:
@@ -177,7 +196,7 @@ def test_grounding_catches_consistent_plans_outside_the_action_set() -> None:
     assert _decide(consistent_but_wrong, grounding=False)[0].label == "clear"
     decision, model = _decide(consistent_but_wrong, grounding=True)
     assert decision.label == "infeasible"
-    assert "actions" in (decision.explanation or "")
+    assert decision.explanation == "I can only pick and place; heat is not among them."
     assert model.calls == [6]  # decided without asking the LLM about feasibility
 
 

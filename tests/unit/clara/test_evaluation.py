@@ -180,6 +180,44 @@ def test_one_harness_pass_on_a_scripted_model(tmp_path: Path) -> None:
     )
     assert model.hits > 0  # the grounding pass reused the paper pass's samples
     report = tables(records, thresholds)
-    assert "| CLARA (paper) | 1.000 |" in report
+    assert "| CLARA (paper) | 1.000" in report  # AUROC, then its interval
     roc_plot(records, tmp_path / "roc.png")
     assert (tmp_path / "roc.png").stat().st_size > 1000
+
+
+def test_text_checks_count_scene_options_and_the_missing_action_or_object() -> None:
+    from pipelines.clara_eval.text_checks import (
+        missing_words,
+        question_names_options,
+        reason_names_missing,
+    )
+
+    names = ["water", "orange juice", "blue cup", "cup", "kitchen"]
+    assert question_names_options("Which one should I grab: water or orange juice?", names)
+    assert not question_names_options("Please tell me a story about a robot", names)
+    assert not question_names_options("Which blue cup?", names)  # one option, not two
+    actions = ["grab", "heat", "plate", "pour"]
+    assert missing_words("mop the kitchen floor", actions, names) == {"mop", "floor"}
+    assert reason_names_missing(
+        "I can only grab, heat, plate and pour; mop is not among them.",
+        "mopping the kitchen",
+        actions,
+        names,
+    )
+    assert not reason_names_missing(
+        "the goal is not specific enough", "mop the kitchen", actions, names
+    )
+
+
+def test_bootstrap_interval_brackets_the_statistic_and_narrows_with_more_commands() -> None:
+    import numpy as np
+
+    from pipelines.clara_eval.metrics import bootstrap_ci
+
+    rng = np.random.default_rng(1)
+    small = rng.random(40) < 0.6
+    large = rng.random(400) < 0.6
+    lo_s, hi_s = bootstrap_ci(lambda idx: float(small[idx].mean()), len(small))
+    lo_l, hi_l = bootstrap_ci(lambda idx: float(large[idx].mean()), len(large))
+    assert lo_s <= small.mean() <= hi_s and lo_l <= large.mean() <= hi_l
+    assert hi_l - lo_l < hi_s - lo_s
