@@ -73,7 +73,9 @@ class ConsolePage:
             if other.get_attribute("data-testid") != f"view-{view}":
                 expect(other).to_be_hidden()
 
-    def wait_attribute_at_least(self, testid: str, name: str, minimum: float) -> int:
+    def wait_attribute_at_least(
+        self, testid: str, name: str, minimum: float, base_s: float = WAIT_BASE_S
+    ) -> int:
         """Polls until the element's numeric attribute `name` reaches `minimum`."""
         self.page.wait_for_function(
             "([id, name, min]) => {"
@@ -81,7 +83,7 @@ class ConsolePage:
             "  return el !== null && Number(el.getAttribute(name)) >= min;"
             "}",
             arg=[testid, name, minimum],
-            timeout=wait_ms(),
+            timeout=wait_ms(base_s),
         )
         return int(float(self.by(testid).get_attribute(name) or 0))
 

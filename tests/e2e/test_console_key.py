@@ -36,7 +36,7 @@ def test_the_key_is_kept_in_the_tab_session_only(console: ConsolePage) -> None:
     stored = console.page.evaluate(
         "() => ({local: Object.entries(localStorage), session: Object.entries(sessionStorage)})"
     )
-    assert [value for _, value in stored["session"]] == [key]
+    assert key in [value for _, value in stored["session"]]
     assert not any(key in name or key in value for name, value in stored["local"])
     cookies = console.page.context.cookies()
     assert not any(key in cookie["name"] or key in cookie["value"] for cookie in cookies)

@@ -4,13 +4,14 @@ its chosen path marked, and a node's details shown on a click."""
 
 from __future__ import annotations
 
+import re
 from itertools import pairwise
 
 import httpx
 import pytest
 from playwright.sync_api import expect
 
-from tests.e2e.console_page import HEX_ID, ConsolePage
+from tests.e2e.console_page import HEX_ID, ConsolePage, wait_ms
 
 pytestmark = pytest.mark.e2e
 
@@ -26,17 +27,22 @@ def _chosen_path(tree: dict) -> list[int]:
     return path
 
 
-def test_a_plan_tree_is_drawn_node_for_node(console: ConsolePage, api: httpx.Client) -> None:
+def _make_plan(console: ConsolePage, api: httpx.Client) -> dict:
+    """A full plug insertion plan made from the console, as the API stores it."""
     console.open("plan")
     console.choose("plan-task", "plug_insertion")
     console.by("plan-variant").select_option("full")
     console.by("plan-start").click()
     expect(console.by("plan-id")).to_have_value(HEX_ID)
-    plan_id = console.by("plan-id").input_value()
-    response = api.get(f"/v1/planner/plans/{plan_id}")
+    response = api.get(f"/v1/planner/plans/{console.by('plan-id').input_value()}")
     assert response.status_code == 200, response.text
-    plan = response.json()
+    plan: dict = response.json()
     assert plan["task"] == "plug_insertion" and plan["variant"] == "full"
+    return plan
+
+
+def test_a_plan_tree_is_drawn_node_for_node(console: ConsolePage, api: httpx.Client) -> None:
+    plan = _make_plan(console, api)
     nodes, rejected = plan["tree"]["nodes"], plan["tree"]["rejected"]
     assert nodes, "the plan's tree has no node"
 
@@ -70,4 +76,33 @@ def test_a_plan_tree_is_drawn_node_for_node(console: ConsolePage, api: httpx.Cli
     console.by("plan-show-rejected").check()
     expect(tree.get_by_test_id("plan-rejected")).to_have_count(len(rejected))
     expect(tree).to_have_attribute("data-nodes", str(len(nodes)))  # rejected ones are no nodes
+    console.assert_clean()
+
+
+def test_an_execution_moves_along_the_drawn_path(console: ConsolePage, api: httpx.Client) -> None:
+    """System 1 runs the plan in the session it was made in; the controller's events mark
+    the first edge done on the drawing and in the path list. Stopped there: the rest of
+    the run would only cost time."""
+    plan = _make_plan(console, api)
+    with console.page.expect_response(
+        lambda r: r.url.endswith("/v1/controller/executions") and r.request.method == "POST",
+        timeout=wait_ms(),
+    ) as started:
+        console.by("plan-execute").click()
+    assert started.value.status == 202, started.value.text()
+    execution_id = started.value.json()["id"]
+    expect(console.by("plan-status")).to_contain_text(re.compile(r"edge|finished"))
+
+    # One edge is a few hundred control ticks of the flow-matching policy on the CPU.
+    console.wait_attribute_at_least("plan-tree", "data-progress", 1, base_s=600)
+    path = console.by("plan-path").locator("li")
+    expect(path.first).to_have_attribute("data-state", "done")
+    expect(path.first).to_have_text(plan["edges"][0])
+    first = _chosen_path(plan["tree"])[:2]
+    expect(console.by("plan-tree").locator(f'[data-edge="{first[0]}-{first[1]}"]')).to_have_class(
+        re.compile(r"\bdone\b")
+    )
+    stopped = api.post(f"/v1/controller/executions/{execution_id}/stop")
+    assert stopped.status_code == 200, stopped.text
+    expect(console.by("plan-status")).to_contain_text(re.compile(r"finished|aborted"))
     console.assert_clean()

@@ -4,7 +4,9 @@ committed models alone (models/vine, models/persona, models/motionlm; the checkp
 folders `make train` writes are pointed at an empty one).
 
 The launcher's start-up deadlines are made for an idle machine; here each is stretched to
-`deadline_s(STARTUP_BASE_S)`, so a loaded one passes where a fast one does. The processes
+`deadline_s(STARTUP_BASE_S)`, and the services' own deadlines (the gateway's upstream read,
+CLARA's decision, a motion generation's budget) by the same `HRI_TEST_TIME_SCALE`, so a
+loaded machine passes where a fast one does. The processes
 inherit this process's niceness (`nice -n 19 pytest ...` keeps them out of the way).
 """
 
@@ -63,6 +65,11 @@ def _environment(run_dir: Path, key: str, empty: Path, redis_url: str | None) ->
         "PLANNER_TORCH_THREADS": "1",
         "MOTIONLM_TORCH_THREADS": "1",
         "PLANNER_SCENE_GRAPH_BOXES": "projection",
+        # The services' own deadlines, stretched as the tests' are (the defaults' bases).
+        "HRI_GATEWAY_UPSTREAM_TIMEOUT_S": str(deadline_s(120)),
+        "CLARA_LLM_TIMEOUT_S": str(deadline_s(45)),
+        "CLARA_DECISION_TIMEOUT_S": str(deadline_s(100)),
+        "MOTIONLM_GENERATION_BUDGET_S": str(min(3600.0, deadline_s(180))),
     }
     if redis_url:
         env["REDIS_URL"] = redis_url
