@@ -162,17 +162,21 @@ def test_scripted_people_are_coco17_in_the_robot_frame() -> None:
 def test_the_motion_fit_keeps_every_joint_on_the_canvas() -> None:
     answer = _node(
         """
-        import { fit, toView } from "%(motion)s";
+        import { fit, toView, viewYaw } from "%(motion)s";
         const person = (dx) => Array.from({ length: 22 }, (_, j) => [dx, j * 0.08, 0.1 * j]);
         const joints = [[person(-1), person(1)], [person(-0.5), person(1.5)]];
         const f = fit(joints);
         const screen = joints.flat(2).map((j) => {
-          const [u, v, d] = toView(j);
+          const [u, v, d] = toView(j, f.yaw);
           const x = f.width / 2 + f.scale * (u - f.u0);
           return [x, f.height / 2 - f.scale * (v + 0.25 * d - f.v0)];
         });
-        console.log(JSON.stringify(screen));
+        // Two people 1 m apart along z: seen across that line, they stand side by side.
+        const pair = [[person(0).map(([x, y]) => [x, y, 0]), person(0).map(([x, y]) => [x, y, 1])]];
+        const [a, b] = pair[0].map((p) => toView(p[0], viewYaw(pair)));
+        console.log(JSON.stringify({ screen, apart: Math.abs(a[0] - b[0]) }));
         """
     )
-    assert isinstance(answer, list)
-    assert all(0 <= u <= 640 and 0 <= v <= 400 for u, v in answer)
+    assert isinstance(answer, dict)
+    assert all(0 <= u <= 640 and 0 <= v <= 400 for u, v in answer["screen"])
+    assert answer["apart"] > 0.9  # nearly the whole metre across the picture

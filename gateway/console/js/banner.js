@@ -22,16 +22,13 @@ function describe(error) {
 export function showError(error) {
   const banner = byTestId("error-banner");
   const { title, detail, status, errors, requestId } = describe(error);
-  banner.replaceChildren(
-    el("strong", { class: "error-title", text: title }),
-    " ",
-    el("span", { class: "error-detail", text: detail }),
-    errors.length
-      ? el("ul", { class: "error-fields" },
-          errors.map((e) => el("li", { text: `${e.field}: ${e.message}` })))
-      : null,
-    requestId ? el("small", { class: "muted", text: ` request ${requestId}` }) : null,
-  );
+  const parts = [el("strong", { class: "error-title", text: title }), " ",
+    el("span", { class: "error-detail", text: detail })];
+  if (errors.length) {
+    parts.push(el("ul", { class: "error-fields" }, errors.map((e) => el("li", { text: `${e.field}: ${e.message}` }))));
+  }
+  if (requestId) parts.push(el("small", { class: "muted", text: ` request ${requestId}` }));
+  banner.replaceChildren(...parts);
   banner.dataset.status = String(status);
   banner.hidden = false;
 }

@@ -12,7 +12,8 @@ import { byTestId } from "./dom.js";
 export const SMPL_PARENTS = [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19];
 const HEAD = 15;
 const FPS = 30;
-const VIEW_YAW = 0.5; // radians the camera is turned about the vertical
+const DEFAULT_YAW = 0.5; // radians the camera is turned about the vertical (one person)
+const TILT = 0.35; // from side-on to the pair, a little towards a three-quarter view
 const COLOURS = ["#2f6fdb", "#d9822b", "#1f9d74", "#b4469e", "#7a5cc9", "#c23b3b"];
 const ui = {};
 let motion = null; // {id, joints, frames, persons, fit}
@@ -144,32 +145,50 @@ async function load(id) {
 }
 
 /** Camera-plane coordinates of a joint: across, up, and depth (for the floor's tilt). */
-export function toView([x, y, z]) {
-  const c = Math.cos(VIEW_YAW);
-  const s = Math.sin(VIEW_YAW);
+export function toView([x, y, z], yaw = DEFAULT_YAW) {
+  const c = Math.cos(yaw);
+  const s = Math.sin(yaw);
   return [x * c - z * s, y, x * s + z * c];
+}
+
+/** The camera's yaw: looking across the line between the first two people (their pelvises,
+ * averaged over the motion), so they stand side by side rather than one behind the other. */
+export function viewYaw(joints) {
+  let [dx, dz] = [0, 0];
+  for (const frame of joints) {
+    if (frame.length < 2) return DEFAULT_YAW;
+    dx += frame[1][0][0] - frame[0][0][0];
+    dz += frame[1][0][2] - frame[0][0][2];
+  }
+  return Math.hypot(dx, dz) > 1e-6 ? Math.atan2(-dz, dx) + TILT : DEFAULT_YAW;
 }
 
 /** Scale and offsets that fit every frame's joints on the canvas. Pure. */
 export function fit(joints, width = 640, height = 400) {
+  const yaw = viewYaw(joints);
   let [minU, maxU, minV, maxV] = [Infinity, -Infinity, Infinity, -Infinity];
+  let [sumX, sumZ, roots] = [0, 0, 0];
   for (const frame of joints) {
     for (const person of frame) {
+      sumX += person[0][0];
+      sumZ += person[0][2];
+      roots += 1;
       for (const joint of person) {
-        const [u, v, d] = toView(joint);
+        const [u, v, d] = toView(joint, yaw);
         const up = v + 0.25 * d;
         minU = Math.min(minU, u); maxU = Math.max(maxU, u);
         minV = Math.min(minV, up, 0); maxV = Math.max(maxV, up);
       }
     }
   }
-  if (!Number.isFinite(minU)) return { scale: 100, u0: 0, v0: 0, width, height };
+  if (!Number.isFinite(minU)) return { scale: 100, u0: 0, v0: 0, x0: 0, z0: 0, yaw, width, height };
   const scale = 0.85 * Math.min(width / Math.max(maxU - minU, 0.5), height / Math.max(maxV - minV, 0.5));
-  return { scale, u0: (minU + maxU) / 2, v0: (minV + maxV) / 2, width, height };
+  // x0, z0: where the people are on the floor, the middle of its grid.
+  return { scale, u0: (minU + maxU) / 2, v0: (minV + maxV) / 2, x0: sumX / roots, z0: sumZ / roots, yaw, width, height };
 }
 
 function screen(joint, f) {
-  const [u, v, d] = toView(joint);
+  const [u, v, d] = toView(joint, f.yaw);
   return [f.width / 2 + f.scale * (u - f.u0), f.height / 2 - f.scale * (v + 0.25 * d - f.v0)];
 }
 
@@ -187,9 +206,10 @@ function drawFrame(index) {
   ctx.strokeStyle = "#d5dbe1";
   ctx.lineWidth = 1;
   ctx.beginPath();
+  const { x0, z0 } = f;
   for (let k = -4; k <= 4; k += 1) {
-    const a = screen([k * 0.5, 0, -2], f); const b = screen([k * 0.5, 0, 2], f);
-    const c = screen([-2, 0, k * 0.5], f); const d = screen([2, 0, k * 0.5], f);
+    const a = screen([x0 + k * 0.5, 0, z0 - 2], f); const b = screen([x0 + k * 0.5, 0, z0 + 2], f);
+    const c = screen([x0 - 2, 0, z0 + k * 0.5], f); const d = screen([x0 + 2, 0, z0 + k * 0.5], f);
     ctx.moveTo(...a); ctx.lineTo(...b); ctx.moveTo(...c); ctx.lineTo(...d);
   }
   ctx.stroke();
@@ -207,7 +227,7 @@ function drawFrame(index) {
     });
     ctx.stroke();
     ctx.beginPath();
-    ctx.arc(...points[HEAD], Math.max(4, f.scale * 0.09), 0, 2 * Math.PI);
+    ctx.arc(...points[HEAD], Math.max(4, f.scale * 0.08), 0, 2 * Math.PI);
     ctx.fill();
   });
   ctx.fillStyle = "#1d2733";
@@ -225,8 +245,16 @@ function play() {
   ui.pause.disabled = false;
   const step = (now) => {
     if (!playing) return;
-    const index = (playing.offset + Math.floor(((now - playing.started) / 1000) * FPS)) % motion.frames;
-    drawFrame(index);
+    // A frame's timestamp may be a little before the click that started the playback.
+    const elapsed = Math.max(0, now - playing.started);
+    const index = (playing.offset + Math.floor((elapsed / 1000) * FPS)) % motion.frames;
+    try {
+      drawFrame(index);
+    } catch (error) {
+      pause();
+      showError(error);
+      return;
+    }
     playing.raf = requestAnimationFrame(step);
   };
   playing.raf = requestAnimationFrame(step);

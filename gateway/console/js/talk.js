@@ -15,6 +15,8 @@ let tasks = [];
 const scenes = new Map(); // "task/config" -> scene object names
 let dialogue = null; // {goal, sessionId, answers, label}
 let events = null;
+let interaction = null; // the interaction followed
+const POLL_MS = 2000;
 let videoUrl = null;
 
 export async function init() {
@@ -41,7 +43,10 @@ export async function onKey() {
 }
 
 export function leave() {
-  closeSocket(events);
+  const open = events;
+  events = null;
+  interaction = null;
+  closeSocket(open);
 }
 
 async function load() {
@@ -118,7 +123,7 @@ async function answer() {
 function showDecision(decision, open) {
   ui.decision.textContent = decision.label;
   ui.decision.dataset.decision = decision.label;
-  drawSigma(decision.sigma, decision.threshold);
+  drawSigma(decision);
   ui.samples.replaceChildren(...decision.samples.map(sampleItem));
   if (decision.label === "ambiguous") ui.question.textContent = decision.question || "(no question)";
   else if (decision.label === "infeasible") {
@@ -136,7 +141,8 @@ function sampleItem(sample) {
     el("code", { text: sample.text.trim() }), el("div", { class: "muted", text: `${actions} (${note})` }));
 }
 
-function drawSigma(sigma, threshold) {
+function drawSigma(decision) {
+  const { sigma, threshold, samples } = decision;
   const top = Math.max(1, sigma, threshold) * 1.1;
   const x = (v) => 4 + (292 * v) / top;
   const above = sigma > threshold;
@@ -148,9 +154,23 @@ function drawSigma(sigma, threshold) {
     svg("line", { x1: x(threshold), x2: x(threshold), y1: 2, y2: 26, class: "threshold" }),
     svg("text", { x: Math.min(x(threshold) + 3, 240), y: 32, class: "tick", text: `threshold ${fmt(threshold, 3)}` })),
     el("div", { text: `sigma ${fmt(sigma, 3)} ${above ? ">" : "<="} threshold ${fmt(threshold, 3)}` }),
+    el("div", { class: "muted", text: groundingNote(decision, above) }),
+    decision.label !== "clear" && decision.explanation
+      ? el("div", { class: "muted", text: `why: ${decision.explanation}` }) : "",
   );
   ui.sigma.dataset.sigma = String(sigma);
   ui.sigma.dataset.threshold = String(threshold);
+}
+
+/** CLARA is uncertain above the threshold, and also when fewer than half the samples are
+ * grounded (their actions in the robot's set, their arguments in the scene). */
+function groundingNote(decision, above) {
+  const n = decision.samples.length;
+  const grounded = decision.samples.filter((s) => s.grounded).length;
+  const unparsed = decision.unparseable ? `, ${decision.unparseable} unparseable` : "";
+  const note = `${grounded} of ${n} samples grounded${unparsed}`;
+  return !above && decision.label !== "clear" && grounded < n / 2
+    ? `${note}: uncertain although sigma is below the threshold` : note;
 }
 
 function drawDialogue() {
@@ -181,7 +201,10 @@ function clarifiedCommand() {
 
 async function execute() {
   if (!dialogue) return;
-  closeSocket(events);
+  const previous = events;
+  events = null;
+  interaction = null;
+  closeSocket(previous);
   ui.links.replaceChildren();
   hideVideo();
   setInteraction("", "planning...");
@@ -193,6 +216,7 @@ async function execute() {
     setInteraction("", "-");
     throw error;
   });
+  interaction = record;
   showInteraction(record);
   if (record.status === "running" && record.execution) follow(record);
   else if (record.status === "executed") await showVideo(record);
@@ -219,11 +243,18 @@ function showInteraction(record) {
   ui.links.replaceChildren(...links);
 }
 
+/** The execution's events as the gateway reaches them: an interaction holds the record the
+ * controller answered the gateway itself, with the path on the controller. */
+function eventsPath(execution) {
+  const path = execution.events_path;
+  return path.startsWith("/v1/") ? path : `/v1/controller${path}`;
+}
+
 function follow(record) {
   const execution = record.execution;
   let edges = execution.edges;
   let done = 0;
-  const mine = openSocket(execution.events_path, {
+  const mine = openSocket(eventsPath(execution), {
     onMessage: (event) => {
       if (event.type === "edge_started") {
         ui["interaction-status"].textContent = `running edge ${event.index + 1}/${edges.length}: ${event.edge}`;
@@ -245,11 +276,14 @@ function follow(record) {
 }
 
 async function finish(record, opened) {
-  const execution = await getJson(`/v1/controller/executions/${record.execution.id}`);
-  if (execution.status === "running") {
+  let execution = await getJson(`/v1/controller/executions/${record.execution.id}`);
+  // No events (the socket was refused or broke off): poll the record until it ends.
+  while (execution.status === "running" && events === null && interaction === record) {
     setInteraction("running", `running (events ${opened ? "ended" : "unavailable"}); ${execution.edges_done.length} edges done`);
-    return;
+    await new Promise((resolve) => setTimeout(resolve, POLL_MS));
+    execution = await getJson(`/v1/controller/executions/${record.execution.id}`);
   }
+  if (interaction !== record) return;
   setInteraction("executed", `executed: ${execution.status}${execution.reason ? ` (${execution.reason})` : ""}`);
   await showVideo(record);
 }
