@@ -19,15 +19,15 @@ from typing import TypeVar
 import anyio
 from starlette.requests import Request
 
-from services.llm.engine.generator import (
+from services.llm.engine.generation import (
     GenerationCancelled,
     GenerationParams,
     GenerationResult,
+    PromptScore,
     PromptTooLong,
     Sample,
     UnknownTokenId,
 )
-from services.llm.engine.prompt_scoring import PromptScore
 from services.llm.engine.runtime import LLMRuntime
 from shared.disconnect import wait_for_disconnect
 from shared.problem import ProblemError

@@ -7,8 +7,8 @@ import uuid
 from dataclasses import dataclass
 from itertools import accumulate
 
-from services.llm.engine.generator import GenerationResult, Sample, TextGenerator
-from services.llm.engine.prompt_scoring import PromptScore
+from services.llm.engine.generation import GenerationResult, PromptScore, Sample
+from services.llm.engine.text_engine import TextEngine
 from shared.models.llm import (
     ChatChoice,
     ChatCompletionResponse,
@@ -40,13 +40,13 @@ class Echo:
 
 
 def echoed_prompts(
-    prompts: list[str | list[int]], gen: TextGenerator, scores: list[PromptScore] | None
+    prompts: list[str | list[int]], gen: TextEngine, scores: list[PromptScore] | None
 ) -> Echo:
     texts = [p if isinstance(p, str) else gen.decode(p) for p in prompts]
     return Echo(texts, scores)
 
 
-def _tokens_and_offsets(ids: list[int], gen: TextGenerator) -> tuple[list[str], list[int]]:
+def _tokens_and_offsets(ids: list[int], gen: TextEngine) -> tuple[list[str], list[int]]:
     """Each token's text and its character offset in the decoded whole: the tokens' lengths
     summed where they add up to that text (as for most text), else the decoded prefix before
     each token (a character split over two tokens decodes otherwise on its own)."""
@@ -57,7 +57,7 @@ def _tokens_and_offsets(ids: list[int], gen: TextGenerator) -> tuple[list[str], 
 
 
 def _completion_logprobs(
-    sample: Sample, gen: TextGenerator, prompt: PromptScore | None, shift: int
+    sample: Sample, gen: TextEngine, prompt: PromptScore | None, shift: int
 ) -> CompletionLogprobs:
     """The sample's tokens, after the prompt's when it is echoed (`shift`: its length)."""
     tokens, offsets = _tokens_and_offsets(sample.token_ids, gen)
@@ -80,7 +80,7 @@ def _completion_logprobs(
 
 
 def _completion_choice(
-    sample: Sample, gen: TextGenerator, n: int, with_logprobs: bool, echo: Echo | None
+    sample: Sample, gen: TextEngine, n: int, with_logprobs: bool, echo: Echo | None
 ) -> CompletionChoice:
     prompt = echo.texts[sample.prompt_index] if echo is not None else ""
     score = echo.scores[sample.prompt_index] if echo is not None and echo.scores else None
@@ -94,7 +94,7 @@ def _completion_choice(
 
 def completion_response(
     result: GenerationResult,
-    gen: TextGenerator,
+    gen: TextEngine,
     model: str,
     n: int,
     with_logprobs: bool,
@@ -110,7 +110,7 @@ def completion_response(
     )
 
 
-def _chat_logprobs(sample: Sample, gen: TextGenerator) -> ChoiceLogprobs:
+def _chat_logprobs(sample: Sample, gen: TextEngine) -> ChoiceLogprobs:
     content = [
         TokenLogprob(
             token=gen.decode([t]),
@@ -127,7 +127,7 @@ def _chat_logprobs(sample: Sample, gen: TextGenerator) -> ChoiceLogprobs:
 
 
 def chat_response(
-    result: GenerationResult, gen: TextGenerator, model: str, with_logprobs: bool
+    result: GenerationResult, gen: TextEngine, model: str, with_logprobs: bool
 ) -> ChatCompletionResponse:
     choices = [
         ChatChoice(

@@ -25,12 +25,32 @@ class LLMServerSettings(ServiceSettings):
     )
     cache_dir: Path = Field(
         default=REPO_ROOT / ".cache" / "llm",
-        description="Where the dequantized weights are cached.",
+        description="Where the dequantized and converted weights are cached.",
+    )
+    engine: Literal["ctranslate2", "transformers"] = Field(
+        default="ctranslate2",
+        description="What runs the completion model: CTranslate2 (int8, the faster on a "
+        "CPU) or transformers (float32 / bfloat16, the fallback); docs/llm.md.",
     )
     dtype: Literal["auto", "float32", "bfloat16"] = Field(
-        default="auto", description="auto: bfloat16 on CPUs with native bf16, else float32."
+        default="auto",
+        description="transformers engine: auto is bfloat16 on CPUs with native bf16, else float32.",
     )
-    torch_threads: int = Field(default=2, ge=1, le=64)
+    ct2_quantization: Literal["int8", "int8_float32", "float32"] = Field(
+        default="int8",
+        description="CTranslate2 engine: the weights' type, converted once into the cache dir "
+        "(int8 and int8_float32 compute alike on a CPU).",
+    )
+    ct2_replicas: int = Field(
+        default=1,
+        ge=1,
+        le=8,
+        description="CTranslate2 engine: model replicas decoding runs of a request side by "
+        "side, torch_threads split among them (the weights are shared).",
+    )
+    torch_threads: int = Field(
+        default=2, ge=1, le=64, description="Threads of the engine (torch or CTranslate2)."
+    )
     max_tokens_cap: int = Field(
         default=512, ge=1, le=8192, description="Largest max_tokens a request may ask for."
     )

@@ -13,74 +13,41 @@ One generation runs at a time (a lock), so concurrent requests never share a cac
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import torch
 from transformers import DynamicCache
 
+from services.llm.engine.generation import (
+    GenerationCancelled,
+    GenerationParams,
+    GenerationResult,
+    PromptTooLong,
+    Sample,
+    UnknownTokenId,
+)
 from services.llm.engine.prefix_cache import PrefixCache
 from services.llm.engine.sampling import request_generator, sample_next
+from services.llm.engine.text_engine import TextEngine, chat_prompt
+
+# Re-exported: callers of this engine name its types here.
+__all__ = [
+    "GenerationCancelled",
+    "GenerationParams",
+    "GenerationResult",
+    "PromptTooLong",
+    "Sample",
+    "TextGenerator",
+    "UnknownTokenId",
+    "chat_prompt",
+]
 
 
-class GenerationCancelled(RuntimeError):
-    """The caller went away; the batch stopped so queued requests are not kept waiting."""
+class TextGenerator(TextEngine):
+    """The transformers engine (`LLM_SERVER_ENGINE=transformers`), in float32 or bfloat16."""
 
-
-class UnknownTokenId(ValueError):
-    """A prompt given as token ids holds one the model's vocabulary does not."""
-
-    def __init__(self, index: int, token: int, vocabulary: int) -> None:
-        super().__init__(f"token id {token} is not in the vocabulary (0..{vocabulary - 1})")
-        self.index = index
-
-
-class PromptTooLong(ValueError):
-    def __init__(self, index: int, tokens: int, limit: int) -> None:
-        super().__init__(
-            f"prompt {index} has {tokens} tokens; with max_tokens the limit is {limit}"
-        )
-        self.index = index
-
-
-@dataclass(frozen=True)
-class GenerationParams:
-    n: int = 1
-    temperature: float = 1.0
-    top_p: float = 1.0
-    max_tokens: int = 16
-    stop: tuple[str, ...] = ()
-    top_logprobs: int | None = None  # None: no logprobs at all
-    seed: int | None = None
-    # Called on the decoding thread after every step with the batch's rows (streaming):
-    # a row's text so far is `TextGenerator.settled_text(sample, params)`.
-    on_step: Callable[[list[Sample]], None] | None = None
-
-
-@dataclass
-class Sample:
-    prompt_index: int
-    sample_index: int
-    token_ids: list[int] = field(default_factory=list)
-    token_logprobs: list[float] = field(default_factory=list)
-    top_logprobs: list[dict[int, float]] = field(default_factory=list)
-    text: str | None = None  # set when a stop string cut it; else decoded at the end
-    finish_reason: str = "length"
-
-
-@dataclass
-class GenerationResult:
-    samples: list[Sample]
-    prompt_tokens: int
-
-    @property
-    def completion_tokens(self) -> int:
-        return sum(len(s.token_ids) for s in self.samples)
-
-
-class TextGenerator:
     def __init__(
         self,
         model: Any,
@@ -90,17 +57,11 @@ class TextGenerator:
         context_length: int = 8192,
         prefix_cache_entries: int = 16,
     ) -> None:
-        self.model = model.eval()
-        self.tokenizer = tokenizer
-        self.max_batch_rows = max_batch_rows
-        self.context_length = context_length
-        self.pad_id = tokenizer.pad_token_id if tokenizer.pad_token_id is not None else 0
         eos = model.generation_config.eos_token_id
         eos_ids = set(eos if isinstance(eos, list) else [eos] if eos is not None else [])
-        if tokenizer.eos_token_id is not None:
-            eos_ids.add(tokenizer.eos_token_id)
-        self.eos_ids = eos_ids
-        self.lock = threading.Lock()  # one forward pass at a time: generation or scoring
+        super().__init__(tokenizer, context_length=context_length, eos_ids=eos_ids)
+        self.model = model.eval()
+        self.max_batch_rows = max_batch_rows
         self.prefix_cache = PrefixCache(prefix_cache_entries)
 
     @classmethod
@@ -110,43 +71,6 @@ class TextGenerator:
         tokenizer = AutoTokenizer.from_pretrained(path)
         model = AutoModelForCausalLM.from_pretrained(path, dtype=dtype)
         return cls(model, tokenizer, **kwargs)
-
-    def encode(self, text: str) -> list[int]:
-        return list(self.tokenizer(text)["input_ids"])
-
-    def decode(self, ids: list[int]) -> str:
-        return str(self.tokenizer.decode(ids, skip_special_tokens=False))
-
-    def check_prompts(
-        self, prompts: Sequence[str | list[int]], params: GenerationParams
-    ) -> list[list[int]]:
-        """The prompts' token ids (a prompt may come as ids already); PromptTooLong for one
-        that leaves no room to generate, UnknownTokenId for an id past the vocabulary."""
-        vocabulary = len(self.tokenizer)
-        encoded = []
-        for i, prompt in enumerate(prompts):
-            if isinstance(prompt, str):
-                encoded.append(self.encode(prompt))
-                continue
-            if unknown := [t for t in prompt if not 0 <= t < vocabulary]:
-                raise UnknownTokenId(i, unknown[0], vocabulary)
-            encoded.append(list(prompt))
-        limit = self.context_length - params.max_tokens
-        for i, ids in enumerate(encoded):
-            if len(ids) > limit or not ids:
-                raise PromptTooLong(i, len(ids), limit)
-        return encoded
-
-    def settled_text(self, sample: Sample, params: GenerationParams, finished: bool) -> str:
-        """The text of a sample that no later token can take back: while it runs, a tail as
-        long as the longest stop string is held back (it may yet turn out to begin one)."""
-        if sample.text is not None:
-            return sample.text
-        text = self.decode(sample.token_ids)
-        if finished or not params.stop:
-            return text
-        hold = max(len(s) for s in params.stop)
-        return text[: max(0, len(text) - hold)]
 
     def generate(
         self,
@@ -238,7 +162,6 @@ class TextGenerator:
             raise GenerationCancelled
         cache, logits, mask, last_pos = self._prefill(encoded, rows)
         active = list(rows)
-        longest_stop = max((len(s) for s in params.stop), default=0)
         for step in range(params.max_tokens):
             if cancel.is_set():
                 raise GenerationCancelled
@@ -260,7 +183,7 @@ class TextGenerator:
                     sample.top_logprobs.append(
                         dict(zip(top[1][r], top[0][r], strict=True)) if top else {}
                     )
-                if params.stop and self._hit_stop(sample, params.stop, longest_stop):
+                if params.stop and self.hit_stop(sample, params.stop):
                     sample.finish_reason = "stop"
                     continue
                 if step + 1 < params.max_tokens:
@@ -289,23 +212,3 @@ class TextGenerator:
         for sample in rows:
             if sample.text is None:
                 sample.text = self.decode(sample.token_ids)
-
-    def _hit_stop(self, sample: Sample, stops: tuple[str, ...], longest: int) -> bool:
-        text = self.decode(sample.token_ids)
-        tail_from = max(0, len(text) - longest - 8)
-        cut = min((pos for s in stops if (pos := text.find(s, tail_from)) >= 0), default=-1)
-        if cut < 0:
-            return False
-        sample.text = text[:cut]
-        # Drop tokens that lie wholly past the cut so logprobs match the returned text.
-        while sample.token_ids and len(self.decode(sample.token_ids[:-1])) >= cut:
-            sample.token_ids.pop()
-            if sample.token_logprobs:
-                sample.token_logprobs.pop()
-                sample.top_logprobs.pop()
-        return True
-
-
-def chat_prompt(tokenizer: Any, messages: list[dict[str, str]]) -> str:
-    """The model's own chat template, ending where the assistant's reply begins."""
-    return str(tokenizer.apply_chat_template(messages, tokenize=False, add_generation_prompt=True))

@@ -22,18 +22,12 @@ from typing import Any
 import torch
 from transformers import DynamicCache
 
-from services.llm.engine.generator import GenerationCancelled, TextGenerator
+from services.llm.engine.generation import GenerationCancelled, PromptScore
+from services.llm.engine.generator import TextGenerator
 from services.llm.engine.prefix_cache import Layers, common_prefix
 from services.llm.engine.scored_prefixes import MAX_TOP, ScoredPrefix, ScoredPrefixCache
 
-
-@dataclass
-class PromptScore:
-    token_ids: list[int]
-    # Token i's logprob given tokens < i; None for the first, which has no context.
-    token_logprobs: list[float | None]
-    # The `top_logprobs` most likely tokens at each position ({} when none were asked).
-    top_logprobs: list[dict[int, float] | None]
+__all__ = ["PromptScore", "PromptScorer"]  # PromptScore re-exported for its callers
 
 
 @dataclass

@@ -1,16 +1,19 @@
-"""The loaded models of one LLM server process, built from its settings."""
+"""The loaded models of one LLM server process, built from its settings: the completion
+model on the engine `LLM_SERVER_ENGINE` names (a registry: CTranslate2 or transformers)
+and the embedding model, which both share."""
 
 from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import torch
 
 from services.llm.engine.embedder import TextEmbedder
-from services.llm.engine.generator import TextGenerator
-from services.llm.engine.prompt_scoring import PromptScorer
+from services.llm.engine.text_engine import PromptScoring, TextEngine
 from shared.llm_weights import cached_checkpoint, packaged_embedding_model, packaged_gguf
 from shared.settings.llm import LLMServerSettings
 
@@ -34,36 +37,76 @@ def resolve_dtype(name: str) -> torch.dtype:
     return {"float32": torch.float32, "bfloat16": torch.bfloat16}[name]
 
 
+def _transformers(
+    settings: LLMServerSettings, checkpoint: Path
+) -> tuple[TextEngine, PromptScoring]:
+    from services.llm.engine.generator import TextGenerator
+    from services.llm.engine.prompt_scoring import PromptScorer
+
+    generator = TextGenerator.from_checkpoint(
+        checkpoint,
+        dtype=resolve_dtype(settings.dtype),
+        max_batch_rows=settings.max_batch_rows,
+        context_length=settings.context_length,
+        prefix_cache_entries=settings.prefix_cache_entries,
+    )
+    # At most 8 shared prefixes (~12 MB of KV each at 250 tokens in float32), off with
+    # the generator's prefix cache.
+    scorer = PromptScorer(generator, prefix_entries=min(8, settings.prefix_cache_entries))
+    return generator, scorer
+
+
+def _ctranslate2(settings: LLMServerSettings, checkpoint: Path) -> tuple[TextEngine, PromptScoring]:
+    from services.llm.engine.ct2_conversion import converted_model
+    from services.llm.engine.ct2_generator import Ct2Generator
+    from services.llm.engine.ct2_scoring import Ct2Scorer
+
+    folder = converted_model(checkpoint, settings.cache_dir, settings.ct2_quantization)
+    generator = Ct2Generator.from_converted(
+        folder,
+        checkpoint,
+        compute_type=settings.ct2_quantization,
+        threads=max(1, settings.torch_threads // settings.ct2_replicas),
+        replicas=settings.ct2_replicas,
+        max_batch_rows=settings.max_batch_rows,
+        context_length=settings.context_length,
+    )
+    return generator, Ct2Scorer(generator)
+
+
+EngineLoader = Callable[[LLMServerSettings, Path], tuple[TextEngine, PromptScoring]]
+ENGINES: dict[str, EngineLoader] = {"ctranslate2": _ctranslate2, "transformers": _transformers}
+
+
+class UnknownEngine(ValueError):
+    def __init__(self, name: str) -> None:
+        super().__init__(f"unknown LLM engine {name!r}; known: {', '.join(sorted(ENGINES))}")
+
+
+def load_engine(settings: LLMServerSettings) -> tuple[TextEngine, PromptScoring]:
+    """The completion model on the settings' engine (converting its weights on first use)."""
+    if settings.engine not in ENGINES:
+        raise UnknownEngine(settings.engine)
+    torch.set_num_threads(settings.torch_threads)
+    checkpoint = cached_checkpoint(settings.gguf_path or packaged_gguf(), settings.cache_dir)
+    return ENGINES[settings.engine](settings, checkpoint)
+
+
 @dataclass
 class LLMRuntime:
-    generator: TextGenerator
-    scorer: PromptScorer
+    generator: TextEngine
+    scorer: PromptScoring
     embedder: TextEmbedder
     loaded_at: int
 
     @classmethod
     def load(cls, settings: LLMServerSettings) -> LLMRuntime:
-        torch.set_num_threads(settings.torch_threads)
         started = time.perf_counter()
-        gguf = settings.gguf_path or packaged_gguf()
-        checkpoint = cached_checkpoint(gguf, settings.cache_dir)
-        generator = TextGenerator.from_checkpoint(
-            checkpoint,
-            dtype=resolve_dtype(settings.dtype),
-            max_batch_rows=settings.max_batch_rows,
-            context_length=settings.context_length,
-            prefix_cache_entries=settings.prefix_cache_entries,
-        )
-        # At most 8 shared prefixes (~12 MB of KV each at 250 tokens in float32), off with
-        # the generator's prefix cache.
-        scorer = PromptScorer(generator, prefix_entries=min(8, settings.prefix_cache_entries))
+        generator, scorer = load_engine(settings)
         embedder = TextEmbedder(packaged_embedding_model())
         log.info(
             "models loaded",
-            extra={
-                "seconds": round(time.perf_counter() - started, 2),
-                "dtype": str(generator.model.dtype),
-            },
+            extra={"seconds": round(time.perf_counter() - started, 2), "engine": settings.engine},
         )
         return cls(
             generator=generator, scorer=scorer, embedder=embedder, loaded_at=int(time.time())

@@ -5,7 +5,8 @@ from __future__ import annotations
 from fastapi import APIRouter, Request
 
 from services.llm.dependencies import RuntimeDep, SettingsDep
-from services.llm.engine.generator import GenerationParams, chat_prompt
+from services.llm.engine.generation import GenerationParams
+from services.llm.engine.text_engine import chat_prompt
 from services.llm.event_stream import GenerationResponse, chat_events
 from services.llm.generation_call import StreamingGeneration, check_prompts, generate
 from services.llm.openai_mapping import chat_response

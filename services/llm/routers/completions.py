@@ -6,7 +6,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Request
 
 from services.llm.dependencies import RuntimeDep, SettingsDep
-from services.llm.engine.generator import GenerationParams
+from services.llm.engine.generation import GenerationParams
 from services.llm.event_stream import GenerationResponse, completion_events
 from services.llm.generation_call import (
     StreamingGeneration,
