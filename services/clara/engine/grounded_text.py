@@ -85,9 +85,9 @@ class Disagreement:
 def disagreement(
     plans: Sequence[ParsedPlan], robot: RobotProfileCreate, scene: Scene
 ) -> Disagreement | None:
-    """The action whose scene arguments differ most across the samples (the earliest one
-    on a tie), or else the scene entities the samples' actions name in all; None when the
-    samples agree on one entity or name none."""
+    """The earliest-used action whose scene arguments differ across the samples (the one
+    with more options on a tie), or else the scene entities the samples' actions name in
+    all; None when the samples agree on one entity or name none."""
     entities = scene_entities(scene)
     everything = [n for names in entities.values() for n in names]
     per_action: dict[str, Counter[str]] = {}
@@ -110,7 +110,8 @@ def disagreement(
             overall[name] += 1
     split = [a for a, counts in per_action.items() if len(counts) >= 2]
     if split:
-        action = min(split, key=lambda a: (-len(per_action[a]), first_step[a]))
+        # The earliest step the samples split on is what the person must settle first.
+        action = min(split, key=lambda a: (first_step[a], -len(per_action[a])))
         options = tuple(n for n, _ in per_action[action].most_common(MAX_OPTIONS))
         kind = robot.argument_types.get(action) or _common_kind(options, entities)
         return Disagreement(action, kind, options)

@@ -78,3 +78,13 @@ def test_spoken_lists() -> None:
     assert spoken_list(["a"]) == "a"
     assert spoken_list(["a", "b"]) == "a or b"
     assert spoken_list(["a", "b", "c"], "and") == "a, b and c"
+
+
+def test_the_first_step_the_samples_split_on_is_asked_about_first() -> None:
+    plans = _plans(
+        "grab(water)\nrobot.plate(bread)",
+        "grab(milk)\nrobot.plate(cup)",
+        "grab(water)\nrobot.plate(orange juice)",
+    )
+    split = disagreement(plans, COOKING, KITCHEN)
+    assert split is not None and split.action == "grab"  # not plate, though it has more
