@@ -179,4 +179,4 @@ def test_the_motion_fit_keeps_every_joint_on_the_canvas() -> None:
     )
     assert isinstance(answer, dict)
     assert all(0 <= u <= 640 and 0 <= v <= 400 for u, v in answer["screen"])
-    assert answer["apart"] > 0.9  # nearly the whole metre across the picture
+    assert answer["apart"] > 0.8  # most of the metre across the picture

@@ -13,12 +13,14 @@ export const SMPL_PARENTS = [-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 1
 const HEAD = 15;
 const FPS = 30;
 const DEFAULT_YAW = 0.5; // radians the camera is turned about the vertical (one person)
-const TILT = 0.35; // from side-on to the pair, a little towards a three-quarter view
+const TILT = 0.6; // from side-on to the pair, turned towards a three-quarter view
 const COLOURS = ["#2f6fdb", "#d9822b", "#1f9d74", "#b4469e", "#7a5cc9", "#c23b3b"];
 const ui = {};
 let motion = null; // {id, joints, frames, persons, fit}
 let playing = null; // {raf, started, offset}
 let job = null; // the generation followed: {id, socket}
+let modelTimer = null;
+const MODEL_POLL_MS = 5000;
 
 export async function init() {
   for (const name of ["model", "prompt", "duration", "generate", "progress", "progress-text", "id",
@@ -54,6 +56,13 @@ async function modelStatus() {
   const about = [info.backbone, info.codebook_size && `codebook ${info.codebook_size}`].filter(Boolean).join(", ");
   ui.model.textContent = `model ${model.status}${about ? `: ${about}` : ""}${model.detail ? ` (${model.detail})` : ""}`;
   ui.model.dataset.status = model.status;
+  // A checkpoint loads in the background: look again until it is ready (or failed).
+  if (model.status === "loading" && modelTimer === null) {
+    modelTimer = setTimeout(guard(async () => {
+      modelTimer = null;
+      await modelStatus();
+    }), MODEL_POLL_MS);
+  }
 }
 
 function setProgress(phase, value, text) {

@@ -17,6 +17,15 @@ let watched = null; // a session watched over REST: {id, busy}
 let timer = null;
 let frames = 0;
 let frameUrl = null;
+const graphless = new Set(); // sessions whose task has no scene graph
+const NO_GRAPH_TASKS = new Set(["persona_stage"]); // people and a robot, no objects to relate
+
+function noteTask(id, task) {
+  if (!NO_GRAPH_TASKS.has(task)) return;
+  graphless.add(id);
+  ui["scene-graph"].replaceChildren(el("p", { class: "muted", text: `${task} has no scene graph` }));
+  ui["scene-graph"].dataset.nodes = "0";
+}
 
 export async function init() {
   for (const name of ["task", "config", "fps", "start", "reset", "close", "watch-id", "watch",
@@ -106,6 +115,7 @@ async function start() {
   resetFrames();
   setSession(session.id, true);
   ui.instruction.textContent = session.config.instruction;
+  noteTask(session.id, session.task);
   setStatus("connecting");
   connect(session.stream_path);
   await refreshGraph(session.id);
@@ -215,6 +225,7 @@ async function watch(id) {
   resetFrames();
   setSession(id, false);
   ui.instruction.textContent = session.config.instruction;
+  noteTask(id, session.task);
   setStatus(`watching (${session.streaming ? "driven" : "idle"}) at tick ${session.tick}`);
   await refreshGraph(id);
   schedule();
@@ -239,6 +250,11 @@ async function poll() {
     if (frames % GRAPH_EVERY === 1) await refreshGraph(mine.id);
   } catch (error) {
     stopWatching();
+    if (error?.status === 404) { // deleted by whoever drove it: nothing went wrong here
+      setSession(null, false);
+      setStatus("the watched session is gone");
+      return;
+    }
     setStatus("stopped watching");
     throw error;
   } finally {
@@ -247,7 +263,17 @@ async function poll() {
 }
 
 async function refreshGraph(id) {
-  const graph = await getJson(`/v1/sim/sessions/${id}/scene-graph`, { boxes: "projection" });
+  if (graphless.has(id)) return;
+  let graph;
+  try {
+    graph = await getJson(`/v1/sim/sessions/${id}/scene-graph`, { boxes: "projection" });
+  } catch (error) {
+    if (error?.status !== 409) throw error;
+    graphless.add(id); // a task without one (the persona stage): say so once, ask no more
+    ui["scene-graph"].replaceChildren(el("p", { class: "muted", text: `no scene graph: ${error.detail}` }));
+    ui["scene-graph"].dataset.nodes = "0";
+    return;
+  }
   if (id !== (live?.id ?? watched?.id)) return;
   drawGraph(graph);
 }
