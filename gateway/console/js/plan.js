@@ -7,7 +7,7 @@
 
 import { closeProblem, closeSocket, getJson, openSocket, postJson } from "./api.js";
 import { busy, guard, showError } from "./banner.js";
-import { byTestId, el, fmt, setOptions } from "./dom.js";
+import { byTestId, el, fmt, openView, setOptions } from "./dom.js";
 import { clearMarks, drawTree, followEdges, markEdge, markNode, pathNodeIds } from "./plan_tree.js";
 
 const ui = {};
@@ -160,6 +160,9 @@ async function execute() {
   const used = session;
   session = null;
   ui.status.textContent = `executing in session ${used.id}`;
+  document.getElementById("plan-watch")?.remove();
+  ui.execute.after(el("button", { type: "button", id: "plan-watch", "data-testid": "plan-watch",
+    text: "watch the session", onclick: () => openView("sim", { sessionId: used.id }) }));
   run = { id: execution.id, socket: null, path: pathNodeIds(plan), edges: [...execution.edges],
     done: 0, active: 0, replans: [] };
   redraw();

@@ -32,6 +32,7 @@ export async function init() {
     "session-id", "status", "frame", "instruction", "scene-graph"]) {
     ui[name] = byTestId(`sim-${name}`);
   }
+  ui.view = byTestId("view-sim");
   ui.task.addEventListener("change", fillConfigs);
   ui.fps.addEventListener("change", schedule);
   ui.start.addEventListener("click", guard(start));
@@ -50,6 +51,15 @@ export async function open(detail) {
   if (!detail.sessionId) return;
   ui["watch-id"].value = detail.sessionId;
   await watch(detail.sessionId);
+}
+
+/** Frames are asked for only while the view is shown: a hidden one costs the renderer nothing. */
+export function hide() {
+  stopTimer();
+}
+
+export function show() {
+  if (timer === null && (live?.meta || watched)) schedule();
 }
 
 export function leave() {
@@ -139,7 +149,7 @@ function onFrame(mine, frame) {
     mine.seq = frame.last_seq + 1;
     ui.instruction.textContent = frame.instruction;
     setStatus(`streaming at tick ${frame.tick}${frame.restored ? " (restored from a checkpoint)" : ""}`);
-    schedule();
+    if (!ui.view.hidden) schedule();
   } else if (frame.type === "observation") {
     mine.inFlight = false;
     mine.obs = frame.obs;
