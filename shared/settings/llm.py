@@ -42,7 +42,7 @@ class LLMServerSettings(ServiceSettings):
         "(int8 and int8_float32 compute alike on a CPU).",
     )
     ct2_replicas: int = Field(
-        default=1,
+        default=2,
         ge=1,
         le=8,
         description="CTranslate2 engine: model replicas decoding runs of a request side by "

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import os
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -35,7 +35,7 @@ from services.llm.engine.generation import (
     GenerationResult,
     Sample,
 )
-from services.llm.engine.text_engine import TextEngine
+from services.llm.engine.text_engine import TextEngine, cut_at_stop
 
 
 @dataclass
@@ -47,14 +47,43 @@ class _Row:
 
 @dataclass
 class _Call:
-    """What the callbacks of one request share."""
+    """What the callbacks of one request share. It holds no reference to the engine: a
+    callback may be released on a CTranslate2 worker thread, and if that released the last
+    reference to the generator, its destructor would join that very thread (and abort)."""
 
     params: GenerationParams
     slots: list[Sample]
     cancel: threading.Event
+    eos_ids: set[int]
+    decode: Callable[[list[int]], str]
     error: BaseException | None = None
     guard: threading.Lock = field(default_factory=threading.Lock)
     last_step: dict[int, int] = field(default_factory=dict)  # per run: the step seen last
+
+    def on_token(self, step: Any, rows: list[_Row], index: int) -> bool:
+        """CTranslate2's per-token callback; True ends the row."""
+        try:
+            with self.guard:
+                if self.params.on_step is not None and step.step > self.last_step.get(index, -1):
+                    self.last_step[index] = step.step
+                    self.params.on_step(self.slots)  # the steps before this one settled
+                return self._take(rows[step.batch_id], int(step.token_id))
+        except BaseException as exc:  # raised by generate once CTranslate2 returns
+            self.error = self.error or exc
+            return True
+
+    def _take(self, row: _Row, token: int) -> bool:
+        row.steps += 1
+        sample, params = row.sample, self.params
+        if self.cancel.is_set() or self.error is not None:
+            row.done = True
+        elif token in self.eos_ids:
+            sample.finish_reason, row.done = "stop", True
+        else:
+            sample.token_ids.append(token)
+            if params.stop and cut_at_stop(sample, params.stop, self.decode):
+                sample.finish_reason, row.done = "stop", True
+        return row.done
 
 
 def log_softmax(logits: np.ndarray) -> np.ndarray:
@@ -84,6 +113,7 @@ class Ct2Generator(TextEngine):
     ) -> None:
         super().__init__(tokenizer, context_length=context_length, eos_ids=eos_ids)
         self.generator = generator
+        self.folder: Path | None = None  # the converted model, when loaded from one
         self.max_batch_rows = max_batch_rows
         self.cost = cost
         self.vocabulary = tokenizer.convert_ids_to_tokens(list(range(len(tokenizer))))
@@ -115,7 +145,19 @@ class Ct2Generator(TextEngine):
             intra_threads=threads,
             inter_threads=replicas,
         )
-        return cls(generator, tokenizer, eos_ids=eos_ids, **kwargs)
+        engine = cls(generator, tokenizer, eos_ids=eos_ids, **kwargs)
+        engine.folder = folder
+        return engine
+
+    @property
+    def decode_ids(self) -> Callable[[list[int]], str]:
+        """`decode` bound to the tokenizer alone (callbacks must not hold the engine)."""
+        tokenizer = self.tokenizer
+
+        def decode(ids: list[int]) -> str:
+            return str(tokenizer.decode(ids, skip_special_tokens=False))
+
+        return decode
 
     def tokens(self, ids: Sequence[int]) -> list[str]:
         return [self.vocabulary[t] for t in ids]
@@ -130,7 +172,7 @@ class Ct2Generator(TextEngine):
 
         encoded = self.check_prompts(prompts, params)
         slots = [Sample(p, j) for p in range(len(prompts)) for j in range(params.n)]
-        call = _Call(params, slots, cancel or threading.Event())
+        call = _Call(params, slots, cancel or threading.Event(), self.eos_ids, self.decode_ids)
         runs = plan_runs(encoded, params.n, params.max_tokens, self.max_batch_rows, self.cost)
         with self.lock:
             if call.cancel.is_set():
@@ -172,34 +214,9 @@ class Ct2Generator(TextEngine):
             sampling_topp=params.top_p if sampled else 1.0,
             sampling_temperature=params.temperature if sampled else 1.0,
             return_logits_vocab=params.top_logprobs is not None,
-            callback=lambda step: self._on_token(step, rows, call, index),
+            callback=lambda step: call.on_token(step, rows, index),
         )
         return rows, results
-
-    def _on_token(self, step: Any, rows: list[_Row], call: _Call, index: int) -> bool:
-        """CTranslate2's per-token callback; True ends the row."""
-        try:
-            with call.guard:
-                if call.params.on_step is not None and step.step > call.last_step.get(index, -1):
-                    call.last_step[index] = step.step
-                    call.params.on_step(call.slots)  # the steps before this one settled
-                return self._take(rows[step.batch_id], int(step.token_id), call)
-        except BaseException as exc:  # raised by generate once CTranslate2 returns
-            call.error = call.error or exc
-            return True
-
-    def _take(self, row: _Row, token: int, call: _Call) -> bool:
-        row.steps += 1
-        sample, params = row.sample, call.params
-        if call.cancel.is_set() or call.error is not None:
-            row.done = True
-        elif token in self.eos_ids:
-            sample.finish_reason, row.done = "stop", True
-        else:
-            sample.token_ids.append(token)
-            if params.stop and self.hit_stop(sample, params.stop):
-                sample.finish_reason, row.done = "stop", True
-        return row.done
 
     def _finish(self, rows: list[_Row], results: list[Any], call: _Call) -> None:
         for row, result in zip(rows, results, strict=True):

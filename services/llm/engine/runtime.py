@@ -87,9 +87,12 @@ def load_engine(settings: LLMServerSettings) -> tuple[TextEngine, PromptScoring]
     """The completion model on the settings' engine (converting its weights on first use)."""
     if settings.engine not in ENGINES:
         raise UnknownEngine(settings.engine)
-    torch.set_num_threads(settings.torch_threads)
     checkpoint = cached_checkpoint(settings.gguf_path or packaged_gguf(), settings.cache_dir)
-    return ENGINES[settings.engine](settings, checkpoint)
+    engines = ENGINES[settings.engine](settings, checkpoint)
+    # After the load: CTranslate2 sets the OpenMP thread count to its own per replica, which
+    # the embedding model (torch) would otherwise inherit.
+    torch.set_num_threads(settings.torch_threads)
+    return engines
 
 
 @dataclass

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import threading
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
 from services.llm.engine.generation import (
@@ -82,21 +82,25 @@ class TextEngine(ABC):
         return text[: max(0, len(text) - hold)]
 
     def hit_stop(self, sample: Sample, stops: tuple[str, ...]) -> bool:
-        """Whether the sample's text now holds a stop string; if so its text is cut there
-        and the tokens that lie wholly past the cut are dropped (with their logprobs, when
-        the engine has them yet), so logprobs match the returned text."""
-        text = self.decode(sample.token_ids)
-        tail_from = max(0, len(text) - max(len(s) for s in stops) - 8)
-        cut = min((pos for s in stops if (pos := text.find(s, tail_from)) >= 0), default=-1)
-        if cut < 0:
-            return False
-        sample.text = text[:cut]
-        while sample.token_ids and len(self.decode(sample.token_ids[:-1])) >= cut:
-            sample.token_ids.pop()
-            if sample.token_logprobs:
-                sample.token_logprobs.pop()
-                sample.top_logprobs.pop()
-        return True
+        return cut_at_stop(sample, stops, self.decode)
+
+
+def cut_at_stop(sample: Sample, stops: tuple[str, ...], decode: Callable[[list[int]], str]) -> bool:
+    """Whether the sample's text now holds a stop string; if so its text is cut there and
+    the tokens that lie wholly past the cut are dropped (with their logprobs, when the
+    engine has them yet), so logprobs match the returned text."""
+    text = decode(sample.token_ids)
+    tail_from = max(0, len(text) - max(len(s) for s in stops) - 8)
+    cut = min((pos for s in stops if (pos := text.find(s, tail_from)) >= 0), default=-1)
+    if cut < 0:
+        return False
+    sample.text = text[:cut]
+    while sample.token_ids and len(decode(sample.token_ids[:-1])) >= cut:
+        sample.token_ids.pop()
+        if sample.token_logprobs:
+            sample.token_logprobs.pop()
+            sample.top_logprobs.pop()
+    return True
 
 
 class PromptScoring(Protocol):
