@@ -77,6 +77,17 @@ def test_n_samples_per_prompt_seeded(engine: tuple) -> None:
     assert [s.token_ids for s in other.samples] != [s.token_ids for s in first]
 
 
+def test_a_nucleus_below_float32_keeps_the_top_token(engine: tuple) -> None:
+    # The API allows any top_p > 0; CTranslate2 takes a float32 and refuses 0.
+    generator, _ = engine
+    tiny = GenerationParams(temperature=1.0, top_p=5e-324, max_tokens=4, seed=1)
+    (sample,) = generator.generate(["The robot"], tiny).samples
+    (greedy,) = generator.generate(
+        ["The robot"], GenerationParams(temperature=0.0, max_tokens=4)
+    ).samples
+    assert sample.token_ids == greedy.token_ids
+
+
 def test_logprobs_and_their_alternatives_sorted(engine: tuple) -> None:
     generator, _ = engine
     params = GenerationParams(temperature=0.0, max_tokens=6, top_logprobs=5, stop=("\n",))

@@ -37,6 +37,8 @@ from services.llm.engine.generation import (
 )
 from services.llm.engine.text_engine import TextEngine, cut_at_stop
 
+MIN_TOP_P = 1e-6
+
 
 @dataclass
 class _Row:
@@ -211,7 +213,9 @@ class Ct2Generator(TextEngine):
             static_prompt=static,
             cache_static_prompt=False,  # its cache has no bound: it would grow per prompt
             sampling_topk=0 if sampled else 1,
-            sampling_topp=params.top_p if sampled else 1.0,
+            # CTranslate2 takes top_p as a float32 in (0, 1]: a smaller mass (the API allows
+            # any > 0) would underflow to 0 and be refused; 1e-6 keeps the top token alone.
+            sampling_topp=max(params.top_p, MIN_TOP_P) if sampled else 1.0,
             sampling_temperature=params.temperature if sampled else 1.0,
             return_logits_vocab=params.top_logprobs is not None,
             callback=lambda step: call.on_token(step, rows, index),
