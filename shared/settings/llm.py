@@ -28,9 +28,10 @@ class LLMServerSettings(ServiceSettings):
         description="Where the dequantized and converted weights are cached.",
     )
     engine: Literal["ctranslate2", "transformers"] = Field(
-        default="ctranslate2",
-        description="What runs the completion model: CTranslate2 (int8, the faster on a "
-        "CPU) or transformers (float32 / bfloat16, the fallback); docs/llm.md.",
+        default="transformers",
+        description="What runs the completion model: transformers (float32 / bfloat16, exact "
+        "logprobs, prefix caching) or CTranslate2 (int8; faster where the cores are shared, "
+        "slower at prompt scoring); docs/llm.md.",
     )
     dtype: Literal["auto", "float32", "bfloat16"] = Field(
         default="auto",

@@ -1,4 +1,4 @@
-"""The CTranslate2 engine (`LLM_SERVER_ENGINE=ctranslate2`, the default): SmolLM2 with int8
+"""The CTranslate2 engine (`LLM_SERVER_ENGINE=ctranslate2`): SmolLM2 with int8
 weights on CTranslate2's CPU kernels, behind the same `TextEngine` as the transformers one.
 
 On the 2-core development machine it prefills ~1.5x and decodes ~2x as fast as
