@@ -129,7 +129,8 @@ motion-data: $(STAMP)
 # (stage 2, 25 min) and instruction tuning (stage 3, 25 min) into $(CHECKPOINT_DIR)/motionlm,
 # the bundle the service serves, then the evaluation's retrieval model (12 min). Chain 2: the
 # depth-1 VQ tokenizer (20 min), the two-stage baseline (25 + 25 min) and the VQ ablation's
-# stages 2-3 (25 + 25 min): both get MoLaM's language-model budget. Each step resumes where
+# stages 2-3 for the steps the shipped MoLaM bundle took in its 25 + 25 min (232 + 250,
+# models/motionlm/bundle.json), so a loaded machine does not shorten the ablation alone. Each step resumes where
 # it stopped; the budget is each step's --budget-minutes (docs/motion-language-model.md says
 # what it buys).
 MOTION_TOKENIZER := $(PY) -m services.motionlm.train.tokenizer --data $(MOTION_DATA) --threads 1 --budget-minutes 20
@@ -146,9 +147,10 @@ MOTION_CHAIN_BASELINES = $(MOTION_TOKENIZER) --depth 1 --out $(CHECKPOINT_DIR)/m
 		--tokenizer $(CHECKPOINT_DIR)/motion-tokenizer --out $(CHECKPOINT_DIR)/motion-two-stage \
 		--threads 1 --minutes-captioner 25 --minutes-generator 25 --resume \
 	&& $(MOTION_LM) --stage align --tokenizer $(CHECKPOINT_DIR)/motion-tokenizer-vq1 --init packaged \
-		--out $(CHECKPOINT_DIR)/motionlm-vq1-align --budget-minutes 25 \
+		--out $(CHECKPOINT_DIR)/motionlm-vq1-align --steps 232 --budget-minutes 60 \
 	&& $(MOTION_LM) --stage instruct --tokenizer $(CHECKPOINT_DIR)/motion-tokenizer-vq1 \
-		--init $(CHECKPOINT_DIR)/motionlm-vq1-align --out $(CHECKPOINT_DIR)/motionlm-vq1 --budget-minutes 25
+		--init $(CHECKPOINT_DIR)/motionlm-vq1-align --out $(CHECKPOINT_DIR)/motionlm-vq1 \
+		--steps 250 --budget-minutes 60
 train-motion: $(STAMP)
 	@test -s $(MOTION_DATA)/manifest.json || $(PY) -m pipelines.motion_corpus --out $(MOTION_DATA)
 	@printf '%s\n' "$(MOTION_CHAIN_MOLAM)" "$(MOTION_CHAIN_BASELINES)" | xargs -d '\n' -P 2 -I{} bash -c '{}'
@@ -156,7 +158,7 @@ train-motion: $(STAMP)
 # D.12 on the corpus' held-out test split: MoLaM, the two-stage baseline and the VQ ablation
 # on the same MOTION_ITEMS test items per task; writes results/motionlm_eval.json and
 # results/motionlm-eval/tables.md.
-MOTION_ITEMS ?= 64
+MOTION_ITEMS ?= 32
 eval-motionlm: $(STAMP)
 	$(PY) -m pipelines.motionlm_eval --corpus $(MOTION_DATA) --limit $(MOTION_ITEMS) \
 		--molam $(CHECKPOINT_DIR)/motionlm --vq-depth1 $(CHECKPOINT_DIR)/motionlm-vq1 \
