@@ -20,6 +20,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from services.llm.engine.prefix_cache import common_prefix
+
 # Below this many shared tokens a static prompt saves less than it costs to copy.
 MIN_STATIC = 8
 
@@ -38,14 +40,6 @@ class StepCost:
 class Run:
     prompts: tuple[int, ...]  # indices into the request's prompts, shortest first
     static: int  # leading tokens shared by all of them, given as the static prompt (0: none)
-
-
-def common_prefix(a: Sequence[int], b: Sequence[int]) -> int:
-    n = min(len(a), len(b))
-    i = 0
-    while i < n and a[i] == b[i]:
-        i += 1
-    return i
 
 
 def _static(shared: int, shortest: int, varying: bool) -> int:
