@@ -217,17 +217,24 @@ class BatchTasks(TaskCore):
             return []
         codes = self._encoded([checked_motion(m, "motion") for m in motions], calls)
         shown = [self._text(c) for c in codes]
-        openings = [templates.edit_opening(s, scene) for s in shown]
-        captions = self._text_answers(openings, options, calls)
-        dialogues = [
-            templates.editing(s, cap, cmd, None, scene=scene)
-            for s, cap, cmd in zip(shown, captions, commands, strict=True)
-        ]
         steps = []
         for c in codes:
             n = c.shape[1]
             low, high = max(1, n // 2), min(self.max_steps, 2 * n)
             steps.append(self._free_steps(duration_s) if duration_s else (min(low, high), high))
+        longest = max(high for _, high in steps)
+        captioning = self._caption_options(shown, commands, longest, options, scene)
+        openings = [templates.edit_opening(s, scene) for s in shown]
+        captions = [
+            self._fitted_caption(cap, s, cmd, longest, scene)
+            for cap, s, cmd in zip(
+                self._text_answers(openings, captioning, calls), shown, commands, strict=True
+            )
+        ]
+        dialogues = [
+            templates.editing(s, cap, cmd, None, scene=scene)
+            for s, cap, cmd in zip(shown, captions, commands, strict=True)
+        ]
         prefix = templates.EDIT_ANSWER + MOTION_START
         parsed = self._motion_answers(dialogues, 2, steps, options, calls, prefix)
         return [

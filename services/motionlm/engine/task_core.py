@@ -7,11 +7,13 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any, Self
 
 import numpy as np
 
+from services.motionlm.engine.language import templates
 from services.motionlm.engine.language.backbone import LanguageModel
 from services.motionlm.engine.language.bundle import LANGUAGE_DIR, TOKENIZER_DIR, read_bundle_info
 from services.motionlm.engine.language.generation import (
@@ -186,6 +188,54 @@ class TaskCore:
     def _words(self, ids: Sequence[int]) -> str:
         kept = [t for t in ids if t not in self.format.stop_ids]
         return str(self.lm.tokenizer.decode(kept, skip_special_tokens=True)).strip()
+
+    def _caption_options(
+        self,
+        shown: Sequence[str],
+        commands: Sequence[str],
+        longest_steps: int,
+        options: GenerationOptions,
+        scene: str,
+    ) -> GenerationOptions:
+        """`options` for the caption an edit writes first (D.10), its tokens capped so that
+        the edit's prompt, which holds the caption, leaves room in the context for an edited
+        motion of `longest_steps` steps (`_fitted_caption` trims what re-tokenizes longer)."""
+        longest_prompt = max(
+            self._edit_prompt_length(s, "", c, scene) for s, c in zip(shown, commands, strict=True)
+        )
+        room = self.generator.context - longest_prompt - self._edit_answer_length(longest_steps)
+        if room < 1:
+            raise InvalidInput(
+                "the motion and the command leave no room in the context for the edit",
+                field="command",
+            )
+        return replace(options, max_new_tokens=min(options.max_new_tokens, room))
+
+    def _fitted_caption(
+        self, caption: str, shown: str, command: str, steps: int, scene: str
+    ) -> str:
+        """`caption`, its last tokens cut while the edit's prompt would leave no room for a
+        motion of `steps` steps: a caption's text can take more tokens inside the prompt
+        than the model wrote."""
+        answer = self._edit_answer_length(steps)
+        for _ in range(8):
+            over = self._edit_prompt_length(shown, caption, command, scene) + answer
+            over -= self.generator.context
+            if over <= 0:
+                return caption
+            ids = self.lm.tokenizer(caption, add_special_tokens=False)["input_ids"]
+            caption = str(self.lm.tokenizer.decode(ids[: max(len(ids) - over, 0)])).strip()
+        raise InvalidInput(
+            "the motion and the command leave no room in the context for the edit",
+            field="command",
+        )
+
+    def _edit_prompt_length(self, shown: str, caption: str, command: str, scene: str) -> int:
+        dialogue = templates.editing(shown, caption, command, None, scene=scene)
+        return len(self.format.prompt(dialogue, templates.EDIT_ANSWER + MOTION_START))
+
+    def _edit_answer_length(self, steps: int) -> int:
+        return motion_length(steps, self.vocab.depth, 2) + 1  # and the stop token
 
     def _text_answer(self, dialogue: Dialogue, options: GenerationOptions, call: CallRecord) -> str:
         gen = self._generate(dialogue, OutputSpec(text=True, max_motions=0), options, call)

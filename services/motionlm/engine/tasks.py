@@ -139,11 +139,13 @@ class MotionLanguageEngine(BatchTasks):
         call, options = CallRecord(), options or GenerationOptions()
         codes = self._encode(checked_motion(motion, "motion"), call)
         shown = self._text(codes)
-        caption = self._text_answer(templates.edit_opening(shown, scene), options, call)
-        dialogue = templates.editing(shown, caption, command, None, scene=scene)
         steps = codes.shape[1]
         low, high = max(1, steps // 2), min(self.max_steps, 2 * steps)
         bounds = self._free_steps(duration_s) if duration_s is not None else (min(low, high), high)
+        captioning = self._caption_options([shown], [command], bounds[1], options, scene)
+        caption = self._text_answer(templates.edit_opening(shown, scene), captioning, call)
+        caption = self._fitted_caption(caption, shown, command, bounds[1], scene)
+        dialogue = templates.editing(shown, caption, command, None, scene=scene)
         prefix = templates.EDIT_ANSWER + MOTION_START
         parsed = self._motion_answer(dialogue, 2, bounds, options, call, prefix)
         return call.result(caption, [self._decode(parsed.codes, call)], caption=caption)

@@ -48,6 +48,7 @@ from services.motionlm.engine.language.training import (
 )
 from services.motionlm.engine.language.training_examples import ExampleSource
 from services.motionlm.engine.language.vocabulary import VOCABULARY_FILE, VocabularyConfig
+from shared.cpu_features import PRECISIONS, resolve_precision
 from shared.domain_errors import DomainError
 
 REPO_ROOT = Path(__file__).resolve().parents[3]
@@ -94,7 +95,13 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--lr", type=float, default=1e-4)
     p.add_argument("--checkpoint-every", type=int, default=50)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--bf16", action="store_true", help="bfloat16 autocast")
+    p.add_argument(
+        "--precision",
+        choices=["auto", *PRECISIONS],
+        default="auto",
+        help="bfloat16 autocast, or float32; auto (the default): bfloat16 where the CPU has "
+        "bf16 units (AVX512-BF16, AMX), float32 where bf16 would be emulated and slow",
+    )
     p.add_argument("--no-packing", action="store_true")
     adapter = p.add_mutually_exclusive_group()
     adapter.add_argument("--lora", dest="lora", action="store_true", default=None)
@@ -137,7 +144,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         delta=False if args.lora is False and args.delta is None else args.delta,
         lora_settings=LoraSettings(rank=args.lora_rank, alpha=2 * args.lora_rank),
         packing=not args.no_packing,
-        bf16=args.bf16,
+        bf16=resolve_precision(args.precision) == "bfloat16",
         checkpoint_every=args.checkpoint_every,
         seed=args.seed,
         budget_minutes=args.budget_minutes,

@@ -48,6 +48,7 @@ def engine() -> MotionLanguageEngine:
 
 
 OPTIONS = GenerationOptions(sampling=Sampling(temperature=1.0, seed=0), max_new_tokens=120)
+UNCAPPED = GenerationOptions(sampling=Sampling(temperature=1.0, seed=0))
 
 
 def _motion(frames: int, persons: int = 2, seed: int = 0) -> np.ndarray:
@@ -107,6 +108,30 @@ def test_edit_writes_the_caption_first_then_the_motion(engine: MotionLanguageEng
     assert 2 * 4 <= len(result.motion) <= 8 * 4  # between half and twice the 4 given steps
     first_motion = seen.index(True)
     assert not any(seen[:first_motion]) and all(seen[first_motion:])  # caption, then motion
+
+
+def test_an_edit_leaves_room_for_its_motion_however_long_the_caption(
+    engine: MotionLanguageEngine, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    stops = torch.tensor(list(engine.format.stop_ids))
+
+    def never_stop(module: Any, inputs: Any, logits: torch.Tensor) -> torch.Tensor:
+        return logits.index_fill(-1, stops, float("-inf"))
+
+    monkeypatch.setattr(engine.generator, "context", 400)
+    hook = engine.lm.model.lm_head.register_forward_hook(never_stop)
+    try:  # the caption runs until its cap; the edited motion must still fit after it
+        result = engine.edit(_motion(16), "Make one person shy.", options=UNCAPPED)
+        [batched] = engine.edit_batch([_motion(16)], ["Make one person shy."], None, UNCAPPED)
+    finally:
+        hook.remove()
+    for edited in (result, batched):
+        assert edited.caption and edited.motion.shape[1:] == (2, F)
+        assert edited.tokens.prompt + edited.tokens.generated > 400  # two prompts, one cap each
+    monkeypatch.setattr(engine.generator, "context", 60)
+    with pytest.raises(InvalidInput) as refused:
+        engine.edit(_motion(16), "Make one person shy.", options=UNCAPPED)
+    assert refused.value.field == "command"
 
 
 def test_chat_resolves_motions_and_returns_generated_ones(engine: MotionLanguageEngine) -> None:
