@@ -75,12 +75,13 @@ data: $(STAMP)
 # for both). Drawer packing's is trained once, without takeovers: with them its held-out
 # demonstration plans fell from 7/20 to 3/20 and 4/20 (docs/controller.md).
 # Six job chains, longest first, two at a time on one core each (a chain starts when a core
-# frees up). TRAIN_PRECISION=bfloat16 runs the flow-matching policies' layers under CPU
-# autocast: 1.7-1.9x faster where the CPU has bf16 units (AVX512-BF16 / AMX); float32 elsewhere.
+# frees up). TRAIN_PRECISION (auto, float32, bfloat16) is the flow-matching policies'
+# precision: auto is bfloat16 autocast where the CPU has bf16 units (AVX512-BF16 / AMX) and
+# float32 elsewhere, where emulated bf16 makes a step many times slower (bench/vine_training.py).
 DATA_DIR ?= .cache/datasets
 CHECKPOINT_DIR ?= $(or $(HRI_CHECKPOINT_DIR),.cache/checkpoints)
 ROUND0 := $(CHECKPOINT_DIR)/controller-round0
-TRAIN_PRECISION ?= bfloat16
+TRAIN_PRECISION ?= auto
 PLANNER_TRAIN := $(PY) -m services.planner.train --threads 1
 POLICY_TRAIN := $(PY) -m services.controller.train --threads 1 --precision $(TRAIN_PRECISION)
 TAKEOVERS := $(PY) -m pipelines.takeovers
@@ -134,7 +135,7 @@ motion-data: $(STAMP)
 # it stopped; the budget is each step's --budget-minutes (docs/motion-language-model.md says
 # what it buys).
 MOTION_TOKENIZER := $(PY) -m services.motionlm.train.tokenizer --data $(MOTION_DATA) --threads 1 --budget-minutes 20
-MOTION_LM := $(PY) -m services.motionlm.train.language --data $(MOTION_DATA) --threads 1 --bf16 --max-len 512 --lr 5e-4
+MOTION_LM := $(PY) -m services.motionlm.train.language --data $(MOTION_DATA) --threads 1 --max-len 512 --lr 5e-4
 MOTION_CHAIN_MOLAM = $(MOTION_TOKENIZER) --out $(CHECKPOINT_DIR)/motion-tokenizer \
 	&& $(MOTION_LM) --stage align --tokenizer $(CHECKPOINT_DIR)/motion-tokenizer --init packaged \
 		--out $(CHECKPOINT_DIR)/motionlm-align --budget-minutes 25 \

@@ -25,6 +25,7 @@ from services.controller.engine.dataset import build_frames, load_demonstrations
 from services.controller.engine.features import FeatureSpec
 from services.controller.engine.policy import PolicyConfig
 from services.controller.engine.training import PRECISIONS, TrainingConfig, train_policy
+from shared.cpu_features import resolve_precision
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DATA_DIR = Path(os.environ.get("HRI_DATA_DIR", REPO_ROOT / ".cache" / "datasets"))
@@ -66,7 +67,10 @@ def train_one(task: str, policy_name: str, args: argparse.Namespace) -> dict[str
         f"{time.perf_counter() - started:.0f} s to build"
     )
     config = TrainingConfig(
-        steps=args.steps, batch_size=args.batch_size, seed=args.seed, precision=args.precision
+        steps=args.steps,
+        batch_size=args.batch_size,
+        seed=args.seed,
+        precision=resolve_precision(args.precision),
     )
     policy_config = PolicyConfig(
         state_dim=spec.state_dim,
@@ -116,10 +120,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
         "--precision",
-        choices=list(PRECISIONS),
-        default=TrainingConfig.precision,
-        help="bfloat16: the layers under CPU autocast, 1.7-1.9x faster on CPUs with bf16 "
-        "units (AVX512-BF16, AMX), slower without them",
+        choices=["auto", *PRECISIONS],
+        default="auto",
+        help="bfloat16: the layers under CPU autocast, faster on CPUs with bf16 units "
+        "(AVX512-BF16, AMX) and many times slower without them; auto (the default) picks "
+        "bfloat16 where the CPU has them and float32 elsewhere",
     )
     parser.add_argument("--data", type=Path, default=DATA_DIR)
     parser.add_argument("--out", type=Path, default=CHECKPOINT_DIR)

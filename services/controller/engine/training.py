@@ -41,8 +41,8 @@ class TrainingConfig:
     eval_frames: int = 2048
     uncertainty_percentile: float = 95.0
     # The layers' matmuls under CPU autocast in bfloat16 (losses, weights and optimiser stay
-    # float32): 1.7-1.9x faster steps on CPUs with bf16 units (AVX512-BF16 / AMX), slower on
-    # CPUs without them. Inference is float32 either way.
+    # float32): faster steps on CPUs with bf16 units (AVX512-BF16 / AMX), many times slower
+    # on CPUs without them (train.py's --precision auto chooses). Inference is float32.
     precision: str = "float32"
 
     def __post_init__(self) -> None:

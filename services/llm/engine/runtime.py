@@ -14,26 +14,18 @@ import torch
 
 from services.llm.engine.embedder import TextEmbedder
 from services.llm.engine.text_engine import PromptScoring, TextEngine
+from shared.cpu_features import cpu_has_bf16
 from shared.llm_weights import cached_checkpoint, packaged_embedding_model, packaged_gguf
 from shared.settings.llm import LLMServerSettings
 
 log = logging.getLogger(__name__)
 
 
-def _cpu_has_bf16() -> bool:
-    try:
-        with open("/proc/cpuinfo") as f:
-            flags = f.read()
-    except OSError:
-        return False
-    return "amx_bf16" in flags or "avx512_bf16" in flags
-
-
 def resolve_dtype(name: str) -> torch.dtype:
     """bfloat16 where the CPU has native bf16 matmul (AMX/AVX512-BF16): prefill and batched
     decoding are 2x faster there; float32 elsewhere, where bf16 is emulated and slow."""
     if name == "auto":
-        return torch.bfloat16 if _cpu_has_bf16() else torch.float32
+        return torch.bfloat16 if cpu_has_bf16() else torch.float32
     return {"float32": torch.float32, "bfloat16": torch.bfloat16}[name]
 
 
