@@ -58,6 +58,7 @@ bench: $(STAMP)
 	$(PY) bench/clara.py
 	$(PY) bench/persona.py
 	$(PY) bench/motion.py
+	$(PY) bench/vine_training.py
 	$(PY) bench/vine.py --checkpoints $(or $(wildcard .cache/checkpoints/planner),models/vine/planner)
 
 # Mixed-quality demonstrations for VINE (450 plug insertion, 240 drawer packing episodes),
