@@ -72,8 +72,8 @@ data: $(STAMP)
 # datasets first if missing; finished checkpoints are kept (docs/planner.md, docs/controller.md).
 # Plug insertion's System 1 is trained twice: a first round on the demonstrations, whose
 # rollouts on training plans the scripted operator takes over (pipelines/takeovers/),
-# then System 1 and the flat policy on the demonstrations plus those takeovers (the same data
-# for both). Drawer packing's is trained once, without takeovers: with them its held-out
+# then System 1, the flat policy and its blind ablation on the demonstrations plus those
+# takeovers (the same data for all three). Drawer packing's is trained once, without takeovers: with them its held-out
 # demonstration plans fell from 7/20 to 3/20 and 4/20 (docs/controller.md).
 # Six job chains, longest first, two at a time on one core each (a chain starts when a core
 # frees up). TRAIN_PRECISION (auto, float32, bfloat16) is the flow-matching policies'
@@ -88,9 +88,11 @@ POLICY_TRAIN := $(PY) -m services.controller.train --threads 1 --precision $(TRA
 TAKEOVERS := $(PY) -m pipelines.takeovers
 SYSTEM1_WITH_TAKEOVERS = $(POLICY_TRAIN) --task $(1) --policy subgoal --no-takeover --out $(ROUND0) \
 	&& $(TAKEOVERS) --task $(1) --checkpoint $(ROUND0)/$(1)-subgoal \
-	&& $(POLICY_TRAIN) --task $(1) --policy subgoal && $(POLICY_TRAIN) --task $(1) --policy flat
+	&& $(POLICY_TRAIN) --task $(1) --policy subgoal && $(POLICY_TRAIN) --task $(1) --policy flat \
+	&& $(POLICY_TRAIN) --task $(1) --policy flat_blind
 SYSTEM1 = $(POLICY_TRAIN) --task $(1) --policy subgoal --no-takeover \
-	&& $(POLICY_TRAIN) --task $(1) --policy flat --no-takeover
+	&& $(POLICY_TRAIN) --task $(1) --policy flat --no-takeover \
+	&& $(POLICY_TRAIN) --task $(1) --policy flat_blind --no-takeover
 train: $(STAMP)
 	@test -s $(DATA_DIR)/plug_insertion/sys2.jsonl -a -s $(DATA_DIR)/drawer_packing/sys2.jsonl \
 		|| $(PY) -m pipelines.vine_data.generate --task all

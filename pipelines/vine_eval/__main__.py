@@ -1,7 +1,7 @@
-"""`python -m pipelines.vine_eval` (`make eval-vine`): closed-loop success of the
-flat policy, Chain, Tree, Full and Full + replanning on the seen and unseen splits of plug
-insertion and drawer packing (Table 3.1), and Full's success and plan latency against the
-per-step expansion width K = 1..5 on unseen plug insertion (Fig. 3.8).
+"""`python -m pipelines.vine_eval` (`make eval-vine`): closed-loop success of the flat
+policy (and its blind ablation), Chain, Tree, Full and Full + replanning on the seen and
+unseen splits of plug insertion and drawer packing (Table 3.1), and Full's success and plan
+latency against the per-step expansion width K = 1..5 on unseen plug insertion (Fig. 3.8).
 
 Every method of a cell runs on the same episodes (config round robin over the split, seeds
 from pipelines.vine_data.plans.EVALUATION_SEED_BASE up: disjoint from every training seed), so the

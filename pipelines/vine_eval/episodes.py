@@ -1,10 +1,11 @@
 """One evaluation episode: reset the task on an evaluation seed, plan (unless flat), execute
 with System 1 in process, and record the outcome and the timings.
 
-Methods (Table 3.1's rows, a registry): `flat` is the flow-matching policy conditioned on the
-instruction only (no System 2), run until the episode ends; `chain`, `tree` and `full` plan
-with that planner variant and execute with System 1; `full+replan` adds the
-uncertainty-triggered switch to the next best branch (section 3.5.6).
+Methods (Table 3.1's rows, a registry): `flat` is the flow-matching policy without System 2,
+conditioned on the instruction and the scene it starts in (its fixtures' and objects'
+places), run until the episode ends; `flat-blind` its ablation on the instruction only;
+`chain`, `tree` and `full` plan with that planner variant and execute with System 1;
+`full+replan` adds the uncertainty-triggered switch to the next best branch (3.5.6).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ METHODS = {
     m.name: m
     for m in (
         Method("flat", "flat", None),
+        Method("flat-blind", "flat_blind", None),
         Method("chain", "subgoal", "chain"),
         Method("tree", "subgoal", "tree"),
         Method("full", "subgoal", "full"),

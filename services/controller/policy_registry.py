@@ -9,7 +9,7 @@ from pathlib import Path
 from services.controller.engine.checkpoint import LoadedPolicy, load_checkpoint
 from shared.checkpoint_registry import CheckpointRegistry
 
-POLICY_NAMES = ("subgoal", "flat")
+POLICY_NAMES = ("subgoal", "flat", "flat_blind")
 
 
 class PolicyRegistry(CheckpointRegistry[LoadedPolicy]):

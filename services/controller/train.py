@@ -1,7 +1,9 @@
-"""`python -m services.controller.train`: train System 1 (conditioning on the subgoal) and
-the flat baseline (instruction only) for every task on the successful demonstrations of
-`make data`, one checkpoint folder per (task, policy), with held-out metrics. Finished
-checkpoints are kept (delete the folder to retrain).
+"""`python -m services.controller.train`: train System 1 (conditioning on the subgoal), the
+flat baseline (the instruction and the scene it starts in, no subgoals) and its blind
+ablation (the instruction only) for every task on the successful demonstrations of `make
+data`, one checkpoint folder per (task, policy), with held-out metrics. All three have the
+same network and training budget. Finished checkpoints are kept (delete the folder to
+retrain).
 
     .venv/bin/python -m services.controller.train                  # every task and policy
     .venv/bin/python -m services.controller.train --task plug_insertion --policy subgoal
@@ -33,8 +35,17 @@ CHECKPOINT_DIR = (
     Path(os.environ.get("HRI_CHECKPOINT_DIR", REPO_ROOT / ".cache" / "checkpoints")) / "controller"
 )
 TASKS = ("plug_insertion", "drawer_packing")
-POLICIES = {"subgoal": "System 1 (edge + next node)", "flat": "flat baseline (instruction)"}
-CONDITIONING = {"subgoal": "subgoal", "flat": "instruction"}
+POLICIES = {
+    "subgoal": "System 1 (edge + next node)",
+    "flat": "flat baseline (instruction + the start scene's fixtures and objects)",
+    "flat_blind": "ablation: the flat policy blind to the scene (instruction only)",
+}
+# Each policy's features (FeatureSpec fields beyond the defaults)
+FEATURES: dict[str, dict[str, Any]] = {
+    "subgoal": {"conditioning": "subgoal"},
+    "flat": {"conditioning": "scene", "scene_points": 6},
+    "flat_blind": {"conditioning": "instruction"},
+}
 
 
 def train_one(task: str, policy_name: str, args: argparse.Namespace) -> dict[str, Any]:
@@ -43,9 +54,7 @@ def train_one(task: str, policy_name: str, args: argparse.Namespace) -> dict[str
         manifest: dict[str, Any] = json.loads((out / "manifest.json").read_text())
         print(f"{out}: already trained (delete it or pass --force to retrain)")
         return manifest
-    spec = FeatureSpec(
-        conditioning=CONDITIONING[policy_name], fine_offsets=not args.no_fine_offsets
-    )
+    spec = FeatureSpec(**FEATURES[policy_name], fine_offsets=not args.no_fine_offsets)
     started = time.perf_counter()
     train_eps, held_eps = split_episodes(load_demonstrations(args.data / task))
     # Extra training data, never held out (the held-out metrics stay on clean

@@ -9,7 +9,9 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-PolicyName = Literal["subgoal", "flat"]
+PolicyName = Literal["subgoal", "flat", "flat_blind"]
+# The policies without subgoals: they take no plan and run until the episode ends.
+FLAT_POLICIES: frozenset[str] = frozenset({"flat", "flat_blind"})
 TaskName = Annotated[str, Field(pattern=r"^[a-z][a-z0-9_]{1,39}$")]
 ExecutionStatus = Literal[
     "running", "completed", "success", "failure", "stalled", "aborted", "error"
@@ -83,7 +85,9 @@ class ExecutionCreate(BaseModel):
     task: TaskName = Field(description="Which trained policy (see GET /policies).")
     policy: PolicyName = Field(
         default="subgoal",
-        description="subgoal: System 1 on the plan's edges; flat: the instruction-only baseline.",
+        description="subgoal: System 1 on the plan's edges; flat: the baseline without "
+        "subgoals, which sees the instruction and the scene it starts in; flat_blind: its "
+        "ablation that sees the instruction only.",
     )
     instruction: str = Field(min_length=1, max_length=300, description="What to do (l).")
     plan_id: str | None = Field(
@@ -95,7 +99,7 @@ class ExecutionCreate(BaseModel):
         max_length=65,
         description="[n0, e0, n1, ..., nK] as the planner returns it (alternating scene-graph "
         "and edge texts, odd length). Exactly one of plan and plan_id for `subgoal`; neither "
-        "for `flat`.",
+        "for `flat` and `flat_blind`.",
     )
     options: ExecutionOptionsIn = Field(
         default_factory=ExecutionOptionsIn, description="How System 1 executes."
@@ -104,8 +108,8 @@ class ExecutionCreate(BaseModel):
     @model_validator(mode="after")
     def _plan_source(self) -> ExecutionCreate:
         given = (self.plan is not None) + (self.plan_id is not None)
-        if self.policy == "flat" and given:
-            raise ValueError("the flat policy takes no plan")
+        if self.policy in FLAT_POLICIES and given:
+            raise ValueError(f"the {self.policy} policy takes no plan")
         if self.policy == "subgoal" and given != 1:
             raise ValueError("give exactly one of plan and plan_id")
         if self.plan is not None and len(self.plan) % 2 == 0:

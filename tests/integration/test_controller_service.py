@@ -142,20 +142,23 @@ def test_a_session_that_disappears_ends_the_execution_in_an_error(
     assert final["reason"]
 
 
-def test_the_flat_policy_runs_without_a_plan(gateway_url: str) -> None:
+@pytest.mark.parametrize("policy", ["flat", "flat_blind"])
+def test_the_flat_policies_run_without_a_plan(gateway_url: str, policy: str) -> None:
     session = _session(gateway_url, seed=10)
     response = _execute(
-        gateway_url, session_id=session, policy="flat", options={"max_edge_ticks": 16}
+        gateway_url, session_id=session, policy=policy, options={"max_edge_ticks": 16}
     )
     assert response.status_code == 202, response.text
     final = _wait(gateway_url, response.json()["id"])
-    assert final["policy"] == "flat" and final["edges"] == [""] and final["queries"] >= 2
+    assert final["status"] != "error", final
+    assert final["policy"] == policy and final["edges"] == [""] and final["queries"] >= 2
 
 
 @pytest.mark.parametrize(
     ("body", "status", "field"),
     [
         ({"policy": "flat", "plan": ["a", "b", "c"]}, 422, "body"),
+        ({"policy": "flat_blind", "plan_id": "0" * 32}, 422, "body"),
         ({"plan": ["a", "b"]}, 422, "body"),
         ({"plan": ["n", "grasp(a)", "n"], "options": {"replan": True}}, 422, "body"),
         ({"plan": ["n", "x"] * 40 + ["n"]}, 422, "body.plan"),
@@ -189,7 +192,8 @@ def test_an_unknown_session_or_execution_is_a_404(gateway_url: str) -> None:
 
 def test_trained_policies_are_listed(gateway_url: str) -> None:
     body = httpx.get(f"{gateway_url}/v1/controller/policies", headers=AUTH).json()
-    assert {(p["task"], p["policy"]) for p in body["data"]} == {(TASK, "subgoal"), (TASK, "flat")}
+    listed = {(p["task"], p["policy"]) for p in body["data"]}
+    assert listed == {(TASK, "subgoal"), (TASK, "flat"), (TASK, "flat_blind")}
     assert all(p["horizon"] == 16 for p in body["data"])
 
 

@@ -34,11 +34,12 @@ def tiny_controller_checkpoints(directory: Path) -> tuple[Path, list[dict[str, A
     from services.controller.engine.features import FeatureSpec
     from services.controller.engine.policy import PolicyConfig
     from services.controller.engine.training import TrainingConfig, train_policy
+    from services.controller.train import FEATURES
 
     torch.set_num_threads(1)
     episodes = recorded_demonstrations()
-    for name, conditioning in (("subgoal", "subgoal"), ("flat", "instruction")):
-        spec = FeatureSpec(conditioning=conditioning)
+    for name, features in FEATURES.items():
+        spec = FeatureSpec(**features)
         frames = build_frames(episodes, spec, horizon=16)
         config = PolicyConfig(
             spec.state_dim,

@@ -102,6 +102,7 @@ class EdgeGeometry:
     argument_object: int | None = None
     second_point: np.ndarray | None = None
     goal_point: np.ndarray | None = None
+    scene_points: tuple[np.ndarray | None, ...] = ()  # the flat policy's (scene_geometry)
 
     def on(self, state: RobotState, edge_ticks: int | None = None) -> RobotState:
         """`state` with this geometry (and, if given, the ticks since the edge began)."""
@@ -111,6 +112,7 @@ class EdgeGeometry:
             argument_object=self.argument_object,
             second_point=self.second_point,
             goal_point=self.goal_point,
+            scene_points=self.scene_points,
         )
 
 
@@ -143,3 +145,32 @@ def pixel_middle(center: tuple[int, int]) -> tuple[float, float]:
     socket point is off by half a pixel on average and up to a whole one (3 x 5.5 mm here),
     more than an insertion's 3 mm of slack."""
     return center[0] + 0.5, center[1] + 0.5
+
+
+def fixture_names(node: str, objects: Sequence[np.ndarray], task_name: str) -> list[str]:
+    """The entities of scene graph `node` that are not observed objects (sockets, a dock, a
+    drawer), sorted by name so a slot means the same fixture in every scene of a task: all
+    named places but the gripper and the boxes `SceneCamera.assign` pairs with an object."""
+    from shared.scene_text import boxed_node_centers, node_centers
+
+    objects_seen = scene_camera(task_name).assign(boxed_node_centers(node), objects)
+    return sorted(
+        name
+        for name in node_centers(node)
+        if not name.startswith("gripper") and name not in objects_seen
+    )
+
+
+def scene_geometry(
+    task_name: str, node: str, objects: Sequence[np.ndarray], points: int
+) -> EdgeGeometry:
+    """The flat policy's view of the scene it starts in: the first `points` fixtures of
+    `node` (`fixture_names`) as world points on the table plane, None for slots beyond
+    them. Fixtures do not move, so the start scene places them for the whole episode."""
+    from shared.scene_text import node_centers
+
+    centers = node_centers(node)
+    camera = scene_camera(task_name)
+    names = fixture_names(node, objects, task_name)[:points]
+    located = [camera.backproject(pixel_middle(centers[name])) for name in names]
+    return EdgeGeometry(scene_points=(*located, *([None] * (points - len(located)))))

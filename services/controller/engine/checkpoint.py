@@ -17,7 +17,7 @@ import numpy as np
 import torch
 from safetensors.torch import load_file, save_file
 
-from services.controller.engine.camera import EdgeGeometry, edge_geometry
+from services.controller.engine.camera import EdgeGeometry, edge_geometry, scene_geometry
 from services.controller.engine.features import (
     Condition,
     FeatureSpec,
@@ -57,10 +57,13 @@ class LoadedPolicy:
 
     def edge_geometry(self, condition: Condition, state: RobotState) -> EdgeGeometry:
         """Where the edge acts (camera.py), matched in its start node: call it where the edge
-        starts. Empty for a policy without the features, or an edge without arguments."""
+        starts. Empty for a policy without the features, or an edge without arguments. The
+        flat policy's (FeatureSpec.scene_points) is its start scene's fixtures."""
+        task = str(self.manifest.get("task", ""))
+        if self.spec.scene_points:
+            return scene_geometry(task, condition.node, list(state.objects), self.spec.scene_points)
         if not self.spec.eef_relative or not condition.edge:
             return EdgeGeometry()
-        task = str(self.manifest.get("task", ""))
         return edge_geometry(
             task, condition.edge, condition.node, condition.next_node, list(state.objects)
         )

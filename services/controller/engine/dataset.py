@@ -5,8 +5,9 @@ its done label.
 A frame inside edge k is conditioned on (l, e_k, n_k, n_{k+1}) from the episode's keyframes;
 its chunk is the next H recorded actions (the last action repeated past the episode's end);
 it is "done" in the last `done_window` frames of its edge (the controller checks p_done once
-per executed chunk prefix, so the window must cover one). The flat baseline's frames carry
-the instruction only, and are done in the episode's last `done_window` frames.
+per executed chunk prefix, so the window must cover one). The flat policies' frames carry
+the instruction and, for the scene-observing one, the fixtures of the scene the episode
+starts in (no subgoal), and are done in the episode's last `done_window` frames.
 
 Episodes are split by index into training and held-out demonstrations (every
 `holdout_every`-th), so the reported chunk error and done accuracy are not on training data.
@@ -22,7 +23,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from services.controller.engine.camera import EdgeGeometry, edge_geometry
+from services.controller.engine.camera import EdgeGeometry, edge_geometry, scene_geometry
 from services.controller.engine.executor import PlanStep
 from services.controller.engine.features import (
     ARM_JOINTS,
@@ -35,6 +36,9 @@ from services.controller.engine.features import (
 from services.controller.engine.kinematics import forward_kinematics
 from shared import msgpack_numpy
 from shared.conventions import OBSERVED_BEFORE_ACTION
+
+# Conditionings of a policy without subgoals: an episode is one segment.
+EPISODE_CONDITIONINGS = frozenset({"instruction", "scene"})
 
 
 @dataclass
@@ -166,8 +170,11 @@ def _segments(episode: dict[str, Any], spec: FeatureSpec) -> list[tuple[int, int
     edge (and for the flat policy's one segment, the episode, in a takeover)."""
     length = len(episode["action"])
     instruction = episode["instruction"]
-    if spec.conditioning == "instruction":
-        return [(-int(episode.get("first_tick", 0)), length, Condition(instruction))]
+    if spec.conditioning in EPISODE_CONDITIONINGS:  # the flat policies: one segment
+        # the scene graph the episode (or, in a takeover, the policy's part) starts from
+        start_scene = episode["keyframes"][0]["text"] if spec.scene_points else ""
+        condition = Condition(instruction, node=start_scene)
+        return [(-int(episode.get("first_tick", 0)), length, condition)]
     keyframes = episode["keyframes"]
     out = []
     for k, subgoal in enumerate(episode["subgoals"]):
@@ -203,6 +210,9 @@ def build_frames(
                 geometry = edge_geometry(
                     episode["task"], condition.edge, condition.node, condition.next_node, poses
                 )
+            elif spec.scene_points:  # as the executor does where the flat policy starts
+                poses = list(episode["object_poses"][first])
+                geometry = scene_geometry(episode["task"], condition.node, poses, spec.scene_points)
             for t in range(first, end):
                 state = frame_state(episode, t, targets, start, eef, geometry)
                 states.append(encode_state(spec, state))

@@ -58,17 +58,30 @@ class FeatureSpec:
     conditioning: str = "subgoal"
     eef_relative: bool = True
     fine_offsets: bool = True  # with eef_relative: the edge's offsets again, clipped fine
+    # The flat policy's view of the scene (with eef_relative): the fixtures of the scene
+    # graph it starts from (sockets, dock, drawer: camera.py's scene_geometry) as offsets
+    # from the gripper with a presence flag and a fine copy, and fine copies of every
+    # object's offset, the edge-free counterpart of System 1's edge geometry. 0: none.
+    scene_points: int = 0
 
     def __post_init__(self) -> None:
         if self.conditioning not in CONDITIONINGS:
             known = ", ".join(sorted(CONDITIONINGS))
             raise ValueError(f"unknown conditioning {self.conditioning!r}; known: {known}")
+        if self.scene_points and not self.eef_relative:
+            raise ValueError("scene points are offsets from the gripper: they need eef_relative")
 
     @property
     def state_dim(self) -> int:
         relative = 3 + 3 * self.max_objects + 3 * 4 if self.eef_relative else 0
         fine = 3 * 3 if self.eef_relative and self.fine_offsets else 0
-        return ARM_JOINTS + 3 + self.max_objects * 8 + relative + fine
+        return ARM_JOINTS + 3 + self.max_objects * 8 + relative + fine + self.scene_dim
+
+    @property
+    def scene_dim(self) -> int:
+        """The scene block's size: per point offset, presence and fine offset; per object a
+        fine offset."""
+        return 7 * self.scene_points + 3 * self.max_objects if self.scene_points else 0
 
     @property
     def progress_index(self) -> int:
@@ -103,6 +116,9 @@ class RobotState:
     # The active edge's second argument and its object's goal, as world points (camera.py)
     second_point: np.ndarray | None = None
     goal_point: np.ndarray | None = None
+    # The scene's fixtures as world points (camera.py's scene_geometry), for a policy with
+    # FeatureSpec.scene_points; None for an empty slot
+    scene_points: tuple[np.ndarray | None, ...] = ()
 
     @property
     def target(self) -> np.ndarray:
@@ -172,7 +188,27 @@ def encode_state(spec: FeatureSpec, state: RobotState) -> np.ndarray:
             for k in range(3):  # argument object, second point, goal point (0 if absent)
                 offset = out[start + 4 * k : start + 4 * k + 3]
                 out[fine + 3 * k : fine + 3 * k + 3] = np.clip(offset, -FINE_CM, FINE_CM)
+        if spec.scene_points:
+            _encode_scene(spec, state, out, spec.state_dim - spec.scene_dim)
     return out
+
+
+def _encode_scene(spec: FeatureSpec, state: RobotState, out: np.ndarray, start: int) -> None:
+    """The scene block at `start`: each fixture's offset from the gripper (cm), presence and
+    fine copy, then every object's fine offset (their coarse ones are in the state above)."""
+    assert state.eef is not None  # encode_state checked it
+    for k, point in enumerate(list(state.scene_points)[: spec.scene_points]):
+        if point is None:
+            continue
+        at = start + 7 * k
+        offset = (np.asarray(point[:3]) - state.eef) * 100.0
+        out[at : at + 3] = offset
+        out[at + 3] = 1.0
+        out[at + 4 : at + 7] = np.clip(offset, -FINE_CM, FINE_CM)
+    at = start + 7 * spec.scene_points
+    for i, pose in enumerate(list(state.objects)[: spec.max_objects]):
+        offset = (np.asarray(pose[:3]) - state.eef) * 100.0
+        out[at + 3 * i : at + 3 * i + 3] = np.clip(offset, -FINE_CM, FINE_CM)
 
 
 def _center(
@@ -208,9 +244,22 @@ def _instruction_only(spec: FeatureSpec, condition: Condition) -> np.ndarray:
     return out
 
 
+def _instruction_and_scene(spec: FeatureSpec, condition: Condition) -> np.ndarray:
+    """The flat policy's: the instruction's words and those of the scene graph it starts
+    from (`node`), where System 1 has its edge's: the entities' names only (their pixel
+    numbers vary with every placement; the fixtures' places are in the state)."""
+    out = np.zeros(spec.condition_dim, dtype=np.float32)
+    out[: spec.instruction_dim] = hashed_words(condition.instruction, spec.instruction_dim)
+    names = " ".join(sorted(node_centers(condition.node)))
+    at = spec.instruction_dim
+    out[at : at + spec.edge_dim] = hashed_words(names, spec.edge_dim)
+    return out
+
+
 CONDITIONINGS: dict[str, Callable[[FeatureSpec, Condition], np.ndarray]] = {
     "subgoal": _subgoal,
     "instruction": _instruction_only,
+    "scene": _instruction_and_scene,
 }
 
 

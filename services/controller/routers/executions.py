@@ -16,7 +16,7 @@ from services.controller.engine.replanning import plan_steps
 from services.controller.video import frames_to_mp4
 from shared.clients.base import ServiceError, ServiceUnreachable
 from shared.forwarded import ForwardedPrefixDep
-from shared.models.controller import ExecutionCreate, ExecutionPublic
+from shared.models.controller import FLAT_POLICIES, ExecutionCreate, ExecutionPublic
 from shared.problem import ProblemError, problem_response
 from shared.scene_text import node_centers, read_subgoal
 
@@ -75,7 +75,7 @@ async def create_execution(
     )
     scene = graph.text
     tree = None
-    if body.policy == "flat":
+    if body.policy in FLAT_POLICIES:
         steps = [PlanStep("", "")]
     elif body.plan_id is not None:
         plan = await _answer("plan", planner.plan(body.plan_id))

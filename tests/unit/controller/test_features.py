@@ -112,6 +112,63 @@ def test_the_flat_baseline_sees_the_instruction_only() -> None:
     assert np.allclose(subgoal[96:99], [107 / 320, 112 / 240, 1.0])
 
 
+def test_the_flat_baseline_sees_the_instruction_and_the_names_in_its_scene() -> None:
+    moved = SCENE.replace("(107, 112)", "(120, 98)").replace("(186, 113)", "(190, 101)")
+    spec = FeatureSpec(conditioning="scene", scene_points=6)
+    here = encode_condition(spec, Condition("plug it", node=SCENE))
+    there = encode_condition(spec, Condition("plug it", node=moved))
+    blind = encode_condition(FeatureSpec(conditioning="instruction"), Condition("plug it"))
+    assert np.allclose(here, there)  # places are state features, not words
+    assert np.allclose(here[:32], blind[:32]) and not here[96:].any()
+    names = " ".join(sorted(node_centers(SCENE)))
+    assert np.allclose(here[32:96], hashed_words(names, 64)) and here[32:96].any()
+
+
+def test_scene_points_are_offsets_from_the_gripper() -> None:
+    with pytest.raises(ValueError, match="eef_relative"):
+        FeatureSpec(conditioning="scene", scene_points=2, eef_relative=False)
+
+
+def test_the_scene_block_holds_each_fixtures_offset_flag_and_fine_copy() -> None:
+    base, spec = FeatureSpec(), FeatureSpec(conditioning="scene", scene_points=2)
+    assert spec.state_dim == base.state_dim + 2 * 7 + 3 * 3
+    eef = np.array([0.4, 0.0, 0.3])
+    socket = (eef + np.array([0.004, 0.3, -0.01])).astype(np.float32)
+    state = replace(_state(2), scene_points=(socket, None))
+    out = encode_state(spec, state)
+    assert np.allclose(out[: base.state_dim], encode_state(base, state))
+    block = out[base.state_dim :]
+    assert np.allclose(block[:3], [0.4, 30.0, -1.0], atol=1e-3) and block[3] == 1.0
+    assert np.allclose(block[4:7], [0.4, FINE_CM, -1.0], atol=1e-3)
+    assert not block[7:14].any()  # the empty slot
+    objects = block[14:].reshape(3, 3)
+    for i, pose in enumerate(state.objects):
+        expected = np.clip((np.asarray(pose[:3]) - eef) * 100.0, -FINE_CM, FINE_CM)
+        assert np.allclose(objects[i], expected, atol=1e-3)
+    assert not objects[2].any()  # no third object
+
+
+def test_a_scenes_fixtures_are_its_places_that_are_not_objects_in_name_order() -> None:
+    from services.controller.engine.camera import fixture_names, scene_geometry
+    from sim.core.scene_graph import build_scene_graph
+    from sim.core.tasks import load_task
+    from sim.core.tasks.plug_insertion.task import strip_block
+
+    task = load_task("plug_insertion")
+    for config, sockets in (("strip3-flap-away-left", 3), ("strip2-right", 2)):
+        state = task.reset(5, task.config(config))
+        scene = build_scene_graph(task, state).to_text()
+        poses = list(task.observe(state)["objects"].values())
+        names = fixture_names(scene, poses, task.name)
+        assert names == ["dock", *[f"strip socket {i}" for i in range(sockets)]]
+        points = scene_geometry(task.name, scene, poses, 6).scene_points
+        assert len(points) == 6 and all(p is None for p in points[len(names) :])
+        for i in range(sockets):  # through z = 0, as the edges' points
+            located = points[1 + i]
+            assert located is not None
+            assert np.linalg.norm(located[:2] - strip_block(state.config).socket_xy(i)) < 0.08
+
+
 def test_unknown_conditioning_is_refused() -> None:
     with pytest.raises(ValueError, match="unknown conditioning"):
         FeatureSpec(conditioning="vision")
