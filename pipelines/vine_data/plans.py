@@ -49,7 +49,7 @@ class DemoPlan:
         )
 
 
-def _paths(task: str) -> Callable[[TaskConfig], list[tuple[str, ...]]]:
+def demonstration_paths(task: str) -> Callable[[TaskConfig], list[tuple[str, ...]]]:
     if task == "plug_insertion":
         return insertion_orders
     if task == "drawer_packing":
@@ -66,7 +66,7 @@ def plan_demos(
     split: str = "seen",
     action_noise: float = 0.0,
 ) -> list[DemoPlan]:
-    paths_of = _paths(task)
+    paths_of = demonstration_paths(task)
     configs = [c for c in load_task(task).configs().values() if c.split == split]
     cells = [(c.name, p) for c in configs for p in paths_of(c)]
     total = episodes or DEFAULT_EPISODES[task]
