@@ -186,6 +186,7 @@ def train_one(task: str, variant: str, args: argparse.Namespace) -> dict[str, An
         lora_rank=args.lora_rank,
         device=args.device,
         name_dropout=args.name_dropout,
+        value_weight=args.value_weight,
         **({"batch_size": args.batch_size} if args.batch_size else {}),
     )
     print(f"{task}/{variant}: training into {out}", flush=True)
@@ -221,6 +222,12 @@ def main() -> None:
         type=float,
         default=TrainingConfig.name_dropout,
         help="rate at which a name word is swapped for a placeholder (novel_names.py)",
+    )
+    parser.add_argument(
+        "--value-weight",
+        type=float,
+        default=TrainingConfig.value_weight,
+        help="lambda of L_LM + lambda L_val: the value loss is far smaller than the LM's",
     )
     parser.add_argument(
         "--refresh-grammar",
