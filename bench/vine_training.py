@@ -1,5 +1,5 @@
 """System 1's training step in each precision, side by side on this CPU: steps/s of the
-flow-matching policy (the same network, loss and optimiser as services/controller/train.py,
+flow-matching policy (`training.training_step`, the step services/controller/train.py runs,
 on random batches of its feature sizes, so data loading is not timed) in float32 and under
 bfloat16 autocast, taking turns, and the time a default run of TrainingConfig.steps would
 take per core. Also what `--precision auto` (train.py's and make train's default) picks
@@ -16,43 +16,33 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from dataclasses import replace
 
 import torch
 from _processes import LOG_DIR  # noqa: F401  (puts the repository on sys.path)
 
 from services.controller.engine.features import FeatureSpec
-from services.controller.engine.policy import (
-    FlowMatchingPolicy,
-    PolicyConfig,
-    flow_matching_loss,
-    focal_loss,
-)
-from services.controller.engine.training import PRECISIONS, TrainingConfig
+from services.controller.engine.policy import FlowMatchingPolicy, PolicyConfig
+from services.controller.engine.training import PRECISIONS, TrainingConfig, training_step
 from shared.cpu_features import cpu_has_bf16, resolve_precision
 
 
 def steps_per_second(policy: FlowMatchingPolicy, precision: str, steps: int, batch: int) -> float:
-    config = policy.config
-    dtype = PRECISIONS[precision]
-    autocast = torch.autocast("cpu", dtype=dtype or torch.float32, enabled=dtype is not None)
-    optimizer = torch.optim.AdamW(policy.parameters(), lr=1e-4)
+    config = replace(TrainingConfig(), precision=precision)
+    optimizer = torch.optim.AdamW(policy.parameters(), lr=config.learning_rate)
     generator = torch.Generator().manual_seed(0)
-    state = torch.randn(batch, config.state_dim)
-    condition = torch.randn(batch, config.condition_dim)
-    chunk = torch.randn(batch, config.horizon, config.action_dim)
-    done = (torch.rand(batch) < 0.1).float()
+    spec = policy.config
+    tensors = {
+        "state": torch.randn(batch, spec.state_dim),
+        "condition": torch.randn(batch, spec.condition_dim),
+        "chunk": torch.randn(batch, spec.horizon, spec.action_dim),
+        "done": (torch.rand(batch) < 0.1).float(),
+    }
     started = 0.0
     for step in range(steps + 3):  # three warm-up steps
         if step == 3:
             started = time.perf_counter()
-        with autocast:
-            context = policy.encode(state, condition)
-            flow = flow_matching_loss(policy, context, chunk, generator)
-            logit = policy.done_logit(state, condition, context)
-        loss = flow + focal_loss(logit.float(), done)
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        optimizer.step()
+        training_step(policy, optimizer, tensors, config, generator)
     return steps / (time.perf_counter() - started)
 
 

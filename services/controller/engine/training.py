@@ -80,6 +80,33 @@ def _lr(config: TrainingConfig, step: int) -> float:
     return config.learning_rate * 0.5 * (1 + math.cos(math.pi * progress))
 
 
+def training_step(
+    policy: FlowMatchingPolicy,
+    optimizer: torch.optim.Optimizer,
+    batch: dict[str, torch.Tensor],
+    config: TrainingConfig,
+    generator: torch.Generator,
+) -> dict[str, float]:
+    """One optimiser step on a batch of `to_tensors` (state noise, the flow and done losses
+    with the layers under `config.precision`, gradient clipping); the losses."""
+    dtype = PRECISIONS[config.precision]
+    autocast = torch.autocast("cpu", dtype=dtype or torch.float32, enabled=dtype is not None)
+    state = batch["state"] + config.state_noise * torch.randn(
+        batch["state"].shape, generator=generator
+    )
+    with autocast:
+        context = policy.encode(state, batch["condition"])
+        flow = flow_matching_loss(policy, context, batch["chunk"], generator)
+        done_logit = policy.done_logit(state, batch["condition"], context)
+    done = focal_loss(done_logit.float(), batch["done"], config.focal_alpha, config.focal_gamma)
+    loss = config.lambda_flow * flow + config.lambda_done * done
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(policy.parameters(), 1.0)
+    optimizer.step()
+    return {"loss": loss.item(), "flow": flow.item(), "done": done.item()}
+
+
 def train_policy(
     frames: FrameSet,
     held_out: FrameSet | None,
@@ -95,8 +122,6 @@ def train_policy(
     optimizer = torch.optim.AdamW(
         policy.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay
     )
-    dtype = PRECISIONS[config.precision]
-    autocast = torch.autocast("cpu", dtype=dtype or torch.float32, enabled=dtype is not None)
     started = time.perf_counter()
     last: dict[str, float] = {}
     policy.train()
@@ -105,20 +130,7 @@ def train_policy(
             group["lr"] = _lr(config, step)
         rows = rng.integers(0, len(frames), size=config.batch_size)
         batch = to_tensors(frames, rows, normalizer)
-        state = batch["state"] + config.state_noise * torch.randn(
-            batch["state"].shape, generator=generator
-        )
-        with autocast:
-            context = policy.encode(state, batch["condition"])
-            flow = flow_matching_loss(policy, context, batch["chunk"], generator)
-            done_logit = policy.done_logit(state, batch["condition"], context)
-        done = focal_loss(done_logit.float(), batch["done"], config.focal_alpha, config.focal_gamma)
-        loss = config.lambda_flow * flow + config.lambda_done * done
-        optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(policy.parameters(), 1.0)
-        optimizer.step()
-        last = {"loss": loss.item(), "flow": flow.item(), "done": done.item()}
+        last = training_step(policy, optimizer, batch, config, generator)
         if progress is not None and (step % 100 == 0 or step == config.steps - 1):
             progress(step, last)
     policy.eval()

@@ -34,6 +34,7 @@ from services.motionlm.engine.task_io import CallRecord, GenerationOptions, Moti
 from shared.domain_errors import InvalidInput
 
 FPS = 30
+NO_ROOM_FOR_EDIT = "the motion and the command leave no room in the context for the edit"
 
 
 class TaskCore:
@@ -205,10 +206,7 @@ class TaskCore:
         )
         room = self.generator.context - longest_prompt - self._edit_answer_length(longest_steps)
         if room < 1:
-            raise InvalidInput(
-                "the motion and the command leave no room in the context for the edit",
-                field="command",
-            )
+            raise InvalidInput(NO_ROOM_FOR_EDIT, field="command")
         return replace(options, max_new_tokens=min(options.max_new_tokens, room))
 
     def _fitted_caption(
@@ -225,10 +223,7 @@ class TaskCore:
                 return caption
             ids = self.lm.tokenizer(caption, add_special_tokens=False)["input_ids"]
             caption = str(self.lm.tokenizer.decode(ids[: max(len(ids) - over, 0)])).strip()
-        raise InvalidInput(
-            "the motion and the command leave no room in the context for the edit",
-            field="command",
-        )
+        raise InvalidInput(NO_ROOM_FOR_EDIT, field="command")
 
     def _edit_prompt_length(self, shown: str, caption: str, command: str, scene: str) -> int:
         dialogue = templates.editing(shown, caption, command, None, scene=scene)
