@@ -10,6 +10,13 @@ import uvicorn
 
 from shared.structured_logging import configure_logging
 
+# How long an idle keep-alive connection stays open on the server. uvicorn's default (5 s)
+# equals httpx's client-side idle expiry (5 s), so a pooled connection could be closed by the
+# server just as a client sent a request on it, and the client saw "Server disconnected
+# without sending a response" (a gateway readiness probe answered 503 that way). The server
+# must outlive every client's idle expiry: the clients then always close first.
+KEEP_ALIVE_S = 75
+
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__)
@@ -30,6 +37,7 @@ def main(argv: list[str] | None = None) -> None:
         log_level=level,
         lifespan="on",
         timeout_graceful_shutdown=5,
+        timeout_keep_alive=KEEP_ALIVE_S,
     )
 
 
