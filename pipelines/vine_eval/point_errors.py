@@ -3,9 +3,12 @@ held-out successful demonstrations: for each edge, the second argument's point (
 and the goal point (the object in the next node), back-projected from the scene graph's
 pixel centres onto planes of the given heights, against the object's position at the end
 of the edge. This is the error System 1's geometry features carry (camera.py back-projects
-onto the table plane, z = 0).
+onto the table plane, z = 0). `--goal-shifts` adds the goal points as a System 1 trained
+now sees them: on the table plane plus the per-verb shift fitted on the training split
+(FeatureSpec.goal_shifts; rows `goal+shift`).
 
     python -m pipelines.vine_eval.point_errors --task plug_insertion --heights 0 0.03
+    python -m pipelines.vine_eval.point_errors --task drawer_packing --goal-shifts
 """
 
 from __future__ import annotations
@@ -19,15 +22,24 @@ from typing import Any
 import numpy as np
 
 from services.controller.engine.camera import edge_geometry, pixel_middle, scene_camera
-from services.controller.engine.dataset import load_demonstrations, split_episodes
+from services.controller.engine.dataset import (
+    fit_goal_shifts,
+    load_demonstrations,
+    split_episodes,
+)
+from services.controller.engine.features import FeatureSpec
 from shared.scene_text import node_centers, read_subgoal
 
 
 def point_errors(
-    task: str, episodes: Iterable[dict[str, Any]], heights: Sequence[float]
+    task: str,
+    episodes: Iterable[dict[str, Any]],
+    heights: Sequence[float],
+    goal_shifts: FeatureSpec | None = None,
 ) -> dict[tuple[str, str, float], list[float]]:
     """(verb, "second" | "goal", height) -> the errors (cm, in the table's plane) of every
-    edge with that point whose object was matched."""
+    edge with that point whose object was matched; with `goal_shifts` (a spec holding
+    them), also (verb, "goal+shift", 0.0): the shifted goal point the features carry."""
     camera = scene_camera(task)
     errors: dict[tuple[str, str, float], list[float]] = defaultdict(list)
     for episode in episodes:
@@ -46,14 +58,19 @@ def point_errors(
                 "second": node_centers(node).get(args[1]) if len(args) > 1 else None,
                 "goal": node_centers(after).get(args[0]),
             }
+            verb = read_subgoal(edge).verb
+            shift = None if goal_shifts is None else goal_shifts.goal_shift(verb)
+            if shift is not None and geometry.goal_point is not None:
+                shifted = geometry.goal_point[:2] + shift[:2]
+                errors[(verb, "goal+shift", 0.0)].append(
+                    float(np.linalg.norm(shifted - end) * 100.0)
+                )
             for kind, pixel in points.items():
                 if pixel is None:
                     continue
                 for z in heights:
                     point = camera.backproject(pixel_middle(pixel), z)[:2]
-                    errors[(edge.split("(")[0], kind, z)].append(
-                        float(np.linalg.norm(point - end) * 100.0)
-                    )
+                    errors[(verb, kind, z)].append(float(np.linalg.norm(point - end) * 100.0))
     return dict(errors)
 
 
@@ -62,14 +79,19 @@ def main() -> None:
     parser.add_argument("--task", default="plug_insertion")
     parser.add_argument("--data", type=Path, default=Path(".cache/datasets"))
     parser.add_argument("--heights", type=float, nargs="+", default=[0.0])
+    parser.add_argument(
+        "--goal-shifts", action="store_true", help="also the shifted goal points (fit on train)"
+    )
     args = parser.parse_args()
-    _, held_out = split_episodes(load_demonstrations(args.data / args.task))
+    train, held_out = split_episodes(load_demonstrations(args.data / args.task))
+    spec = FeatureSpec(goal_shifts=fit_goal_shifts(train)) if args.goal_shifts else None
     successes = [e for e in held_out if e["outcome"]["status"] == "success"]
     print(f"{args.task}: {len(successes)} held-out successful demonstrations")
-    print(f"  {'edge':<8}{'point':<8}{'z (m)':>7}{'n':>5}{'p50 (cm)':>10}{'p90 (cm)':>10}")
-    for (verb, kind, z), values in sorted(point_errors(args.task, successes, args.heights).items()):
+    print(f"  {'edge':<8}{'point':<11}{'z (m)':>7}{'n':>5}{'p50 (cm)':>10}{'p90 (cm)':>10}")
+    found = point_errors(args.task, successes, args.heights, spec)
+    for (verb, kind, z), values in sorted(found.items()):
         print(
-            f"  {verb:<8}{kind:<8}{z:>7.3f}{len(values):>5}"
+            f"  {verb:<8}{kind:<11}{z:>7.3f}{len(values):>5}"
             f"{np.median(values):>10.2f}{np.percentile(values, 90):>10.2f}"
         )
 

@@ -17,13 +17,19 @@ import os
 import shlex
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import torch
 
 from services.controller.engine.checkpoint import save_checkpoint
-from services.controller.engine.dataset import build_frames, load_demonstrations, split_episodes
+from services.controller.engine.dataset import (
+    build_frames,
+    fit_goal_shifts,
+    load_demonstrations,
+    split_episodes,
+)
 from services.controller.engine.features import FeatureSpec
 from services.controller.engine.policy import PolicyConfig
 from services.controller.engine.training import PRECISIONS, TrainingConfig, train_policy
@@ -48,13 +54,27 @@ FEATURES: dict[str, dict[str, Any]] = {
 }
 
 
+def feature_spec(
+    policy_name: str,
+    train_episodes: list[dict[str, Any]],
+    *,
+    fine_offsets: bool = True,
+    goal_shifts: bool = True,
+) -> FeatureSpec:
+    """The features of `policy_name` (FEATURES), with System 1's goal shifts fitted on its
+    training episodes (FeatureSpec.goal_shifts)."""
+    spec = FeatureSpec(**FEATURES[policy_name], fine_offsets=fine_offsets)
+    if goal_shifts and spec.conditioning == "subgoal" and spec.eef_relative:
+        spec = replace(spec, goal_shifts=fit_goal_shifts(train_episodes))
+    return spec
+
+
 def train_one(task: str, policy_name: str, args: argparse.Namespace) -> dict[str, Any]:
     out = args.out / f"{task}-{policy_name}"
     if (out / "manifest.json").exists() and not args.force:
         manifest: dict[str, Any] = json.loads((out / "manifest.json").read_text())
         print(f"{out}: already trained (delete it or pass --force to retrain)")
         return manifest
-    spec = FeatureSpec(**FEATURES[policy_name], fine_offsets=not args.no_fine_offsets)
     started = time.perf_counter()
     train_eps, held_eps = split_episodes(load_demonstrations(args.data / task))
     # Extra training data, never held out (the held-out metrics stay on clean
@@ -67,6 +87,12 @@ def train_one(task: str, policy_name: str, args: argparse.Namespace) -> dict[str
             recorded = load_demonstrations(root)
             extra_successes[kind] = sum(e["outcome"]["status"] == "success" for e in recorded)
             train_eps = train_eps + recorded
+    spec = feature_spec(
+        policy_name,
+        train_eps,
+        fine_offsets=not args.no_fine_offsets,
+        goal_shifts=not args.no_goal_shift,
+    )
     train_frames = build_frames(train_eps, spec, args.horizon)
     held_frames = build_frames(held_eps, spec, args.horizon)
     print(
@@ -141,6 +167,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--force", action="store_true", help="retrain finished checkpoints")
     parser.add_argument(
         "--no-fine-offsets", action="store_true", help="ablation: without the clipped offsets"
+    )
+    parser.add_argument(
+        "--no-goal-shift",
+        action="store_true",
+        help="ablation: goal points as back-projected onto the table, without the per-verb "
+        "shift fitted on the training demonstrations (FeatureSpec.goal_shifts)",
     )
     parser.add_argument(
         "--no-noisy",

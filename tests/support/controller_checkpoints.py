@@ -31,15 +31,14 @@ def tiny_controller_checkpoints(directory: Path) -> tuple[Path, list[dict[str, A
 
     from services.controller.engine.checkpoint import save_checkpoint
     from services.controller.engine.dataset import build_frames
-    from services.controller.engine.features import FeatureSpec
     from services.controller.engine.policy import PolicyConfig
     from services.controller.engine.training import TrainingConfig, train_policy
-    from services.controller.train import FEATURES
+    from services.controller.train import FEATURES, feature_spec
 
     torch.set_num_threads(1)
     episodes = recorded_demonstrations()
-    for name, features in FEATURES.items():
-        spec = FeatureSpec(**features)
+    for name in FEATURES:
+        spec = feature_spec(name, episodes)
         frames = build_frames(episodes, spec, horizon=16)
         config = PolicyConfig(
             spec.state_dim,

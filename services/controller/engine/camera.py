@@ -117,11 +117,16 @@ class EdgeGeometry:
 
 
 def edge_geometry(
-    task_name: str, edge: str, node: str, next_node: str, objects: Sequence[np.ndarray]
+    task_name: str,
+    edge: str,
+    node: str,
+    next_node: str,
+    objects: Sequence[np.ndarray],
+    goal_shift: np.ndarray | None = None,
 ) -> EdgeGeometry:
     """The edge's geometry, matched in the scene graph `node` the edge starts from (call it
     once, where the edge starts: the object then moves, and its start position is what the
-    node text says)."""
+    node text says). `goal_shift` (m) is added to the goal point (FeatureSpec.goal_shifts)."""
     from shared.scene_text import boxed_node_centers, node_centers, read_subgoal
 
     args = read_subgoal(edge).args
@@ -131,10 +136,13 @@ def edge_geometry(
     now, after = node_centers(node), node_centers(next_node)
     second = now.get(args[1]) if len(args) > 1 else None
     goal = after.get(args[0])
+    goal_point = None if goal is None else camera.backproject(pixel_middle(goal))
+    if goal_point is not None and goal_shift is not None:
+        goal_point = (goal_point + goal_shift).astype(np.float32)
     return EdgeGeometry(
         argument_object=camera.assign(boxed_node_centers(node), objects).get(args[0]),
         second_point=None if second is None else camera.backproject(pixel_middle(second)),
-        goal_point=None if goal is None else camera.backproject(pixel_middle(goal)),
+        goal_point=goal_point,
     )
 
 

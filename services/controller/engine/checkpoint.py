@@ -28,6 +28,7 @@ from services.controller.engine.features import (
 from services.controller.engine.policy import ActionNormalizer, FlowMatchingPolicy, PolicyConfig
 from services.controller.engine.uncertainty import chunk_variance
 from shared.atomic_files import write_json_atomic
+from shared.scene_text import read_subgoal
 
 FORMAT = "vine-controller-checkpoint/1"
 # sigma0 of an executed chunk's start noise unless a caller says otherwise (executor.py says
@@ -65,7 +66,12 @@ class LoadedPolicy:
         if not self.spec.eef_relative or not condition.edge:
             return EdgeGeometry()
         return edge_geometry(
-            task, condition.edge, condition.node, condition.next_node, list(state.objects)
+            task,
+            condition.edge,
+            condition.node,
+            condition.next_node,
+            list(state.objects),
+            self.spec.goal_shift(read_subgoal(condition.edge).verb),
         )
 
     @property

@@ -36,6 +36,7 @@ from services.controller.engine.features import (
 from services.controller.engine.kinematics import forward_kinematics
 from shared import msgpack_numpy
 from shared.conventions import OBSERVED_BEFORE_ACTION
+from shared.scene_text import read_subgoal
 
 # Conditionings of a policy without subgoals: an episode is one segment.
 EPISODE_CONDITIONINGS = frozenset({"instruction", "scene"})
@@ -185,6 +186,44 @@ def _segments(episode: dict[str, Any], spec: FeatureSpec) -> list[tuple[int, int
     return out
 
 
+# A verb needs this many demonstrated edges before its goal points get a shift.
+MIN_GOAL_SHIFT_EDGES = 5
+
+
+def fit_goal_shifts(
+    episodes: Iterable[dict[str, Any]], min_edges: int = MIN_GOAL_SHIFT_EDGES
+) -> tuple[tuple[str, float, float, float], ...]:
+    """FeatureSpec.goal_shifts from successful demonstrations: per edge verb, the mean of
+    (where the edge's object was at the edge's end) - (its goal point on the table plane),
+    over the edges whose object was matched and whose next node places it. Fit on the
+    training episodes only; the held-out ones then measure it."""
+    residuals: dict[str, list[np.ndarray]] = {}
+    for episode in episodes:
+        if episode["outcome"]["status"] != "success":
+            continue
+        keyframes, poses = episode["keyframes"], episode["object_poses"]
+        last = len(poses) - 1
+        for k, subgoal in enumerate(episode["subgoals"]):
+            first = max(subgoal["start"], 0)
+            began = episode.get("first_edge_poses") if subgoal["start"] < 0 else None
+            objects = list(poses[first] if began is None else began)
+            edge = subgoal["label"]
+            geometry = edge_geometry(
+                episode["task"], edge, keyframes[k]["text"], keyframes[k + 1]["text"], objects
+            )
+            if geometry.goal_point is None or geometry.argument_object is None:
+                continue
+            ended = np.asarray(poses[min(subgoal["end"], last)][geometry.argument_object][:3])
+            verb = read_subgoal(edge).verb
+            residuals.setdefault(verb, []).append(ended - geometry.goal_point)
+    shifts = []
+    for verb, found in sorted(residuals.items()):
+        if len(found) >= min_edges:
+            x, y, z = (round(float(v), 4) for v in np.mean(found, axis=0))
+            shifts.append((verb, x, y, z))
+    return tuple(shifts)
+
+
 def build_frames(
     episodes: Iterable[dict[str, Any]], spec: FeatureSpec, horizon: int, done_window: int = 8
 ) -> FrameSet:
@@ -208,7 +247,12 @@ def build_frames(
                 began = episode.get("first_edge_poses") if start < 0 else None
                 poses = list(episode["object_poses"][first] if began is None else began)
                 geometry = edge_geometry(
-                    episode["task"], condition.edge, condition.node, condition.next_node, poses
+                    episode["task"],
+                    condition.edge,
+                    condition.node,
+                    condition.next_node,
+                    poses,
+                    spec.goal_shift(read_subgoal(condition.edge).verb),
                 )
             elif spec.scene_points:  # as the executor does where the flat policy starts
                 poses = list(episode["object_poses"][first])

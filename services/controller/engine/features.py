@@ -63,6 +63,14 @@ class FeatureSpec:
     # from the gripper with a presence flag and a fine copy, and fine copies of every
     # object's offset, the edge-free counterpart of System 1's edge geometry. 0: none.
     scene_points: int = 0
+    # Per edge verb, the mean offset (m, xyz) from the goal point back-projected onto the
+    # table plane to where the edge's object ended up in the training demonstrations
+    # (dataset.fit_goal_shifts), added to every goal point of that verb. An object that
+    # ends up above the table (a can on a drawer's floor, a charger held aloft) back-projects
+    # several cm beyond itself along the camera's ray; left in, that bias is many times
+    # FINE_CM, and the fine copy of the goal offset is saturated exactly where it should
+    # guide the last centimetres. Empty: uncorrected (checkpoints from before it).
+    goal_shifts: tuple[tuple[str, float, float, float], ...] = ()
 
     def __post_init__(self) -> None:
         if self.conditioning not in CONDITIONINGS:
@@ -92,13 +100,24 @@ class FeatureSpec:
     def condition_dim(self) -> int:
         return self.instruction_dim + self.edge_dim + 3 * 3 + 3
 
+    def goal_shift(self, verb: str) -> np.ndarray | None:
+        """The goal-point correction of edges of `verb` (m), None where there is none."""
+        for name, *offset in self.goal_shifts:
+            if name == verb:
+                return np.asarray(offset, dtype=np.float32)
+        return None
+
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> FeatureSpec:
         # checkpoints from before a feature existed were trained without it
-        return cls(**{"eef_relative": False, "fine_offsets": False, **data})
+        fields = {"eef_relative": False, "fine_offsets": False, **data}
+        fields["goal_shifts"] = tuple(
+            (str(v), float(x), float(y), float(z)) for v, x, y, z in fields.get("goal_shifts", ())
+        )
+        return cls(**fields)
 
 
 @dataclass(frozen=True)

@@ -75,3 +75,64 @@ def test_the_flat_policys_frames_see_the_fixtures_of_the_start_scene(
 def task_params(episode: dict[str, Any]) -> dict[str, Any]:
     task = load_task(episode["task"])
     return dict(task.config(episode["config"]).params)
+
+
+def _goal_errors(episode: dict[str, Any], spec: Any, verb: str) -> list[float]:
+    """The distances (m, in the table's plane) from each `verb` edge's goal point to where
+    its object ended up."""
+    from services.controller.engine.camera import edge_geometry
+    from shared.scene_text import read_subgoal
+
+    keyframes, poses = episode["keyframes"], episode["object_poses"]
+    errors = []
+    for k, subgoal in enumerate(episode["subgoals"]):
+        if read_subgoal(subgoal["label"]).verb != verb:
+            continue
+        geometry = edge_geometry(
+            episode["task"],
+            subgoal["label"],
+            keyframes[k]["text"],
+            keyframes[k + 1]["text"],
+            list(poses[subgoal["start"]]),
+            spec.goal_shift(verb),
+        )
+        assert geometry.goal_point is not None and geometry.argument_object is not None
+        ended = np.asarray(poses[min(subgoal["end"], len(poses) - 1)][geometry.argument_object][:3])
+        errors.append(float(np.linalg.norm((geometry.goal_point - ended)[:2])))
+    return errors
+
+
+def test_goal_shifts_fitted_on_one_demonstration_correct_anothers_goal_points() -> None:
+    import json
+
+    from services.controller.engine.dataset import fit_goal_shifts
+    from services.controller.engine.features import FeatureSpec
+
+    fitted_on, measured_on = recorded_demonstrations(2)
+    shifts = fit_goal_shifts([fitted_on], min_edges=1)
+    assert {"grasp", "insert"} <= {verb for verb, *_ in shifts}
+    assert fit_goal_shifts([fitted_on], min_edges=100) == ()
+    spec = FeatureSpec(goal_shifts=shifts)
+    assert FeatureSpec.from_json(json.loads(json.dumps(spec.to_json()))) == spec
+    # An inserted charger sits above the table plane, so its unshifted goal point lies
+    # centimetres beyond it along the camera's ray; the fitted shift brings it back.
+    before = _goal_errors(measured_on, FeatureSpec(), "insert")
+    after = _goal_errors(measured_on, spec, "insert")
+    assert min(before) > 0.03
+    assert max(after) < 0.03 and np.median(after) < 0.5 * np.median(before)
+
+
+def test_training_frames_carry_the_shifted_goal_point(episode: dict[str, Any]) -> None:
+    from services.controller.engine.dataset import build_frames
+    from services.controller.engine.features import ARM_JOINTS, FeatureSpec
+
+    plain = FeatureSpec()
+    shifted = FeatureSpec(goal_shifts=(("insert", 0.01, -0.02, 0.03),))
+    a, b = (build_frames([episode], spec, horizon=16) for spec in (plain, shifted))
+    goal = ARM_JOINTS + 3 + 8 * plain.max_objects + 3 + 3 * plain.max_objects + 8
+    offsets = b.states[:, goal : goal + 3] - a.states[:, goal : goal + 3]  # cm
+    moved = np.abs(offsets).sum(axis=1) > 1e-4
+    assert moved.any() and not moved.all()  # insert edges only
+    np.testing.assert_allclose(
+        offsets[moved], np.tile([1.0, -2.0, 3.0], (moved.sum(), 1)), atol=1e-3
+    )
