@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: venv demo test test-e2e lint typecheck openapi openapi-check up down status bench data train eval-clara eval-vine eval-persona motion-data train-motion eval-motionlm clean
+.PHONY: venv demo test test-e2e lint typecheck openapi openapi-check up down status bench data train train-clara eval-clara eval-vine eval-persona motion-data train-motion eval-motionlm clean
 
 $(STAMP): requirements.txt requirements-nodeps.txt pyproject.toml
 	test -x $(PY) || $(PY_BOOT) -m venv $(VENV)
@@ -118,6 +118,12 @@ eval-vine: $(STAMP)
 # each on 2 cores, resumable), then identified from behaviour; writes results/persona_eval.json.
 eval-persona: $(STAMP)
 	$(PY) -m pipelines.persona_eval --seeds $(or $(SEEDS),20)
+
+# CLARA's adapted planner (docs/clara.md): LoRA on the embedded SmolLM2-135M over the
+# project's generated planning corpus, 45 min of wall clock by default on 2 cores (resumable:
+# run it again to go on), written to .cache/checkpoints/clara-planner/model.
+train-clara: $(STAMP)
+	$(PY) -m pipelines.clara_planner.train $(if $(BUDGET),--budget-minutes $(BUDGET))
 
 eval-clara: $(STAMP)
 	$(PY) -m pipelines.clara_eval --out results/clara-eval --calibration-stride 3 --test-stride 1

@@ -133,6 +133,13 @@ def main() -> None:
     parser.add_argument("--calibration", type=Path, default=dataset.CALIBRATION_FILE)
     parser.add_argument("--out", type=Path, default=Path("results/clara-eval"))
     parser.add_argument("--llm-url", default=None, help="OpenAI-compatible /v1 base URL")
+    parser.add_argument(
+        "--llm-checkpoint",
+        type=Path,
+        default=None,
+        help="serve this transformers checkpoint (e.g. `make train-clara`'s <out>/model) "
+        "from an embedded llm service for the run",
+    )
     parser.add_argument("--limit", type=int, default=None, help="first N test commands")
     parser.add_argument("--samples", type=int, default=10, help="H")
     parser.add_argument(
@@ -166,7 +173,9 @@ def main() -> None:
     # SIGTERM unwinds like Ctrl-C, so an embedded llm service started here is stopped too.
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     try:
-        with language_model_url(args.llm_url, "clara-eval") as url:
+        if args.llm_checkpoint is not None and args.llm_url is not None:
+            parser.error("--llm-checkpoint serves its own model: drop --llm-url")
+        with language_model_url(args.llm_url, "clara-eval", args.llm_checkpoint) as url:
             asyncio.run(run(args, url))
     except dataset.DatasetError as error:
         parser.exit(2, f"error: {error}\n")

@@ -15,7 +15,12 @@ import torch
 from services.llm.engine.embedder import TextEmbedder
 from services.llm.engine.text_engine import PromptScoring, TextEngine
 from shared.cpu_features import cpu_has_bf16
-from shared.llm_weights import cached_checkpoint, packaged_embedding_model, packaged_gguf
+from shared.llm_weights import (
+    ModelFilesMissing,
+    cached_checkpoint,
+    packaged_embedding_model,
+    packaged_gguf,
+)
 from shared.settings.llm import LLMServerSettings
 
 log = logging.getLogger(__name__)
@@ -75,11 +80,26 @@ class UnknownEngine(ValueError):
         super().__init__(f"unknown LLM engine {name!r}; known: {', '.join(sorted(ENGINES))}")
 
 
+def completion_checkpoint(settings: LLMServerSettings) -> Path:
+    """The transformers checkpoint to serve: `checkpoint_dir` when set (checked here, so a
+    wrong path stops the server at start), else the GGUF converted into the cache."""
+    if settings.checkpoint_dir is not None:
+        folder = settings.checkpoint_dir
+        missing = [f for f in ("config.json", "tokenizer.json") if not (folder / f).is_file()]
+        if missing:
+            raise ModelFilesMissing(
+                f"LLM_SERVER_CHECKPOINT_DIR {folder} is not a transformers checkpoint "
+                f"(missing {', '.join(missing)})"
+            )
+        return folder
+    return cached_checkpoint(settings.gguf_path or packaged_gguf(), settings.cache_dir)
+
+
 def load_engine(settings: LLMServerSettings) -> tuple[TextEngine, PromptScoring]:
     """The completion model on the settings' engine (converting its weights on first use)."""
     if settings.engine not in ENGINES:
         raise UnknownEngine(settings.engine)
-    checkpoint = cached_checkpoint(settings.gguf_path or packaged_gguf(), settings.cache_dir)
+    checkpoint = completion_checkpoint(settings)
     engines = ENGINES[settings.engine](settings, checkpoint)
     # After the load: CTranslate2 sets the OpenMP thread count to its own per replica, which
     # the embedding model (torch) would otherwise inherit.
