@@ -45,7 +45,7 @@ def _robots(records: Sequence[dict[str, Any]]) -> list[str]:
     return sorted({r["robot"] for r in records})
 
 
-def _auroc(records: Sequence[dict[str, Any]], score: str) -> float:
+def score_auroc(records: Sequence[dict[str, Any]], score: str) -> float:
     rows = [r for r in records if score in r["scores"]]
     return auroc([r["scores"][score] for r in rows], [r["label"] != "clear" for r in rows])
 
@@ -64,7 +64,7 @@ def _with_ci(records: Sequence[dict[str, Any]], statistic: Any) -> str:
     return f"{value:.3f} [{low:.2f}, {high:.2f}]"
 
 
-def _accuracy(rows: Sequence[dict[str, Any]], key: str) -> float:
+def classifier_accuracy(rows: Sequence[dict[str, Any]], key: str) -> float:
     return accuracy([r[key]["label"] for r in rows], [r["label"] for r in rows])
 
 
@@ -119,19 +119,19 @@ def tables(records: Sequence[dict[str, Any]], thresholds: dict[str, Any]) -> str
         head.rstrip("\n"),
     ]
     for key, name in SCORES.items():
-        whole = _with_ci(records, lambda rows, k=key: _auroc(rows, k))
-        cells = [_fmt(_auroc(by_robot[b], key)) for b in robots]
+        whole = _with_ci(records, lambda rows, k=key: score_auroc(rows, k))
+        cells = [_fmt(score_auroc(by_robot[b], key)) for b in robots]
         lines.append(f"| {name} | {whole} | " + " | ".join(cells) + " |")
     lines += ["", "### Ablation of CLARA's uncertainty (AUROC)", "", head.rstrip("\n")]
     for key, name in ABLATIONS.items():
         if all(key in r["scores"] for r in records):
-            whole = _with_ci(records, lambda rows, k=key: _auroc(rows, k))
-            cells = [_fmt(_auroc(by_robot[b], key)) for b in robots]
+            whole = _with_ci(records, lambda rows, k=key: score_auroc(rows, k))
+            cells = [_fmt(score_auroc(by_robot[b], key)) for b in robots]
             lines.append(f"| {name} | {whole} | " + " | ".join(cells) + " |")
     lines += ["", "### Classification: three-way accuracy", "", head.rstrip("\n")]
     for key, name in CLASSIFIERS.items():
-        whole = _with_ci(records, lambda rows, k=key: _accuracy(rows, k))
-        cells = [_fmt(_accuracy(rows, key)) for rows in by_robot.values()]
+        whole = _with_ci(records, lambda rows, k=key: classifier_accuracy(rows, k))
+        cells = [_fmt(classifier_accuracy(rows, key)) for rows in by_robot.values()]
         lines.append(f"| {name} | {whole} | " + " | ".join(cells) + " |")
     lines += [
         "",
@@ -212,7 +212,7 @@ def roc_plot(records: Sequence[dict[str, Any]], path: Path, size: int = 520) -> 
         cv2.polylines(image, [points], False, colour, 2, cv2.LINE_AA)
         y = margin + 20 + 22 * i
         cv2.line(image, (x0 + size + 15, y - 4), (x0 + size + 35, y - 4), colour, 2)
-        label = f"{name.split(' (')[0][:26]} {_fmt(_auroc(records, key))}"
+        label = f"{name.split(' (')[0][:26]} {_fmt(score_auroc(records, key))}"
         cv2.putText(image, label, (x0 + size + 40, y), font, 0.38, (0, 0, 0), 1, cv2.LINE_AA)
     path.parent.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(path), image)
