@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 from collections.abc import Callable, Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -99,11 +100,10 @@ def comparison(runs: dict[str, dict[str, dict[str, Any]]]) -> str:
         for label in LABELS
     }
     accuracy: dict[str, Statistic] = {
-        label: (lambda rows, key=key: classifier_accuracy(rows, key))
-        for key, label in CLASSIFIERS.items()
+        label: partial(classifier_accuracy, key=key) for key, label in CLASSIFIERS.items()
     }
     scores: dict[str, Statistic] = {
-        label: (lambda rows, key=key: score_auroc(rows, key))
+        label: partial(score_auroc, score=key)
         for key, label in {
             **SCORES,
             **{k: v for k, v in ABLATIONS.items() if k not in SCORES},
