@@ -136,6 +136,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     started = time.monotonic()
+    commit = git_commit()  # the code that runs, not the one checked out when it ends
     settings = LLMServerSettings()
     base = cached_checkpoint(settings.gguf_path or packaged_gguf(), settings.cache_dir)
     tokenizer = AutoTokenizer.from_pretrained(base)
@@ -236,7 +237,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     partial.rename(target)
     manifest = {
         "base": str(base.name),
-        "commit": git_commit(),
+        "commit": commit,
         "settings": {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
         "steps": progress["step"],
         "total_steps": total_steps,
