@@ -29,6 +29,7 @@ from pipelines.clara_eval.report import (
     classifier_accuracy,
     score_auroc,
     text_checks,
+    with_ci,
 )
 
 Records = list[dict[str, Any]]
@@ -43,14 +44,6 @@ def load_records(path: Path) -> dict[str, dict[str, Any]]:
 def shared_commands(runs: dict[str, dict[str, dict[str, Any]]]) -> list[str]:
     keys = set.intersection(*(set(r) for r in runs.values()))
     return sorted(keys, key=lambda k: (len(k), k))
-
-
-def _cell(rows: Records, statistic: Statistic) -> str:
-    value = statistic(rows)
-    low, high = bootstrap_ci(lambda idx: statistic([rows[i] for i in idx]), len(rows))
-    if np.isnan(value):
-        return "n/a"
-    return f"{value:.3f} [{low:.2f}, {high:.2f}]"
 
 
 def _paired(first: Records, other: Records, statistic: Statistic) -> str:
@@ -73,7 +66,7 @@ def table(
     header = ["", *names, *(f"{n} - {names[0]}" for n in names[1:])]
     lines = [f"### {title}", "", "| " + " | ".join(header) + " |", "|---" * len(header) + "|"]
     for label, statistic in statistics.items():
-        cells = [_cell(rows, statistic) for rows in rows_by_run.values()]
+        cells = [with_ci(rows, statistic) for rows in rows_by_run.values()]
         cells += [_paired(first, rows_by_run[n], statistic) for n in names[1:]]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return [*lines, ""]

@@ -54,7 +54,7 @@ def _fmt(value: float) -> str:
     return "n/a" if np.isnan(value) else f"{value:.3f}"
 
 
-def _with_ci(records: Sequence[dict[str, Any]], statistic: Any) -> str:
+def with_ci(records: Sequence[dict[str, Any]], statistic: Any) -> str:
     """The statistic over all records and its 95% bootstrap interval over commands."""
     rows = list(records)
     value = statistic(rows)
@@ -119,18 +119,18 @@ def tables(records: Sequence[dict[str, Any]], thresholds: dict[str, Any]) -> str
         head.rstrip("\n"),
     ]
     for key, name in SCORES.items():
-        whole = _with_ci(records, lambda rows, k=key: score_auroc(rows, k))
+        whole = with_ci(records, lambda rows, k=key: score_auroc(rows, k))
         cells = [_fmt(score_auroc(by_robot[b], key)) for b in robots]
         lines.append(f"| {name} | {whole} | " + " | ".join(cells) + " |")
     lines += ["", "### Ablation of CLARA's uncertainty (AUROC)", "", head.rstrip("\n")]
     for key, name in ABLATIONS.items():
         if all(key in r["scores"] for r in records):
-            whole = _with_ci(records, lambda rows, k=key: score_auroc(rows, k))
+            whole = with_ci(records, lambda rows, k=key: score_auroc(rows, k))
             cells = [_fmt(score_auroc(by_robot[b], key)) for b in robots]
             lines.append(f"| {name} | {whole} | " + " | ".join(cells) + " |")
     lines += ["", "### Classification: three-way accuracy", "", head.rstrip("\n")]
     for key, name in CLASSIFIERS.items():
-        whole = _with_ci(records, lambda rows, k=key: classifier_accuracy(rows, k))
+        whole = with_ci(records, lambda rows, k=key: classifier_accuracy(rows, k))
         cells = [_fmt(classifier_accuracy(rows, key)) for rows in by_robot.values()]
         lines.append(f"| {name} | {whole} | " + " | ".join(cells) + " |")
     lines += [

@@ -35,6 +35,7 @@ from pipelines.clara_planner.robot_kinds import (
     RobotKind,
     Task,
 )
+from services.clara.engine.action_grammar import parse_plan
 from services.clara.engine.prompting import feasibility_prompt, sampled_prompt
 from shared.models.clara import Demonstration, RobotProfileCreate, Scene
 
@@ -77,7 +78,7 @@ def _people(rng: random.Random, count: int) -> list[str]:
     return sorted(names)
 
 
-def _scene(kind: RobotKind, rng: random.Random, people: int | None = None) -> Scene:
+def _scene(kind: RobotKind, rng: random.Random) -> Scene:
     objects: list[str] = []
     for names in kind.categories.values():
         objects += rng.sample(names, min(len(names), rng.randint(2, 4)))
@@ -85,8 +86,8 @@ def _scene(kind: RobotKind, rng: random.Random, people: int | None = None) -> Sc
     objects += rng.sample(others, rng.randint(0, 3))  # distractors of other kinds
     objects = list(dict.fromkeys(objects))
     rng.shuffle(objects)
-    count = people if people is not None else (rng.randint(2, 4) if kind.needs_people else 0)
-    if not kind.needs_people and people is None and rng.random() < 0.4:
+    count = rng.randint(2, 4) if kind.needs_people else 0
+    if not kind.needs_people and rng.random() < 0.4:
         count = rng.randint(1, 3)
     floorplan = rng.sample(HOME_PLACES, rng.randint(3, 5))
     return Scene(objects=objects, people=_people(rng, count), floorplan=floorplan)
@@ -129,7 +130,7 @@ def _fill(
     return text, [f"robot.{s.action}({chosen[s.slot]})" for s in task.steps]
 
 
-def _clear_task(kind: RobotKind, rng: random.Random, ambiguous: bool) -> Task:
+def _task(kind: RobotKind, rng: random.Random, ambiguous: bool) -> Task:
     return rng.choice([t for t in kind.tasks if t.ambiguous == ambiguous])
 
 
@@ -140,7 +141,7 @@ def _demonstrations(kind: RobotKind, rng: random.Random, excluded: set[str]) -> 
     count = rng.randint(3, 5)
     while len(demos) < count:
         scene = _scene(kind, rng)
-        filled = _fill(_clear_task(kind, rng, ambiguous=False), kind, scene, rng)
+        filled = _fill(_task(kind, rng, ambiguous=False), kind, scene, rng)
         if filled is None or normalise(filled[0]) in excluded | goals:
             continue
         goals.add(normalise(filled[0]))
@@ -167,8 +168,10 @@ def _infeasible(kind: RobotKind, scene: Scene, rng: random.Random) -> tuple[str,
     roll = rng.random()
     if roll < 0.4:
         other = rng.choice([k for k in KINDS if not set(k.actions) <= set(kind.actions)])
-        filled = _fill(_clear_task(other, rng, ambiguous=False), other, _scene(other, rng), rng)
-        if filled is None or all(line.split("(")[0][6:] in kind.actions for line in filled[1]):
+        filled = _fill(_task(other, rng, ambiguous=False), other, _scene(other, rng), rng)
+        if filled is None or all(
+            a.action in kind.actions for a in parse_plan("\n".join(filled[1])).actions
+        ):
             return None
         return filled
     if roll < 0.75:
@@ -184,7 +187,7 @@ def _infeasible(kind: RobotKind, scene: Scene, rng: random.Random) -> tuple[str,
         value = rng.choice(pool)
         return template.replace("{" + slot + "}", value), [f"robot.{verb}({value})"]
     # One of its own tasks, on an object of its kind that is not in this scene.
-    task = _clear_task(kind, rng, ambiguous=False)
+    task = _task(kind, rng, ambiguous=False)
     object_slots = [s.slot for s in task.steps if s.slot.startswith("object:")]
     if not object_slots:
         return None
@@ -224,7 +227,7 @@ def examples(seed: int, count: int) -> Iterator[Example]:
             ambiguous = example_kind == "ambiguous" or (
                 example_kind == "feasibility" and rng.random() < 0.3
             )
-            filled = _fill(_clear_task(robot_kind, rng, ambiguous), robot_kind, scene, rng)
+            filled = _fill(_task(robot_kind, rng, ambiguous), robot_kind, scene, rng)
         if filled is None or normalise(filled[0]) in excluded:
             continue
         goal, plan = filled
