@@ -22,6 +22,9 @@ from shared.models.clara import RobotProfileCreate, Scene
 MAX_OPTIONS = 4
 MAX_LISTED = 5
 KIND_PLURAL = {"object": "objects", "person": "people", "place": "places"}
+# The prompt's own section names: a small model sometimes writes `clean(floorplan)`, which
+# names the prompt's layout, not a thing the person asked for.
+PROMPT_WORDS = frozenset({"objects", "people", "floorplan", "scene"})
 
 
 def scene_entities(scene: Scene) -> dict[str, list[str]]:
@@ -153,7 +156,35 @@ def missing_capability(
         action, kind, argument = wrong_kind.most_common(1)[0][0]
         return f"I can {_verb(action)} only {KIND_PLURAL[kind]}, and {argument} is not one."
     if absent:
-        thing = absent.most_common(1)[0][0]
-        listed = spoken_list(everything[:MAX_LISTED], "and")
-        return f"I see no {thing} here; I see {listed}." if listed else f"I see no {thing} here."
+        return _not_here(absent.most_common(1)[0][0], everything)
     return None
+
+
+def _not_here(thing: str, everything: Sequence[str]) -> str:
+    listed = spoken_list(everything[:MAX_LISTED], "and")
+    return f"I see no {thing} here; I see {listed}." if listed else f"I see no {thing} here."
+
+
+def absent_consensus(plans: Sequence[ParsedPlan], scene: Scene) -> str | None:
+    """The reason a goal is infeasible when more than half of the samples reach for one
+    thing the scene does not hold (every sample of "make sushi" grabs sushi, in a kitchen
+    without it); None otherwise. The caller rules infeasible only where the samples offer
+    no choice among the scene's own things (`disagreement` is None): "prepare a snack" whose
+    samples grab bread, apple or "snack" is a question, not a refusal."""
+    entities = scene_entities(scene)
+    everything = [n for names in entities.values() for n in names]
+    named: Counter[str] = Counter()
+    for plan in plans:
+        named.update(
+            {
+                act.argument.lower()
+                for act in plan.actions
+                if act.argument
+                and act.argument.lower() not in PROMPT_WORDS
+                and not any(names_match(act.argument, n) for n in everything)
+            }
+        )
+    if not named:
+        return None
+    thing, count = named.most_common(1)[0]
+    return _not_here(thing, everything) if count > len(plans) / 2 else None

@@ -16,7 +16,12 @@ from services.clara.engine.feasibility import (
     reads_yes,
     yes_no_log_odds,
 )
-from services.clara.engine.grounded_text import disagreement, missing_capability, scene_entities
+from services.clara.engine.grounded_text import (
+    absent_consensus,
+    disagreement,
+    missing_capability,
+    scene_entities,
+)
 from services.clara.engine.language_model import LanguageModel
 from services.clara.engine.prompting import (
     feasibility_prompt,
@@ -178,6 +183,15 @@ class Clara:
             decision.explanation = missing or (
                 f"none of the plans I considered uses my actions ({', '.join(robot.actions)})"
             )
+            decision.timing_ms["feasibility"] = (time.perf_counter() - mark) * 1000
+            return
+        # A small model answers the feasibility question "yes" for nearly any goal; when
+        # most samples agree on fetching something the scene lacks, and offer no choice
+        # among what it holds, the samples have already answered it.
+        absent = absent_consensus(decision.plans, scene) if options.grounding else None
+        if absent is not None and disagreement(decision.plans, robot, scene) is None:
+            decision.label = "infeasible"
+            decision.explanation = absent
             decision.timing_ms["feasibility"] = (time.perf_counter() - mark) * 1000
             return
         feasibility = feasibility_prompt(base_prompt, robot, goal)

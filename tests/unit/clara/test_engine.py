@@ -203,3 +203,19 @@ def test_grounding_catches_consistent_plans_outside_the_action_set() -> None:
 def test_unparseable_samples_are_counted() -> None:
     decision, _ = _decide(["nonsense", "pick(red block)"])
     assert decision.unparseable == 3
+
+
+def test_samples_agreeing_on_something_absent_rule_infeasible_without_asking() -> None:
+    decision, model = _decide(["pick(purple cube)\nrobot.place(green bowl)"], feasible=True)
+    assert decision.label == "infeasible"
+    assert decision.explanation is not None
+    assert decision.explanation.startswith("I see no purple cube here; I see ")
+    assert model.calls == [6]  # the feasibility question is not asked
+
+
+def test_an_absent_thing_beside_real_options_is_still_a_question() -> None:
+    plans = ["pick(purple cube)", "pick(red block)", "pick(purple cube)", "pick(blue block)"]
+    plans += ["pick(purple cube)", "pick(purple cube)"]  # 4 of the 6 samples reach for it
+    decision, _ = _decide(plans, feasible=True)
+    assert decision.label == "ambiguous"
+    assert decision.question == "Which one should I pick: red block or blue block?"

@@ -3,7 +3,12 @@ own limits, never something outside the scene."""
 
 from services.clara.engine.action_grammar import parse_plan
 from services.clara.engine.builtin_robots import BUILTIN_ROBOTS
-from services.clara.engine.grounded_text import disagreement, missing_capability, spoken_list
+from services.clara.engine.grounded_text import (
+    absent_consensus,
+    disagreement,
+    missing_capability,
+    spoken_list,
+)
 from shared.models.clara import Scene
 
 COOKING = BUILTIN_ROBOTS["cooking"]
@@ -88,3 +93,15 @@ def test_the_first_step_the_samples_split_on_is_asked_about_first() -> None:
     )
     split = disagreement(plans, COOKING, KITCHEN)
     assert split is not None and split.action == "grab"  # not plate, though it has more
+
+
+def test_a_thing_most_samples_reach_for_but_the_scene_lacks_is_the_reason() -> None:
+    sushi = _plans("grab(sushi)\nrobot.plate(sushi)", "grab(sushi)", "grab(sushi)", "grab(bread)")
+    assert absent_consensus(sushi, KITCHEN) == (
+        "I see no sushi here; I see water, orange juice, milk, bread and cup."
+    )
+    # Half is not more than half; a partial name ("juice") is in the scene; the prompt's
+    # own section names are no thing at all.
+    assert absent_consensus(_plans("grab(sushi)", "grab(bread)"), KITCHEN) is None
+    assert absent_consensus(_plans("grab(juice)", "grab(juice)"), KITCHEN) is None
+    assert absent_consensus(_plans("grab(objects)", "grab(objects)"), KITCHEN) is None
