@@ -13,8 +13,12 @@ COPY shared ./shared
 COPY gateway ./gateway
 COPY services ./services
 COPY sim ./sim
+COPY models ./models
 RUN pip install --no-deps -e .
-# Convert the packaged GGUF once at build time so the llm container starts in seconds.
+# Convert the packaged GGUF and merge the served adapters once at build time, so the llm
+# container starts in seconds.
 RUN python -c "from shared.settings.llm import LLMServerSettings as S; \
-from services.llm.engine.weights import cached_checkpoint, packaged_gguf; \
-cached_checkpoint(packaged_gguf(), S().cache_dir)"
+from services.llm.engine.adapters import merged_checkpoint; \
+from services.llm.engine.runtime import completion_checkpoint; \
+s = S(); base = completion_checkpoint(s); \
+[merged_checkpoint(n, f, base, s.cache_dir) for n, f in s.adapters.items()]"

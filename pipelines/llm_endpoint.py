@@ -28,7 +28,12 @@ def language_model_url(
         return
     log_dir = Path(tempfile.mkdtemp(prefix=f"{purpose}-"))
     print(f"starting an embedded llm service (log: {log_dir / 'llm.log'})", flush=True)
-    env = {} if checkpoint_dir is None else {"LLM_SERVER_CHECKPOINT_DIR": str(checkpoint_dir)}
+    # A checkpoint of its own is served alone: the default adapters fit the packaged base.
+    env = (
+        {}
+        if checkpoint_dir is None
+        else {"LLM_SERVER_CHECKPOINT_DIR": str(checkpoint_dir), "LLM_SERVER_ADAPTERS": "{}"}
+    )
     process, started = start_app(
         "llm", "services.llm.app:create_app", log_dir, env=env, timeout_s=600
     )

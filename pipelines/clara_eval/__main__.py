@@ -2,12 +2,14 @@
 and every baseline on the test file, write records, tables and the ROC plot.
 
 The language model is the one at --llm-url (or LLM_BASE_URL); without either, the
-platform's own llm service if `make up` runs it, else an embedded one started for the run.
+platform's own llm service if `make up` runs it, else an embedded one started for the run,
+whose adapted planner (`clara-planner`) CLARA uses unless --llm-model names another.
 
     .venv/bin/python -m pipelines.clara_eval --out results/clara-eval
     .venv/bin/python -m pipelines.clara_eval --limit 12   # a quick look
     .venv/bin/python -m pipelines.clara_eval --robots plug_insertion drawer_packing \
         --calibrate-only --write-thresholds   # new robots' thresholds, the others kept
+    .venv/bin/python -m pipelines.clara_eval --llm-model SmolLM2-135M-Instruct  # the base
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import os
 import signal
 import sys
 from pathlib import Path
@@ -31,6 +34,7 @@ from services.clara.engine.builtin_robots import BUILTIN_ROBOTS, CALIBRATION_FIL
 from services.clara.engine.language_model import OpenAICompatibleModel
 from services.clara.engine.pipeline import Clara
 from shared.clients.llm import LLMClient
+from shared.settings.llm import CLARA_PLANNER
 
 THRESHOLDS_FILE = CALIBRATION_FILE
 
@@ -63,7 +67,7 @@ async def run(args: argparse.Namespace, url: str) -> None:
     await asyncio.to_thread(out.mkdir, parents=True, exist_ok=True)
     records_path = out / "records.jsonl"
     async with LLMClient(url, timeout_s=600) as client:
-        model = MemoModel(OpenAICompatibleModel(client))
+        model = MemoModel(OpenAICompatibleModel(client, args.llm_model))
         thresholds_path = out / "thresholds.json"
         if args.resume and thresholds_path.exists():
             thresholds = json.loads(thresholds_path.read_text())
@@ -75,7 +79,7 @@ async def run(args: argparse.Namespace, url: str) -> None:
         if args.calibrate_only:
             print(json.dumps(thresholds, indent=1))
             if args.write_thresholds:
-                await _write_thresholds(url, thresholds)
+                await _write_thresholds(url, args.llm_model, thresholds)
             return
         done: dict[str, dict[str, Any]] = {}
         if args.resume and records_path.exists():
@@ -105,13 +109,13 @@ async def run(args: argparse.Namespace, url: str) -> None:
     print(report)
     print(f"records, report.md and roc.png in {out}")
     if args.write_thresholds:
-        await _write_thresholds(url, thresholds)
+        await _write_thresholds(url, args.llm_model, thresholds)
 
 
-async def _write_thresholds(url: str, thresholds: dict[str, Any]) -> None:
+async def _write_thresholds(url: str, model: str | None, thresholds: dict[str, Any]) -> None:
     """Into the built-in defaults: the robots calibrated now replace their entries, the
     others keep theirs when the model is the same one (another model starts afresh)."""
-    model = ((await _model_ids(url)) or ["unknown"])[0]
+    model = model or ((await _model_ids(url)) or ["unknown"])[0]
     stored = json.loads(THRESHOLDS_FILE.read_text()) if THRESHOLDS_FILE.exists() else {}
     robots = stored.get("robots", {}) if stored.get("model") == model else {}
     robots = dict(sorted({**robots, **thresholds}.items()))
@@ -139,6 +143,12 @@ def main() -> None:
         default=None,
         help="serve this transformers checkpoint (e.g. `make train-clara`'s <out>/model) "
         "from an embedded llm service for the run",
+    )
+    parser.add_argument(
+        "--llm-model",
+        default=None,
+        help=f"completion model id (default: {CLARA_PLANNER} on an embedded llm service, the "
+        "server's default at --llm-url)",
     )
     parser.add_argument("--limit", type=int, default=None, help="first N test commands")
     parser.add_argument("--samples", type=int, default=10, help="H")
@@ -175,6 +185,9 @@ def main() -> None:
     try:
         if args.llm_checkpoint is not None and args.llm_url is not None:
             parser.error("--llm-checkpoint serves its own model: drop --llm-url")
+        foreign = args.llm_url or os.environ.get("LLM_BASE_URL")
+        if args.llm_model is None and not foreign and args.llm_checkpoint is None:
+            args.llm_model = CLARA_PLANNER
         with language_model_url(args.llm_url, "clara-eval", args.llm_checkpoint) as url:
             asyncio.run(run(args, url))
     except dataset.DatasetError as error:

@@ -7,10 +7,10 @@ corpus of `corpus.py` with the loss on the continuation only, within a wall-cloc
 the run stops when the budget or the epochs are spent, whichever comes first. Resumable:
 the adapter, the optimiser and the position in the corpus are saved every
 `--save-every` steps under `<out>/state/`, and a rerun with the same `--out` goes on from
-there (a finished run only writes its model again). The merged model is written to
-`<out>/model/` (a transformers checkpoint the LLM server serves with
-`LLM_SERVER_CHECKPOINT_DIR=<out>/model`), with `<out>/manifest.json`: the settings, the
-steps, the held-out loss before and after, the commit.
+there (a finished run only writes its adapter again). The adapter is written to
+`--adapter-out` (default `models/clara-planner/`, which the LLM server merges into its base
+and serves as model `clara-planner`): peft's adapter files with `manifest.json`, the
+settings, the steps, the held-out loss before and after, the commit.
 """
 
 from __future__ import annotations
@@ -37,6 +37,8 @@ from shared.settings.llm import LLMServerSettings
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_OUT = REPO_ROOT / ".cache" / "checkpoints" / "clara-planner"
+# The adapter the LLM server serves as model `clara-planner` (LLM_SERVER_ADAPTERS).
+DEFAULT_ADAPTER = REPO_ROOT / "models" / "clara-planner"
 LORA_TARGETS = ["q_proj", "k_proj", "v_proj", "o_proj", "gate_proj", "up_proj", "down_proj"]
 # The held-out corpus is drawn from its own seed: never a training example.
 VALIDATION_SEED_OFFSET = 1_000_003
@@ -50,7 +52,8 @@ class Encoded:
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT, help="training state (resumable)")
+    p.add_argument("--adapter-out", type=Path, default=DEFAULT_ADAPTER, help="the trained adapter")
     p.add_argument("--examples", type=int, default=3000, help="training corpus size")
     p.add_argument("--val-examples", type=int, default=150)
     p.add_argument("--seed", type=int, default=0, help="corpus and initialisation seed")
@@ -67,10 +70,17 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def git_commit() -> str:
-    try:
+    """HEAD, with "+changes" where tracked files differ from it: the code that ran is then
+    not exactly the commit's."""
+
+    def git(*args: str) -> str:
         return subprocess.run(
-            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=REPO_ROOT, check=True
+            ["git", *args], capture_output=True, text=True, cwd=REPO_ROOT, check=True
         ).stdout.strip()
+
+    try:
+        head = git("rev-parse", "HEAD")
+        return head + ("+changes" if git("status", "--porcelain", "--untracked-files=no") else "")
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
 
@@ -227,18 +237,15 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     save_state()
 
     val_loss = validation_loss(model, val_rows, dtype)
-    merged = model.merge_and_unload()
-    target = args.out / "model"
-    partial = target.with_name("model.partial")
-    shutil.rmtree(partial, ignore_errors=True)
-    merged.save_pretrained(partial)
-    tokenizer.save_pretrained(partial)
-    shutil.rmtree(target, ignore_errors=True)
-    partial.rename(target)
     manifest = {
         "base": str(base.name),
         "commit": commit,
-        "settings": {k: str(v) if isinstance(v, Path) else v for k, v in vars(args).items()},
+        "settings": {
+            k: str(v.relative_to(REPO_ROOT) if v.is_relative_to(REPO_ROOT) else v)
+            if isinstance(v, Path)
+            else v
+            for k, v in vars(args).items()
+        },
         "steps": progress["step"],
         "total_steps": total_steps,
         "examples_seen": progress["step"] * args.batch,
@@ -247,8 +254,31 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "val_loss": val_loss,
         "wall_seconds_this_run": round(time.monotonic() - started, 1),
     }
-    write_json_atomic(args.out / "manifest.json", manifest)
+    write_adapter(model, base.name, args.adapter_out, manifest)
     return manifest
+
+
+def write_adapter(model: Any, base_name: str, folder: Path, manifest: dict[str, Any]) -> None:
+    """The LoRA tensors in float16 (half the bytes, ~10 MB at rank 16; the server merges
+    them into its float32 or bfloat16 base), peft's adapter_config.json and the manifest,
+    replacing `folder` whole once complete."""
+    from peft import get_peft_model_state_dict
+    from safetensors.torch import save_file
+
+    partial = folder.with_name(folder.name + ".partial")
+    shutil.rmtree(partial, ignore_errors=True)
+    partial.mkdir(parents=True)
+    tensors = {
+        k: v.detach().to(torch.float16).contiguous()
+        for k, v in get_peft_model_state_dict(model).items()
+    }
+    save_file(tensors, str(partial / "adapter_model.safetensors"), metadata={"format": "pt"})
+    config = model.peft_config["default"]
+    config.base_model_name_or_path = base_name  # not the local cache path it was read from
+    config.save_pretrained(str(partial))
+    write_json_atomic(partial / "manifest.json", manifest)
+    shutil.rmtree(folder, ignore_errors=True)
+    partial.rename(folder)
 
 
 def main(argv: list[str] | None = None) -> int:

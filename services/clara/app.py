@@ -28,7 +28,7 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     app.state.store = store
     app.state.llm = client
     app.state.clara = Clara(
-        OpenAICompatibleModel(client, settings.llm_model, settings.embedding_model)
+        OpenAICompatibleModel(client, settings.completion_model, settings.embedding_model)
     )
     app.state.profiles = ProfileStore(store, settings.default_threshold)
     app.state.dialogues = DialogueStore(store, settings.session_ttl_s)

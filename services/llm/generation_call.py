@@ -28,7 +28,7 @@ from services.llm.engine.generation import (
     Sample,
     UnknownTokenId,
 )
-from services.llm.engine.runtime import LLMRuntime
+from services.llm.engine.runtime import CompletionModel
 from shared.disconnect import wait_for_disconnect
 from shared.problem import ProblemError
 
@@ -64,25 +64,25 @@ async def _off_loop(
 
 
 async def generate(
-    runtime: LLMRuntime,
+    model: CompletionModel,
     prompts: Sequence[str | list[int]],
     params: GenerationParams,
     field: str,
     request: Request,
 ) -> GenerationResult:
     def work(cancel: threading.Event) -> GenerationResult:
-        return runtime.generator.generate(prompts, params, cancel)
+        return model.generator.generate(prompts, params, cancel)
 
     return await _off_loop(work, prompts, field, request)
 
 
 async def score(
-    runtime: LLMRuntime, encoded: list[list[int]], top_logprobs: int, request: Request
+    model: CompletionModel, encoded: list[list[int]], top_logprobs: int, request: Request
 ) -> list[PromptScore]:
     """Every prompt token's logprob (`echo` with `logprobs`); the prompts checked already."""
 
     def work(cancel: threading.Event) -> list[PromptScore]:
-        return runtime.scorer.score(encoded, top_logprobs, cancel)
+        return model.scorer.score(encoded, top_logprobs, cancel)
 
     return await _off_loop(work, encoded, "body.prompt", request)
 
@@ -104,12 +104,12 @@ class TextDelta:
 
 
 def check_prompts(
-    runtime: LLMRuntime, prompts: Sequence[str | list[int]], params: GenerationParams, field: str
+    model: CompletionModel, prompts: Sequence[str | list[int]], params: GenerationParams, field: str
 ) -> list[list[int]]:
     """The prompts' token ids; one too long or of unknown ids as a 422 (before a stream's
     first byte, or before scoring)."""
     try:
-        return runtime.generator.check_prompts(prompts, params)
+        return model.generator.check_prompts(prompts, params)
     except (PromptTooLong, UnknownTokenId) as exc:
         where = f"{field}.{exc.index}" if len(prompts) > 1 else field
         raise ProblemError.invalid_field(where, str(exc)) from None
@@ -125,12 +125,12 @@ class StreamingGeneration:
 
     def __init__(
         self,
-        runtime: LLMRuntime,
+        model: CompletionModel,
         prompts: Sequence[str | list[int]],
         params: GenerationParams,
         request: Request,
     ) -> None:
-        self.runtime, self.prompts, self.params, self.request = runtime, prompts, params, request
+        self.model, self.prompts, self.params, self.request = model, prompts, params, request
         self.cancel = threading.Event()
         self.stopped = threading.Event()  # ended by its cancel flag
         self.queue: asyncio.Queue[list[TextDelta] | BaseException | None] = asyncio.Queue()
@@ -144,7 +144,7 @@ class StreamingGeneration:
             if self.sent.get(key, 0) < 0:
                 continue  # already finished
             finished = final or sample.finish_reason == "stop"
-            text = self.runtime.generator.settled_text(sample, self.params, finished)
+            text = self.model.generator.settled_text(sample, self.params, finished)
             new = text[self.sent.get(key, 0) :]
             if new:
                 out.append(TextDelta(*key, new))
@@ -164,7 +164,7 @@ class StreamingGeneration:
         def run() -> None:
             params = replace(self.params, on_step=lambda rows: put(self._deltas(rows, False)))
             try:
-                result = self.runtime.generator.generate(self.prompts, params, self.cancel)
+                result = self.model.generator.generate(self.prompts, params, self.cancel)
                 put(self._deltas(result.samples, True))
                 put(None)
             except GenerationCancelled as exc:

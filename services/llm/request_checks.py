@@ -5,9 +5,24 @@ from __future__ import annotations
 
 from typing import Any
 
+from services.llm.engine.runtime import CompletionModel, LLMRuntime
 from shared.models.llm import CompletionRequest, SamplingParams
 from shared.problem import ProblemError
 from shared.settings.llm import LLMServerSettings
+
+
+def completion_model(
+    runtime: LLMRuntime, requested: str | None, field: str = "body.model"
+) -> CompletionModel:
+    """The served completion model a request names (the base without one); 404 else."""
+    if not requested:
+        return runtime.default
+    if requested not in runtime.completions:
+        served = ", ".join(runtime.completions)
+        raise ProblemError.invalid_field(
+            field, f"unknown model {requested!r}; served: {served}", status=404
+        )
+    return runtime.completions[requested]
 
 
 def check_model(requested: str | None, served: str, field: str = "body.model") -> str:

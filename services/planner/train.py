@@ -16,7 +16,6 @@ is for a machine with the compute; give it its own folder:
 from __future__ import annotations
 
 import argparse
-import hashlib
 import json
 import os
 import shlex
@@ -32,6 +31,7 @@ from services.planner.engine.model.backbones import BACKBONES, TINY
 from services.planner.engine.training.training import TrainingConfig, train_planner
 from services.planner.engine.variants import VARIANTS
 from shared.atomic_files import write_json_atomic
+from shared.file_digest import file_sha256
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DATA_DIR = Path(os.environ.get("HRI_DATA_DIR", REPO_ROOT / ".cache" / "datasets"))
@@ -39,14 +39,6 @@ CHECKPOINT_DIR = (
     Path(os.environ.get("HRI_CHECKPOINT_DIR", REPO_ROOT / ".cache" / "checkpoints")) / "planner"
 )
 TASKS = ("plug_insertion", "drawer_packing")
-
-
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 def _provenance(data: Path) -> dict[str, Any]:
@@ -57,7 +49,7 @@ def _provenance(data: Path) -> dict[str, Any]:
         "command": shlex.join(
             [Path(sys.executable).name, "-m", "services.planner.train", *sys.argv[1:]]
         ),
-        "data": {"path": str(data), "sha256": _sha256(data)},
+        "data": {"path": str(data), "sha256": file_sha256(data)},
         "dataset": json.loads(dataset_manifest.read_text()) if dataset_manifest.exists() else None,
     }
 

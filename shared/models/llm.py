@@ -250,6 +250,9 @@ class ModelCard(BaseModel):
     created: int = Field(description="Unix time the server loaded it.")
     owned_by: str = Field(description="Who publishes it.")
     kind: Literal["completion", "embedding"] = Field(description="Which endpoints serve it.")
+    parent: str | None = Field(
+        default=None, description="The base model a LoRA adapter is merged into; null for a base."
+    )
 
 
 class ModelList(BaseModel):

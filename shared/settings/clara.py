@@ -7,6 +7,7 @@ from pydantic_settings import SettingsConfigDict
 
 from shared.registry import SERVICES
 from shared.settings.base import ServiceSettings
+from shared.settings.llm import CLARA_PLANNER
 
 
 class ClaraSettings(ServiceSettings):
@@ -18,7 +19,11 @@ class ClaraSettings(ServiceSettings):
         validation_alias=AliasChoices("LLM_BASE_URL"),
         description="OpenAI-compatible /v1 base; the embedded llm service when unset.",
     )
-    llm_model: str | None = Field(default=None, description="Completion model id.")
+    llm_model: str = Field(
+        default=CLARA_PLANNER,
+        description="Completion model id: the embedded llm service's adapted planner by "
+        "default; set it for another server (empty: that server's default model).",
+    )
     embedding_model: str | None = Field(default=None, description="Embedding model id.")
     default_threshold: float = Field(
         default=0.35, ge=0, description="Threshold of a robot never calibrated."
@@ -41,3 +46,8 @@ class ClaraSettings(ServiceSettings):
     max_text_tokens: int = Field(
         default=32, ge=8, le=512, description="Tokens of the explanation and the question."
     )
+
+    @property
+    def completion_model(self) -> str | None:
+        """The `model` of CLARA's requests; None (the server's default) when set empty."""
+        return self.llm_model or None

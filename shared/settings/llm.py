@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
-from typing import Literal
+from typing import Literal, Self
 
-from pydantic import Field
+from pydantic import Field, model_validator
 from pydantic_settings import SettingsConfigDict
 
 from shared.registry import SERVICES
 from shared.settings.base import ServiceSettings
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
+# CLARA's adapted planner (`make train-clara`), served beside the base by default.
+CLARA_PLANNER = "clara-planner"
+ADAPTER_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}")
 
 
 class LLMServerSettings(ServiceSettings):
@@ -27,6 +31,12 @@ class LLMServerSettings(ServiceSettings):
         default=None,
         description="A transformers checkpoint folder served instead of the GGUF, e.g. the "
         "adapted CLARA planner `make train-clara` writes (docs/clara.md).",
+    )
+    adapters: dict[str, Path] = Field(
+        default={CLARA_PLANNER: REPO_ROOT / "models" / CLARA_PLANNER},
+        description="LoRA adapters served as completion models of their own, by id: each "
+        "merged into the base once (cached); JSON, e.g. '{}' for none. The default is CLARA's "
+        "adapted planner (docs/clara.md).",
     )
     cache_dir: Path = Field(
         default=REPO_ROOT / ".cache" / "llm",
@@ -69,3 +79,16 @@ class LLMServerSettings(ServiceSettings):
         default=16, ge=0, le=256, description="Recent prompts whose KV cache is reused (0: off)."
     )
     load_models: bool = Field(default=True, description="Load models at start (off: fail 503).")
+
+    @model_validator(mode="after")
+    def _adapter_ids(self) -> Self:
+        for name in self.adapters:
+            if not ADAPTER_ID.fullmatch(name) or name in (
+                self.model_name,
+                self.embedding_model_name,
+            ):
+                raise ValueError(
+                    f"adapter id {name!r}: letters, digits, '.', '_' or '-' (at most 64), "
+                    "and not the base's or the embedding model's id"
+                )
+        return self

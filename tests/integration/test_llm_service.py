@@ -117,6 +117,22 @@ def test_one_model_by_id(gateway_url: str) -> None:
     assert missing.status_code == 404 and "served" in missing.json()["detail"]
 
 
+def test_the_adapted_clara_planner_is_served_beside_its_base(gateway_url: str) -> None:
+    listed = httpx.get(f"{gateway_url}/v1/llm/v1/models", headers=AUTH).json()["data"]
+    cards = {card["id"]: card for card in listed}
+    base = next(c["id"] for c in listed if c["kind"] == "completion" and c["parent"] is None)
+    assert cards["clara-planner"]["kind"] == "completion"
+    assert cards["clara-planner"]["parent"] == base
+    prompt = "task: put the red block in the bowl\nrobot action: robot."
+    first: dict[str, dict[str, float]] = {}
+    for model in (base, "clara-planner"):
+        response = _complete(gateway_url, model=model, prompt=prompt, max_tokens=3, logprobs=3)
+        assert response.status_code == 200, response.text
+        assert response.json()["model"] == model
+        first[model] = response.json()["choices"][0]["logprobs"]["top_logprobs"][0]
+    assert first[base] != first["clara-planner"]  # the adapter's weights are in use
+
+
 @pytest.mark.parametrize(
     ("body", "field"),
     [

@@ -21,6 +21,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from shared.file_digest import file_sha256
+
 log = logging.getLogger(__name__)
 
 MANIFEST = "manifest.json"
@@ -40,19 +42,11 @@ class ConvertedModelInvalid(RuntimeError):
         self.folder = folder
 
 
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as f:
-        while chunk := f.read(1 << 22):
-            digest.update(chunk)
-    return digest.hexdigest()
-
-
 def source_hash(checkpoint: Path) -> str:
     """One SHA-256 over the checkpoint files a conversion reads, each named."""
     digest = hashlib.sha256()
     for name in SOURCE_FILES:
-        digest.update(name.encode() + b"\0" + _sha256(checkpoint / name).encode())
+        digest.update(name.encode() + b"\0" + file_sha256(checkpoint / name).encode())
     return digest.hexdigest()
 
 
@@ -93,7 +87,7 @@ def check_converted(folder: Path, checkpoint: Path) -> dict[str, Any]:
             raise ConvertedModelInvalid(
                 folder, f"{name} has {path.stat().st_size} bytes, not {expected['size']}"
             )
-        if _sha256(path) != expected["sha256"]:
+        if file_sha256(path) != expected["sha256"]:
             raise ConvertedModelInvalid(folder, f"{name} does not match its SHA-256")
     if source.get("stat") != _source_stat(checkpoint) and source_hash(checkpoint) != source.get(
         "sha256"
@@ -125,7 +119,7 @@ def _convert(checkpoint: Path, target: Path, quantization: str) -> None:
             "stat": _source_stat(checkpoint),
         },
         "files": {
-            path.name: {"size": path.stat().st_size, "sha256": _sha256(path)}
+            path.name: {"size": path.stat().st_size, "sha256": file_sha256(path)}
             for path in sorted(partial.iterdir())
             if path.is_file()
         },

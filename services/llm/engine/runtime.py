@@ -1,6 +1,7 @@
 """The loaded models of one LLM server process, built from its settings: the completion
-model on the engine `LLM_SERVER_ENGINE` names (a registry: CTranslate2 or transformers)
-and the embedding model, which both share."""
+model on the engine `LLM_SERVER_ENGINE` names (a registry: CTranslate2 or transformers),
+each LoRA adapter of `LLM_SERVER_ADAPTERS` merged into it as a completion model of its own
+(engine/adapters.py), and the embedding model they all share."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import torch
 
+from services.llm.engine.adapters import merged_checkpoint
 from services.llm.engine.embedder import TextEmbedder
 from services.llm.engine.text_engine import PromptScoring, TextEngine
 from shared.cpu_features import cpu_has_bf16
@@ -95,34 +97,72 @@ def completion_checkpoint(settings: LLMServerSettings) -> Path:
     return cached_checkpoint(settings.gguf_path or packaged_gguf(), settings.cache_dir)
 
 
-def load_engine(settings: LLMServerSettings) -> tuple[TextEngine, PromptScoring]:
-    """The completion model on the settings' engine (converting its weights on first use)."""
+@dataclass(frozen=True)
+class CompletionModel:
+    """One served completion model: its id in /v1/models, its engine and its scorer; the
+    adapter it was merged from, if any."""
+
+    name: str
+    generator: TextEngine
+    scorer: PromptScoring
+    adapter: str | None = None
+
+
+def load_engine(
+    settings: LLMServerSettings, checkpoint: Path | None = None
+) -> tuple[TextEngine, PromptScoring]:
+    """A checkpoint (the settings' base by default) on the settings' engine, converting its
+    weights on first use."""
     if settings.engine not in ENGINES:
         raise UnknownEngine(settings.engine)
-    checkpoint = completion_checkpoint(settings)
-    engines = ENGINES[settings.engine](settings, checkpoint)
+    engines = ENGINES[settings.engine](settings, checkpoint or completion_checkpoint(settings))
     # After the load: CTranslate2 sets the OpenMP thread count to its own per replica, which
     # the embedding model (torch) would otherwise inherit.
     torch.set_num_threads(settings.torch_threads)
     return engines
 
 
+def load_completion_models(settings: LLMServerSettings) -> dict[str, CompletionModel]:
+    """The base model first (the default of a request without `model`), then the adapters."""
+    if settings.engine not in ENGINES:
+        raise UnknownEngine(settings.engine)
+    base = completion_checkpoint(settings)
+    models = {
+        settings.model_name: CompletionModel(settings.model_name, *load_engine(settings, base))
+    }
+    for name, folder in settings.adapters.items():
+        merged = merged_checkpoint(name, folder, base, settings.cache_dir)
+        models[name] = CompletionModel(name, *load_engine(settings, merged), adapter=str(folder))
+    return models
+
+
 @dataclass
 class LLMRuntime:
-    generator: TextEngine
-    scorer: PromptScoring
+    completions: dict[str, CompletionModel]
     embedder: TextEmbedder
     loaded_at: int
+    default_model: str
 
     @classmethod
     def load(cls, settings: LLMServerSettings) -> LLMRuntime:
         started = time.perf_counter()
-        generator, scorer = load_engine(settings)
+        completions = load_completion_models(settings)
         embedder = TextEmbedder(packaged_embedding_model())
         log.info(
             "models loaded",
-            extra={"seconds": round(time.perf_counter() - started, 2), "engine": settings.engine},
+            extra={
+                "seconds": round(time.perf_counter() - started, 2),
+                "engine": settings.engine,
+                "completion_models": list(completions),
+            },
         )
         return cls(
-            generator=generator, scorer=scorer, embedder=embedder, loaded_at=int(time.time())
+            completions=completions,
+            embedder=embedder,
+            loaded_at=int(time.time()),
+            default_model=settings.model_name,
         )
+
+    @property
+    def default(self) -> CompletionModel:
+        return self.completions[self.default_model]

@@ -12,9 +12,9 @@ from services.llm.generation_call import StreamingGeneration, check_prompts, gen
 from services.llm.openai_mapping import chat_response
 from services.llm.request_checks import (
     SSE_RESPONSE,
-    check_model,
     check_sampling,
     check_streamable,
+    completion_model,
 )
 from shared.models.llm import ChatCompletionRequest, ChatCompletionResponse
 
@@ -30,10 +30,11 @@ router = APIRouter(prefix="/v1", tags=["chat"])
 async def create(
     body: ChatCompletionRequest, settings: SettingsDep, runtime: RuntimeDep, request: Request
 ) -> ChatCompletionResponse | GenerationResponse:
-    model = check_model(body.model, settings.model_name)
+    served = completion_model(runtime, body.model)
+    model = served.name
     max_tokens = body.max_completion_tokens or body.max_tokens
     check_sampling(body, settings, max_tokens)
-    prompt = chat_prompt(runtime.generator.tokenizer, [m.model_dump() for m in body.messages])
+    prompt = chat_prompt(served.generator.tokenizer, [m.model_dump() for m in body.messages])
     top = (body.top_logprobs or 0) if body.logprobs else None
     params = GenerationParams(
         n=body.n,
@@ -46,9 +47,9 @@ async def create(
     )
     if body.stream:
         check_streamable(body.logprobs)
-        check_prompts(runtime, [prompt], params, "body.messages")
-        generation = StreamingGeneration(runtime, [prompt], params, request)
+        check_prompts(served, [prompt], params, "body.messages")
+        generation = StreamingGeneration(served, [prompt], params, request)
         generation.start()
         return GenerationResponse(chat_events(generation.deltas(), model), generation)
-    result = await generate(runtime, [prompt], params, "body.messages", request)
-    return chat_response(result, runtime.generator, model, with_logprobs=body.logprobs)
+    result = await generate(served, [prompt], params, "body.messages", request)
+    return chat_response(result, served.generator, model, with_logprobs=body.logprobs)

@@ -19,9 +19,9 @@ from services.llm.openai_mapping import completion_response, echoed_prompts
 from services.llm.request_checks import (
     SSE_RESPONSE,
     check_echo,
-    check_model,
     check_sampling,
     check_streamable,
+    completion_model,
 )
 from shared.models.llm import CompletionRequest, CompletionResponse
 
@@ -37,7 +37,8 @@ router = APIRouter(prefix="/v1", tags=["completions"])
 async def create(
     body: CompletionRequest, settings: SettingsDep, runtime: RuntimeDep, request: Request
 ) -> CompletionResponse | GenerationResponse:
-    model = check_model(body.model, settings.model_name)
+    served = completion_model(runtime, body.model)
+    model = served.name
     prompts = body.prompts()
     check_sampling(body, settings, body.max_tokens, prompts=len(prompts))
     check_echo(body)
@@ -52,21 +53,21 @@ async def create(
     )
     if body.stream:
         check_streamable(body.logprobs is not None)
-        check_prompts(runtime, prompts, params, "body.prompt")
-        generation = StreamingGeneration(runtime, prompts, params, request)
+        check_prompts(served, prompts, params, "body.prompt")
+        generation = StreamingGeneration(served, prompts, params, request)
         generation.start()
         return GenerationResponse(completion_events(generation.deltas(), model, body.n), generation)
     echo = None
     if body.echo:
-        encoded = check_prompts(runtime, prompts, params, "body.prompt")
+        encoded = check_prompts(served, prompts, params, "body.prompt")
         scores = None
         if body.logprobs is not None:
-            scores = await score(runtime, encoded, body.logprobs, request)
-        echo = echoed_prompts(prompts, runtime.generator, scores)
+            scores = await score(served, encoded, body.logprobs, request)
+        echo = echoed_prompts(prompts, served.generator, scores)
     if body.max_tokens > 0:
-        result = await generate(runtime, prompts, params, "body.prompt", request)
+        result = await generate(served, prompts, params, "body.prompt", request)
     else:  # max_tokens 0 comes with echo only (check_echo): the prompts alone
         result = unsampled(encoded, body.n)
     return completion_response(
-        result, runtime.generator, model, body.n, body.logprobs is not None, echo
+        result, served.generator, model, body.n, body.logprobs is not None, echo
     )

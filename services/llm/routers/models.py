@@ -5,6 +5,7 @@ from typing import Annotated
 from fastapi import APIRouter, Path
 
 from services.llm.dependencies import RuntimeDep, SettingsDep
+from services.llm.engine.runtime import LLMRuntime
 from shared.domain_errors import NotFound
 from shared.models.llm import ModelCard, ModelList
 from shared.settings.llm import LLMServerSettings
@@ -18,7 +19,7 @@ class UnknownModel(NotFound):
 
 @router.get("/models", response_model=ModelList, summary="List served models")
 async def list_models(settings: SettingsDep, runtime: RuntimeDep) -> ModelList:
-    return _served(settings, runtime.loaded_at)
+    return _served(settings, runtime)
 
 
 @router.get("/models/{model_id:path}", response_model=ModelCard, summary="One served model")
@@ -27,7 +28,7 @@ async def get_model(
     settings: SettingsDep,
     runtime: RuntimeDep,
 ) -> ModelCard:
-    served = _served(settings, runtime.loaded_at).data
+    served = _served(settings, runtime).data
     for card in served:
         if card.id == model_id:
             return card
@@ -35,20 +36,21 @@ async def get_model(
     raise UnknownModel(f"no model {model_id!r} is served here; served: {known}")
 
 
-def _served(settings: LLMServerSettings, loaded_at: int) -> ModelList:
-    return ModelList(
-        data=[
-            ModelCard(
-                id=settings.model_name,
-                created=loaded_at,
-                owned_by="HuggingFaceTB",
-                kind="completion",
-            ),
-            ModelCard(
-                id=settings.embedding_model_name,
-                created=loaded_at,
-                owned_by="sentence-transformers",
-                kind="embedding",
-            ),
-        ]
+def _served(settings: LLMServerSettings, runtime: LLMRuntime) -> ModelList:
+    completions = [
+        ModelCard(
+            id=model.name,
+            created=runtime.loaded_at,
+            owned_by="HuggingFaceTB" if model.adapter is None else "this platform",
+            kind="completion",
+            parent=None if model.adapter is None else settings.model_name,
+        )
+        for model in runtime.completions.values()
+    ]
+    embedding = ModelCard(
+        id=settings.embedding_model_name,
+        created=runtime.loaded_at,
+        owned_by="sentence-transformers",
+        kind="embedding",
     )
+    return ModelList(data=[*completions, embedding])

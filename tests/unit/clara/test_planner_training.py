@@ -8,22 +8,13 @@ import pytest
 import torch
 
 from pipelines.clara_planner.train import Encoded, loss_on, split_tensors
+from tests.support.tiny_llama import tiny_llama
 
 transformers = pytest.importorskip("transformers")
 
 
 def _tiny_llama() -> torch.nn.Module:
-    config = transformers.LlamaConfig(
-        vocab_size=64,
-        hidden_size=32,
-        intermediate_size=64,
-        num_hidden_layers=2,
-        num_attention_heads=4,
-        num_key_value_heads=2,
-        max_position_embeddings=128,
-    )
-    torch.manual_seed(0)
-    model: torch.nn.Module = transformers.LlamaForCausalLM(config)
+    model: torch.nn.Module = tiny_llama()
     return model.eval()
 
 

@@ -18,7 +18,6 @@ the recorded one is refused (BaseMismatch), since the adapters only fit their ow
 
 from __future__ import annotations
 
-import hashlib
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -30,6 +29,7 @@ from services.motionlm.engine.language.adapters import LoraSettings, add_lora, i
 from services.motionlm.engine.language.base_weights import PACKAGED, load_folder, resolve_base
 from services.motionlm.engine.language.vocabulary import MotionVocabulary, VocabularyConfig
 from shared.domain_errors import Conflict, InvalidInput
+from shared.file_digest import file_sha256
 
 DELTA_TENSORS = "delta.safetensors"
 DELTA_FILE = "delta.json"
@@ -50,15 +50,7 @@ def base_identity(base: str) -> dict[str, Any]:
         return {"gguf": gguf.name, "bytes": gguf.stat().st_size}
     folder = resolve_base(base)
     files = sorted(folder.glob("*.safetensors")) or sorted(folder.glob("*.bin"))
-    return {f.name: {"bytes": f.stat().st_size, "sha256": _sha256(f)} for f in files}
-
-
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
+    return {f.name: {"bytes": f.stat().st_size, "sha256": file_sha256(f)} for f in files}
 
 
 def _tables(model: Any) -> list[torch.nn.Parameter]:
