@@ -1,7 +1,7 @@
 """Two or more runs of the evaluation side by side, on the commands they share:
 
-    python -m pipelines.clara_eval.compare base=results/clara-eval/records.jsonl \\
-        adapted=results/clara-adapted/records.jsonl --out results/clara-adapted/comparison.md
+    python -m pipelines.clara_eval.compare base=results/clara-eval-base/records.jsonl \\
+        adapted=results/clara-eval/records.jsonl --out results/clara-eval/comparison.md
 
 For every classifier its three-way accuracy and for every score its AUROC, each run with
 its 95% bootstrap interval over the commands, and the paired difference of each run from
