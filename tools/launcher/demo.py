@@ -98,18 +98,24 @@ async def step_clara(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> N
     headers = {"Authorization": f"Bearer {DEV_API_KEY}"}
     tabletop = {"objects": ["black block", "red block", "blue block", "red bowl", "black bowl"]}
     office = {
-        "objects": ["coffee", "table", "bread", "desk", "robot", "water"],
+        "objects": [
+            *("coffee", "table", "bread", "desk", "robot"),
+            *("water", "bacon", "pan", "banana", "apple"),
+        ],
         "people": [
             "person wearing yellow shirt",
             "person wearing white shirt",
             "person wearing black shirt",
-            "person wearing blue shirt",
+            "person wearing brown shirt",
         ],
-        "floorplan": ["kitchen", "office", "desk for students", "workspace for robots"],
+        "floorplan": [
+            *("kitchen", "office", "meeting room"),
+            *("desk for students", "workspace for robots"),
+        ],
     }
     for robot, goal, scene, seed, answer in (
         ("tabletop", "place the black block in the black bowl", tabletop, 117, None),
-        ("cooking", "I need a drink", office, 37, "a glass of water"),
+        ("cooking", "cook something with fruit", office, 111, "the apple"),
         ("tabletop", "clean the kitchen", tabletop, 0, None),
     ):
         body = (
