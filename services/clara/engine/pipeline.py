@@ -188,8 +188,15 @@ class Clara:
         # A small model answers the feasibility question "yes" for nearly any goal; when
         # most samples agree on fetching something the scene lacks, and offer no choice
         # among what it holds, the samples have already answered it.
+        # The scene entities the grounded samples choose among (None: no choice); read by the
+        # absent-thing rule and, with grounded text, as the question.
+        split = (
+            disagreement(decision.plans, robot, scene)
+            if options.grounding or options.grounded_text
+            else None
+        )
         absent = absent_consensus(decision.plans, scene) if options.grounding else None
-        if absent is not None and disagreement(decision.plans, robot, scene) is None:
+        if absent is not None and split is None:
             decision.label = "infeasible"
             decision.explanation = absent
             decision.timing_ms["feasibility"] = (time.perf_counter() - mark) * 1000
@@ -217,8 +224,7 @@ class Clara:
             decision.explanation = missing
             decision.timing_ms["explanation"] = (time.perf_counter() - mark) * 1000
             return
-        split = disagreement(decision.plans, robot, scene) if options.grounded_text else None
-        if feasible and split is not None:
+        if options.grounded_text and feasible and split is not None:
             decision.label = "ambiguous"
             decision.explanation = split.explanation()
             decision.question = split.question()

@@ -12,13 +12,14 @@ import numpy as np
 import pytest
 import torch
 from tokenizers import Tokenizer, decoders, models, pre_tokenizers
-from transformers import LlamaConfig, LlamaForCausalLM, PreTrainedTokenizerFast
+from transformers import PreTrainedTokenizerFast
 
 from services.motionlm.engine.data.corpus import ClipRecord, Conversation, Turn
 from services.motionlm.engine.language.backbone import LanguageModel, extend_model
 from services.motionlm.engine.language.corpus_codes import CorpusCodes
 from services.motionlm.engine.language.training_examples import ExampleSource
 from services.motionlm.engine.language.vocabulary import VocabularyConfig
+from tests.support.tiny_llama import tiny_llama
 
 CHATML = (
     "{% for message in messages %}{{'<|im_start|>' + message['role'] + '\n' + "
@@ -52,18 +53,9 @@ def tiny_tokenizer() -> Any:
 
 
 def tiny_model(vocab_size: int, seed: int = 0) -> Any:
-    torch.manual_seed(seed)
-    config = LlamaConfig(
-        vocab_size=vocab_size,
-        hidden_size=32,
-        intermediate_size=64,
-        num_hidden_layers=2,
-        num_attention_heads=4,
-        num_key_value_heads=2,
-        max_position_embeddings=2048,
-        tie_word_embeddings=True,
-    )
-    return LlamaForCausalLM(config).eval()
+    return tiny_llama(
+        vocab_size, max_position_embeddings=2048, tie_word_embeddings=True, seed=seed
+    ).eval()
 
 
 def tiny_language_model(seed: int = 0, k: int = K, d: int = D) -> LanguageModel:
