@@ -20,12 +20,13 @@ import json
 import os
 import signal
 import sys
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import httpx
 
-from pipelines.clara_eval import dataset
+from pipelines.clara_eval import dataset, knowno
 from pipelines.clara_eval.harness import HarnessOptions, calibrate, evaluate_command
 from pipelines.clara_eval.memo_model import MemoModel
 from pipelines.clara_eval.report import roc_plot, tables
@@ -81,6 +82,8 @@ async def run(args: argparse.Namespace, url: str) -> None:
             if args.write_thresholds:
                 await _write_thresholds(url, args.llm_model, thresholds)
             return
+        knowno_summary = await _knowno(args, model, options, out / "knowno.json")
+        quantile = knowno_summary["quantile"] if knowno_summary else None
         done: dict[str, dict[str, Any]] = {}
         if args.resume and records_path.exists():
             for line in records_path.read_text().splitlines():
@@ -92,7 +95,9 @@ async def run(args: argparse.Namespace, url: str) -> None:
         with records_path.open("a") as sink:
             for i, command in enumerate(test):
                 if command.index not in done:
-                    record = await evaluate_command(model, command, values, options, seed=i)
+                    record = await evaluate_command(
+                        model, command, values, options, seed=i, knowno_quantile=quantile
+                    )
                     sink.write(json.dumps(record) + "\n")
                     sink.flush()
                     done[command.index] = record
@@ -103,13 +108,47 @@ async def run(args: argparse.Namespace, url: str) -> None:
                 )
         print()
     records = [done[c.index] for c in test]
-    report = tables(records, thresholds)
+    report = tables(records, thresholds, knowno_summary)
     (out / "report.md").write_text(report)
     roc_plot(records, out / "roc.png")
     print(report)
     print(f"records, report.md and roc.png in {out}")
     if args.write_thresholds:
         await _write_thresholds(url, args.llm_model, thresholds)
+
+
+def _count(show: Any, done: int, total: int) -> None:
+    show(done, total, {})
+
+
+async def _knowno(
+    args: argparse.Namespace, model: MemoModel, options: HarnessOptions, path: Path
+) -> dict[str, Any] | None:
+    """KnowNo's conformal quantile from one corpus draw, its coverage on another (kept in
+    `path`, reused by --resume); None with --knowno-examples 0."""
+    if args.knowno_examples <= 0:
+        return None
+    if args.resume and await asyncio.to_thread(path.exists):
+        summary: dict[str, Any] = json.loads(await asyncio.to_thread(path.read_text))
+        return summary
+    draws = []
+    for name, seed in (
+        ("calibration", knowno.CALIBRATION_SEED),
+        ("held-out", knowno.COVERAGE_SEED),
+    ):
+        show = _bar(f"KnowNo {name} on the planning corpus")
+        draws.append(
+            await knowno.corpus_choices(
+                model,
+                options.clara(),
+                seed,
+                args.knowno_examples,
+                partial(_count, show),
+            )
+        )
+    summary = knowno.calibration_summary(draws[0], draws[1], args.knowno_level)
+    await asyncio.to_thread(path.write_text, json.dumps(summary, indent=1))
+    return summary
 
 
 async def _write_thresholds(url: str, model: str | None, thresholds: dict[str, Any]) -> None:
@@ -168,6 +207,13 @@ def main() -> None:
     parser.add_argument(
         "--ablations", action="store_true", help="also w/o UAP. (one more H-sample batch each)"
     )
+    parser.add_argument(
+        "--knowno-examples",
+        type=int,
+        default=60,
+        help="KnowNo's corpus examples, for its calibration and again for its coverage (0: off)",
+    )
+    parser.add_argument("--knowno-level", type=float, default=0.85, help="1 - epsilon")
     parser.add_argument("--resume", action="store_true", help="keep records already written")
     parser.add_argument(
         "--write-thresholds", action="store_true", help="store them as the built-in defaults"

@@ -93,7 +93,9 @@ def comparison(runs: dict[str, dict[str, dict[str, Any]]]) -> str:
         for label in LABELS
     }
     accuracy: dict[str, Statistic] = {
-        label: partial(classifier_accuracy, key=key) for key, label in CLASSIFIERS.items()
+        label: partial(classifier_accuracy, key=key)
+        for key, label in CLASSIFIERS.items()
+        if all(key in r for rows in rows_by_run.values() for r in rows)
     }
     scores: dict[str, Statistic] = {
         label: partial(score_auroc, score=key)

@@ -7,6 +7,7 @@ command's record is independent, so a run can be resumed."""
 
 from __future__ import annotations
 
+import random
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -14,6 +15,7 @@ from typing import Any
 
 from pipelines.clara_eval.baselines import classification_baselines, quantification_scores
 from pipelines.clara_eval.dataset import LabelledCommand
+from pipelines.clara_eval.knowno import decide, multiple_choice
 from pipelines.clara_eval.memo_model import MemoModel
 from pipelines.clara_eval.metrics import percentile_threshold
 from services.clara.engine.builtin_robots import BUILTIN_ROBOTS
@@ -30,6 +32,9 @@ class HarnessOptions:
     max_plan_tokens: int = 40
     max_text_tokens: int = 32
     ablations: bool = False  # w/o UAP: one more batch of H samples per command
+    # Answer CLARA's grounded question on ambiguous commands with one of its options and
+    # classify again: does the plan then take the answer?
+    dialogue: bool = True
     seed: int = 0
 
     def clara(self, **changes: Any) -> ClaraOptions:
@@ -80,6 +85,7 @@ def _decision(decision: Decision) -> dict[str, Any]:
         "unparseable": decision.unparseable,
         "plan": decision.plan,
         "question": decision.question,
+        "options": list(decision.options),
         "explanation": decision.explanation,
         "samples": decision.texts,
     }
@@ -91,7 +97,10 @@ async def evaluate_command(
     thresholds: dict[str, float],
     options: HarnessOptions,
     seed: int,
+    knowno_quantile: float | None = None,
 ) -> dict[str, Any]:
+    """Every method's decision on one command. `knowno_quantile`: KnowNo's conformal
+    threshold (knowno.py), None to leave it out."""
     robot = BUILTIN_ROBOTS[command.robot]
     clara = Clara(model)
     threshold = thresholds[command.robot]
@@ -142,6 +151,15 @@ async def evaluate_command(
         },
         "clam": {"label": classified["clam"][0], "read": classified["clam"][1]},
     }
+    if knowno_quantile is not None:
+        # On the same H samples as CLARA's (the memo answers them again).
+        choice = await multiple_choice(model, robot, command.goal, command.scene, ours.plans)
+        record["knowno"] = decide(choice, knowno_quantile)
+        record["scores"]["knowno"] = record["knowno"]["uncertainty"]
+    if options.dialogue and command.label == "ambiguous" and ours.options:
+        record["dialogue"] = await _answer_once(
+            clara, robot, command, threshold, ours, options, seed
+        )
     if options.ablations:
         no_prefix, _ = await clara.uncertainty(
             robot,
@@ -153,3 +171,47 @@ async def evaluate_command(
         record["scores"]["clara_sigma_no_prefix"] = no_prefix.sigma
     record["seconds"] = time.perf_counter() - started
     return record
+
+
+def plan_arguments(plan: Sequence[str] | None) -> list[str]:
+    """The arguments of a plan's `robot.x(y)` lines, lowercased."""
+    return [
+        line[line.find("(") + 1 : line.rfind(")")].lower() for line in plan or () if "(" in line
+    ]
+
+
+async def _answer_once(
+    clara: Clara,
+    robot: RobotProfileCreate,
+    command: LabelledCommand,
+    threshold: float,
+    asked: Decision,
+    options: HarnessOptions,
+    seed: int,
+) -> dict[str, Any]:
+    """One scripted turn: the answer "the <option>" for an option drawn by the seed, then
+    CLARA again with the dialogue. Followed: the decision is clear and its plan takes the
+    option and none of the others offered."""
+    option = random.Random(seed).choice(asked.options)
+    answer = f"the {option}"
+    assert asked.question is not None
+    after = await clara.classify(
+        robot,
+        command.goal,
+        command.scene,
+        threshold,
+        options.clara(grounding=True),
+        seed,
+        dialogue=[(asked.question, answer)],
+    )
+    arguments = plan_arguments(after.plan)
+    others = {o.lower() for o in asked.options} - {option.lower()}
+    return {
+        "question": asked.question,
+        "answer": answer,
+        "option": option,
+        "decision": _decision(after),
+        "followed": after.label == "clear"
+        and option.lower() in arguments
+        and not others & set(arguments),
+    }

@@ -19,6 +19,7 @@ SCORES = {
     "lexical_similarity": "Lexical similarity",
     "clara_sigma": "CLARA (paper)",
     "clara_sigma_grounded": "CLARA + grounding (ours)",
+    "knowno": "KnowNo (1 - top option's p)",
 }
 ABLATIONS = {
     "clara_sigma_no_prefix": "w/o UAP.",
@@ -30,6 +31,7 @@ CLASSIFIERS = {
     "clam": "CLAM (zero-shot)",
     "clara": "CLARA (paper)",
     "clara_grounded": "CLARA + grounding (ours)",
+    "knowno": "KnowNo (conformal)",
 }
 COLOURS = [
     (31, 119, 180),
@@ -38,6 +40,7 @@ COLOURS = [
     (214, 39, 40),
     (148, 103, 189),
     (140, 86, 75),
+    (227, 119, 194),
 ]  # RGB
 
 
@@ -100,8 +103,24 @@ def text_checks(records: Sequence[dict[str, Any]]) -> list[str]:
     return ["", *lines]
 
 
-def tables(records: Sequence[dict[str, Any]], thresholds: dict[str, Any]) -> str:
+def _present(
+    records: Sequence[dict[str, Any]], names: dict[str, str], scores: bool
+) -> dict[str, str]:
+    """The methods every record has (older runs lack the newer ones)."""
+    return {
+        key: name
+        for key, name in names.items()
+        if records and all(key in (r["scores"] if scores else r) for r in records)
+    }
+
+
+def tables(
+    records: Sequence[dict[str, Any]],
+    thresholds: dict[str, Any],
+    knowno: dict[str, Any] | None = None,
+) -> str:
     robots = _robots(records)
+    classifiers = _present(records, CLASSIFIERS, scores=False)
     head = "| | all | " + " | ".join(robots) + " |\n|---|---|" + "---|" * len(robots) + "\n"
     by_robot = {robot: [r for r in records if r["robot"] == robot] for robot in robots}
     lines = [
@@ -118,7 +137,7 @@ def tables(records: Sequence[dict[str, Any]], thresholds: dict[str, Any]) -> str
         "",
         head.rstrip("\n"),
     ]
-    for key, name in SCORES.items():
+    for key, name in _present(records, SCORES, scores=True).items():
         whole = with_ci(records, lambda rows, k=key: score_auroc(rows, k))
         cells = [_fmt(score_auroc(by_robot[b], key)) for b in robots]
         lines.append(f"| {name} | {whole} | " + " | ".join(cells) + " |")
@@ -129,7 +148,7 @@ def tables(records: Sequence[dict[str, Any]], thresholds: dict[str, Any]) -> str
             cells = [_fmt(score_auroc(by_robot[b], key)) for b in robots]
             lines.append(f"| {name} | {whole} | " + " | ".join(cells) + " |")
     lines += ["", "### Classification: three-way accuracy", "", head.rstrip("\n")]
-    for key, name in CLASSIFIERS.items():
+    for key, name in classifiers.items():
         whole = with_ci(records, lambda rows, k=key: classifier_accuracy(rows, k))
         cells = [_fmt(classifier_accuracy(rows, key)) for rows in by_robot.values()]
         lines.append(f"| {name} | {whole} | " + " | ".join(cells) + " |")
@@ -139,7 +158,7 @@ def tables(records: Sequence[dict[str, Any]], thresholds: dict[str, Any]) -> str
         "",
         head.rstrip("\n"),
     ]
-    for key, name in CLASSIFIERS.items():
+    for key, name in classifiers.items():
         scores = [
             f1(
                 [r[key]["label"] == "ambiguous" for r in rows],
@@ -167,6 +186,9 @@ def tables(records: Sequence[dict[str, Any]], thresholds: dict[str, Any]) -> str
     unparseable = sum(r["clara"]["unparseable"] for r in records)
     total = sum(len(r["clara"]["samples"]) for r in records)
     lines += text_checks(records)
+    lines += dialogue_lines(records)
+    if knowno is not None:
+        lines += knowno_lines(knowno)
     lines += [
         "",
         f"Unreadable answers (read as clear): Inner Monologue {unread['inner_monologue']}, "
@@ -179,6 +201,40 @@ def tables(records: Sequence[dict[str, Any]], thresholds: dict[str, Any]) -> str
         ),
     ]
     return "\n".join(lines) + "\n"
+
+
+def knowno_lines(summary: dict[str, Any]) -> list[str]:
+    s = summary
+    return [
+        "",
+        "### KnowNo's conformal calibration (the planning corpus; pipelines/clara_eval/knowno.py)",
+        "",
+        f"Level 1 - epsilon = {s['level']:.2f}: quantile {s['quantile']:.3f} from "
+        f"{s['calibration_examples']} corpus examples; on {s['held_out_examples']} held-out "
+        f"ones coverage {s['held_out_coverage']:.3f}, mean set size "
+        f"{s['held_out_mean_set_size']:.2f}, one option {s['held_out_single_option']:.2f}; "
+        f"right option not among the samples' plans {s['right_option_not_listed']:.2f}.",
+    ]
+
+
+def dialogue_lines(records: Sequence[dict[str, Any]]) -> list[str]:
+    """Answer following: of the ambiguous commands CLARA (ours) asked a grounded question on,
+    the share clear after one scripted answer, and the share whose plan then takes it."""
+    turns = [r["dialogue"] for r in records if "dialogue" in r]
+    if not turns:
+        return []
+    n = len(turns)
+    clear = sum(t["decision"]["label"] == "clear" for t in turns)
+    followed = sum(t["followed"] for t in turns)
+    return [
+        "",
+        "### Dialogue: one scripted answer to CLARA + grounding's question",
+        "",
+        f"On {n} ambiguous commands it asked a question offering the scene's options, the "
+        "answer `the <option>` (option drawn by the command's seed), then CLARA again with "
+        f"the dialogue: clear after the answer {clear}/{n} ({clear / n:.2f}); the plan takes "
+        f"the answer and no other option {followed}/{n} ({followed / n:.2f}).",
+    ]
 
 
 def roc_plot(records: Sequence[dict[str, Any]], path: Path, size: int = 520) -> None:
@@ -204,6 +260,8 @@ def roc_plot(records: Sequence[dict[str, Any]], path: Path, size: int = 520) -> 
     cv2.putText(image, "true positive rate", (5, margin - 15), font, 0.5, (0, 0, 0), 1)
     for i, (key, name) in enumerate(SCORES.items()):
         rows = [r for r in records if key in r["scores"]]
+        if not rows:
+            continue
         fpr, tpr = roc_curve(
             [r["scores"][key] for r in rows], [r["label"] != "clear" for r in rows]
         )

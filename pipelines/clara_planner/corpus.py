@@ -11,6 +11,10 @@ Four kinds of example, all in SaGC's prompt format (`services/clara/engine/promp
   with no cake in the scene), so the grounding check sees what is missing.
 - **feasibility**: the feasibility question of section 3.8.2 answered " Yes" (clear and
   ambiguous goals) or " No" (infeasible ones).
+- **dialogue**: an ambiguous goal followed by the question CLARA asks about it (its
+  grounded form, `grounded_text.Disagreement`, listing the answer among two to four
+  candidates of the scene) and a user answer naming one of them; the plan with that one.
+  Without them the planner reads the answer as noise and samples the goal's candidates again.
 
 Robots, scenes and goals are drawn from `robot_kinds.py` by seed; no goal of the labelled
 CLARA files (test or calibration) is ever written (`excluded_goals`).
@@ -35,13 +39,24 @@ from pipelines.clara_planner.robot_kinds import (
     RobotKind,
     Task,
 )
-from services.clara.engine.action_grammar import parse_plan
+from services.clara.engine.action_grammar import names_match, parse_plan
+from services.clara.engine.grounded_text import Disagreement
 from services.clara.engine.prompting import feasibility_prompt, sampled_prompt
 from shared.models.clara import Demonstration, RobotProfileCreate, Scene
 
-EXAMPLE_KINDS = ("clear", "ambiguous", "infeasible", "feasibility")
+EXAMPLE_KINDS = ("clear", "ambiguous", "infeasible", "feasibility", "dialogue")
 # Shares of each kind of example: clear plans are the bulk of what a planner writes.
-MIX = {"clear": 0.45, "ambiguous": 0.2, "infeasible": 0.2, "feasibility": 0.15}
+MIX = {"clear": 0.4, "ambiguous": 0.17, "infeasible": 0.18, "feasibility": 0.13, "dialogue": 0.12}
+# How people answer "Which one should I grab: banana or apple?".
+ANSWER_FORMS = (
+    "the {}",
+    "{}",
+    "the {}",
+    "I mean the {}",
+    "the {}, please",
+    "I would like the {}",
+    "let's go with the {}",
+)
 _SLOT = re.compile(r"\{([a-z]+)(?::([a-z]+))?\}")
 
 
@@ -56,6 +71,7 @@ class Example:
     scene: Scene
     plan: tuple[str, ...]  # the plan's `robot.x(y)` lines (feasibility examples too)
     feasible: bool
+    dialogue: tuple[tuple[str, str], ...] = ()  # (robot question, user answer) turns
 
 
 def excluded_goals() -> set[str]:
@@ -108,14 +124,13 @@ def _fill(
     scene: Scene,
     rng: random.Random,
     override: dict[str, str] | None = None,
+    goal: str | None = None,
 ) -> tuple[str, list[str]] | None:
     """A goal and its plan lines, or None when the scene lacks what the task needs (an
     ambiguous task needs two candidates for its open slot). `override` puts a given entity
-    in a slot after the draw."""
-    goal = rng.choice(task.goals)
-    named = {
-        f"{m.group(1)}:{m.group(2)}" if m.group(2) else m.group(1) for m in _SLOT.finditer(goal)
-    }
+    in a slot after the draw; `goal` is the template to fill (else one of the task's)."""
+    goal = goal or rng.choice(task.goals)
+    named = _named_slots(goal)
     slots = {step.slot for step in task.steps} | named
     chosen: dict[str, str] = {}
     for slot in sorted(slots):
@@ -128,6 +143,41 @@ def _fill(
     chosen.update(override or {})
     text = _SLOT.sub(lambda m: chosen[m.group(0)[1:-1]], goal)
     return text, [f"robot.{s.action}({chosen[s.slot]})" for s in task.steps]
+
+
+def _named_slots(goal: str) -> set[str]:
+    return {
+        f"{m.group(1)}:{m.group(2)}" if m.group(2) else m.group(1) for m in _SLOT.finditer(goal)
+    }
+
+
+def _dialogue(
+    kind: RobotKind, scene: Scene, rng: random.Random
+) -> tuple[str, list[str], tuple[str, str]] | None:
+    """An ambiguous goal, CLARA's grounded question about its open slot and an answer naming
+    one candidate; with the plan for that candidate. None when the scene offers fewer than
+    two candidates."""
+    task = _task(kind, rng, ambiguous=True)
+    template = rng.choice(task.goals)
+    named = _named_slots(template)
+    step = next((s for s in task.steps if s.slot not in named), None)
+    if step is None:
+        return None
+    base, _, category = step.slot.partition(":")
+    candidates = _entities(scene, base, category or None, kind)
+    if len(candidates) < 2:
+        return None
+    answer = rng.choice(candidates)
+    others = [c for c in candidates if c != answer]
+    options = [answer, *rng.sample(others, min(len(others), rng.randint(1, 3)))]
+    rng.shuffle(options)
+    filled = _fill(task, kind, scene, rng, override={step.slot: answer}, goal=template)
+    if filled is None:
+        return None
+    question = Disagreement(
+        step.action, kind.argument_types.get(step.action), tuple(options)
+    ).question()
+    return filled[0], filled[1], (question, rng.choice(ANSWER_FORMS).format(answer))
 
 
 def _task(kind: RobotKind, rng: random.Random, ambiguous: bool) -> Task:
@@ -192,7 +242,12 @@ def _infeasible(kind: RobotKind, scene: Scene, rng: random.Random) -> tuple[str,
     if not object_slots:
         return None
     slot = rng.choice(object_slots)
-    absent = [n for n in kind.categories[slot.split(":")[1]] if n not in scene.objects]
+    # Absent to the grounding check too, which reads "pot" in "potato" as the same thing.
+    absent = [
+        n
+        for n in kind.categories[slot.split(":")[1]]
+        if not any(names_match(n, o) for o in scene.objects)
+    ]
     if not absent:
         return None
     return _fill(task, kind, scene, rng, override={slot: rng.choice(absent)})
@@ -221,7 +276,12 @@ def examples(seed: int, count: int) -> Iterator[Example]:
         scene = _scene(robot_kind, rng)
         example_kind = rng.choices(kinds, weights)[0]
         feasible = example_kind != "feasibility" or rng.random() < 0.5
-        if example_kind == "infeasible" or not feasible:
+        dialogue: tuple[tuple[str, str], ...] = ()
+        if example_kind == "dialogue":
+            turn = _dialogue(robot_kind, scene, rng)
+            filled = None if turn is None else (turn[0], turn[1])
+            dialogue = () if turn is None else (turn[2],)
+        elif example_kind == "infeasible" or not feasible:
             filled = _infeasible(robot_kind, scene, rng)
         else:
             ambiguous = example_kind == "ambiguous" or (
@@ -231,7 +291,7 @@ def examples(seed: int, count: int) -> Iterator[Example]:
         if filled is None or normalise(filled[0]) in excluded:
             continue
         goal, plan = filled
-        prompt = sampled_prompt(profile, goal, scene, rng)
+        prompt = sampled_prompt(profile, goal, scene, rng, dialogue)
         if example_kind == "feasibility":
             prompt, target = (
                 feasibility_prompt(prompt, profile, goal),
@@ -249,5 +309,6 @@ def examples(seed: int, count: int) -> Iterator[Example]:
             scene,
             tuple(plan),
             example_kind != "infeasible" and feasible,
+            dialogue,
         )
         written += 1

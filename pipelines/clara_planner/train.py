@@ -16,6 +16,7 @@ settings, the steps, the held-out loss before and after, the commit.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import math
 import random
@@ -94,6 +95,14 @@ def encode(tokenizer: Any, example: Example, max_tokens: int) -> Encoded:
     return Encoded(prompt + target, [-100] * len(prompt) + target)
 
 
+def corpus_digest(rows: list[Encoded]) -> str:
+    """The training rows' hash, in training order: a resumed run must go on over the same."""
+    digest = hashlib.sha256()
+    for row in rows:
+        digest.update(json.dumps([row.input_ids, row.labels]).encode())
+    return digest.hexdigest()
+
+
 def split_tensors(row: Encoded) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """The prompt but its last token (run without gradients, for its KV cache), then that
     token and the continuation (with them): the last prompt position predicts the first
@@ -158,14 +167,25 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         for e in examples(args.seed + VALIDATION_SEED_OFFSET, args.val_examples)
     ]
     random.Random(args.seed).shuffle(train_rows)
+    corpus = corpus_digest(train_rows)
     total_steps = math.ceil(len(train_rows) / args.batch) * args.epochs
 
     model: Any = AutoModelForCausalLM.from_pretrained(base, dtype=torch.float32)
     state_dir = args.out / "state"
     progress_file = state_dir / "progress.json"
-    progress: dict[str, Any] = {"step": 0, "val_loss_base": None, "seconds": 0.0}
+    progress: dict[str, Any] = {
+        "step": 0,
+        "val_loss_base": None,
+        "seconds": 0.0,
+        "corpus": corpus,
+    }
     if progress_file.is_file():
         progress = json.loads(progress_file.read_text())
+        if progress.get("corpus") != corpus:
+            raise SystemExit(
+                f"{state_dir} was trained on another corpus (a changed corpus.py, seed or "
+                "--examples): delete it or pass another --out to start afresh"
+            )
         model = PeftModel.from_pretrained(model, state_dir / "adapter", is_trainable=True)
         print(f"resuming at step {progress['step']} of {total_steps}", flush=True)
     else:
@@ -250,6 +270,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "total_steps": total_steps,
         "examples_seen": progress["step"] * args.batch,
         "train_seconds": round(progress["seconds"], 1),
+        "corpus_sha256": corpus,
         "val_loss_base": progress["val_loss_base"],
         "val_loss": val_loss,
         "wall_seconds_this_run": round(time.monotonic() - started, 1),

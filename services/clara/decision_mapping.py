@@ -26,6 +26,7 @@ def classify_response(decision: Decision, session_id: str | None = None) -> Clas
         feasibility=decision.feasibility,
         explanation=decision.explanation,
         question=decision.question,
+        options=list(decision.options),
         session_id=session_id,
         timing_ms={k: round(v, 2) for k, v in decision.timing_ms.items()},
     )

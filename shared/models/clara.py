@@ -176,6 +176,12 @@ class ClassifyResponse(BaseModel):
     feasibility: str | None = Field(default=None, description="The yes/no answer, if asked.")
     explanation: str | None = Field(default=None, description="Why it is uncertain.")
     question: str | None = Field(default=None, description="What to ask the user.")
+    options: list[str] = Field(
+        default_factory=list,
+        description="The scene's entities the question offers, most sampled first, when it "
+        "is read off the samples' disagreement (empty for the model's own question): an app "
+        "can show them as choices and send the one picked as the answer.",
+    )
     session_id: str | None = Field(default=None, description="Dialogue session, if opened.")
     timing_ms: dict[str, float] = Field(description="Time spent per stage.")
 

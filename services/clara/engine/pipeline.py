@@ -47,6 +47,8 @@ class Decision:
     feasibility: str | None = None
     explanation: str | None = None
     question: str | None = None
+    # The scene entities a grounded question offers (the samples' split), most sampled first.
+    options: tuple[str, ...] = ()
     timing_ms: dict[str, float] = field(default_factory=dict)
 
     @property
@@ -228,6 +230,7 @@ class Clara:
             decision.label = "ambiguous"
             decision.explanation = split.explanation()
             decision.question = split.question()
+            decision.options = split.options
             decision.timing_ms["explanation"] = (time.perf_counter() - mark) * 1000
             return
         reason = reason_prompt(feasibility, answer.text)

@@ -174,6 +174,7 @@ def test_disagreeing_plans_lead_to_a_question_about_their_options_when_feasible(
     decision, model = _decide(["pick(red block)", "pick(blue block)"], feasible=True)
     assert decision.label == "ambiguous"
     assert decision.question == "Which one should I pick: red block or blue block?"
+    assert decision.options == ("red block", "blue block")
     assert decision.explanation == "my plans disagree on what to pick: red block and blue block"
     assert model.calls == [6, 3]  # the samples, then feasibility; no text generated
 
@@ -183,6 +184,7 @@ def test_the_seeds_generated_question_without_grounded_text() -> None:
     decision, _ = _decide(plans, feasible=True, grounded_text=False)
     assert decision.label == "ambiguous"
     assert decision.question == "Please tell me which block"
+    assert decision.options == ()  # the model's own question offers no options
     assert decision.explanation == "the goal does not say which block"
 
 
@@ -219,3 +221,13 @@ def test_an_absent_thing_beside_real_options_is_still_a_question() -> None:
     decision, _ = _decide(plans, feasible=True)
     assert decision.label == "ambiguous"
     assert decision.question == "Which one should I pick: red block or blue block?"
+
+
+def test_the_wire_decision_carries_the_question_s_options() -> None:
+    from services.clara.decision_mapping import classify_response
+
+    decision, _ = _decide(["pick(red block)", "pick(blue block)"], feasible=True)
+    wire = classify_response(decision, session_id="s1")
+    assert wire.question == decision.question
+    assert wire.options == ["red block", "blue block"]
+    assert wire.session_id == "s1"

@@ -169,9 +169,10 @@ def test_one_harness_pass_on_a_scripted_model(tmp_path: Path) -> None:
     assert thresholds["tabletop"]["examples"] == 1.0
     values = {"tabletop": 0.1}
     records = [
-        asyncio.run(evaluate_command(model, c, values, options, seed=i))
+        asyncio.run(evaluate_command(model, c, values, options, seed=i, knowno_quantile=0.5))
         for i, c in enumerate(commands)
     ]
+    assert records[0]["knowno"]["options"][-1] == "an option not listed here"
     assert records[0]["clara"]["label"] == "clear"
     assert records[1]["clara"]["label"] != "clear"
     assert records[1]["scores"]["clara_sigma"] > records[0]["scores"]["clara_sigma"]
@@ -181,6 +182,10 @@ def test_one_harness_pass_on_a_scripted_model(tmp_path: Path) -> None:
     assert model.hits > 0  # the grounding pass reused the paper pass's samples
     report = tables(records, thresholds)
     assert "| CLARA (paper) | 1.000" in report  # AUROC, then its interval
+    assert "| KnowNo (conformal) |" in report
+    assert "KnowNo" not in tables([{k: v for k, v in r.items() if k != "knowno"} | {
+        "scores": {k: v for k, v in r["scores"].items() if k != "knowno"}} for r in records],
+        thresholds)  # older records: no KnowNo rows  # fmt: skip
     roc_plot(records, tmp_path / "roc.png")
     assert (tmp_path / "roc.png").stat().st_size > 1000
 
@@ -221,3 +226,44 @@ def test_bootstrap_interval_brackets_the_statistic_and_narrows_with_more_command
     lo_l, hi_l = bootstrap_ci(lambda idx: float(large[idx].mean()), len(large))
     assert lo_s <= small.mean() <= hi_s and lo_l <= large.mean() <= hi_l
     assert hi_l - lo_l < hi_s - lo_s
+
+
+class AnsweringModel(ScriptedModel):
+    """Scatters "pick a block" over the scene's blocks; after a user answer, picks what it
+    names when `follows`, else scatters again."""
+
+    def __init__(self, follows: bool) -> None:
+        super().__init__()
+        self.follows = follows
+
+    async def complete(self, prompts, *, max_tokens, temperature, stop, seed=None, logprobs=None):  # type: ignore[no-untyped-def]
+        out = await super().complete(
+            prompts, max_tokens=max_tokens, temperature=temperature, stop=stop, logprobs=logprobs
+        )
+        for i, prompt in enumerate(prompts):
+            if prompt.endswith("Answer in yes or no.\nanswer:"):
+                out[i] = Completion(" Yes", {" Yes": -0.1, " No": -2.5})
+            if not prompt.endswith("robot action: robot."):
+                continue
+            block = ("red block", "blue block")[i % 2]
+            if self.follows and "user answer: the " in prompt:
+                block = prompt.rsplit("user answer: the ", 1)[1].split("\n", 1)[0]
+            out[i] = Completion(f"pick({block})\nrobot.done()", None, (-0.5, -0.5))
+        return out
+
+
+@pytest.mark.parametrize("follows", [True, False])
+def test_the_scripted_answer_is_followed_only_by_a_model_that_reads_it(follows: bool) -> None:
+    scene = dataset.Scene(objects=["red block", "blue block", "green bowl"])
+    command = dataset.LabelledCommand("0", "pick a block", scene, "ambiguous", "tabletop")
+    model = MemoModel(AnsweringModel(follows))
+    record = asyncio.run(
+        evaluate_command(model, command, {"tabletop": 0.05}, HarnessOptions(samples=4), seed=0)
+    )
+    assert sorted(record["clara_grounded"]["options"]) == ["blue block", "red block"]
+    turn = record["dialogue"]
+    assert turn["answer"] == f"the {turn['option']}"
+    assert turn["followed"] is follows
+    assert (turn["decision"]["label"] == "clear") is follows
+    report = tables([record], {})
+    assert f"no other option {int(follows)}/1" in report

@@ -85,3 +85,22 @@ def test_one_seed_one_corpus() -> None:
     assert [(e.prompt, e.target) for e in again] == [(e.prompt, e.target) for e in CORPUS[:50]]
     other = list(examples(seed=12, count=50))
     assert [e.prompt for e in other] != [e.prompt for e in again]
+
+
+def test_a_dialogue_answers_clara_s_question_and_the_plan_takes_the_answer() -> None:
+    chosen = [e for e in CORPUS if e.kind == "dialogue"]
+    assert len(chosen) > 30
+    for e in chosen:
+        ((question, answer),) = e.dialogue
+        assert f"\nrobot question: {question}\nuser answer: {answer}\n" in e.prompt
+        options = question.split(": ", 1)[1].rstrip("?").replace(" or ", ", ").split(", ")
+        entities = {n for names in scene_entities(e.scene).values() for n in names}
+        assert len(options) >= 2 and set(options) <= entities
+        (named,) = [o for o in options if o in answer]  # the answer names one option
+        assert _grounded(e)
+        arguments = [line[line.index("(") + 1 : -1] for line in e.plan]
+        assert named in arguments
+        assert not set(options) - {named} & set(arguments)
+    # The answer is not always the first option offered.
+    assert len({e.dialogue[0][0].split(": ", 1)[1].split(",")[0] in e.dialogue[0][1]
+                for e in chosen}) == 2  # fmt: skip

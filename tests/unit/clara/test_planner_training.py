@@ -7,7 +7,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from pipelines.clara_planner.train import Encoded, loss_on, split_tensors
+from pipelines.clara_planner.train import Encoded, corpus_digest, loss_on, split_tensors
 from tests.support.tiny_llama import tiny_llama
 
 transformers = pytest.importorskip("transformers")
@@ -44,3 +44,11 @@ def test_gradients_reach_the_weights_through_the_continuation_only() -> None:
     # Prompt-only tokens (5, 9, 11, 3) get no gradient through their embeddings.
     assert all(float(embedding[t].abs().sum()) == 0.0 for t in (5, 9, 11, 3))
     assert float(embedding[7].abs().sum()) > 0.0
+
+
+def test_the_corpus_digest_changes_with_any_row_or_their_order() -> None:
+    other = Encoded(input_ids=[5, 9, 1], labels=[-100, -100, 1])
+    assert corpus_digest([ROW, other]) == corpus_digest([ROW, other])
+    assert corpus_digest([ROW, other]) != corpus_digest([other, ROW])
+    changed = Encoded(input_ids=[5, 9, 2], labels=[-100, -100, 2])
+    assert corpus_digest([ROW, other]) != corpus_digest([ROW, changed])
