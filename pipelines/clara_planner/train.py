@@ -129,7 +129,9 @@ def loss_on(model: Any, row: Encoded, dtype: torch.dtype) -> torch.Tensor:
     context, tail, labels = split_tensors(row)
     with torch.autocast("cpu", dtype=dtype, enabled=dtype != torch.float32):
         with torch.no_grad():
-            past = model(input_ids=context, use_cache=True).cache
+            # Only the cache is wanted: the LM head over every prompt position (a 49k-word
+            # vocabulary) would be a fifth of the pass.
+            past = model(input_ids=context, use_cache=True, logits_to_keep=1).cache
         out = model(input_ids=tail, cache=past, labels=labels, use_cache=False)
     loss: torch.Tensor = out.loss.float()
     return loss

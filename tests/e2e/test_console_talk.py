@@ -92,6 +92,8 @@ def test_an_answer_moves_the_dialogue_on(
     assert decision is not None and decision["label"] == "ambiguous", decision
     expect(console.by("talk-question")).to_have_text(decision["question"])
     expect(console.by("talk-dialogue").locator("li")).to_have_count(2)  # command, question
+    # A grounded question's options are buttons; the model's own question has none.
+    expect(console.by("talk-options").locator("button")).to_have_count(len(decision["options"]))
 
     answer = console.by("talk-answer")
     expect(answer).to_be_enabled()

@@ -21,7 +21,7 @@ let videoUrl = null;
 
 export async function init() {
   for (const name of ["robot", "task", "config", "samples-n", "command", "send", "decision",
-    "objects", "sigma", "samples", "question", "answer", "answer-send", "dialogue", "execute",
+    "objects", "sigma", "samples", "question", "options", "answer", "answer-send", "dialogue", "execute",
     "interaction-status", "links", "video"]) {
     ui[name] = byTestId(`talk-${name}`);
   }
@@ -129,6 +129,7 @@ function showDecision(decision, open) {
   else if (decision.label === "infeasible") {
     ui.question.textContent = decision.explanation || decision.feasibility || "infeasible for this robot";
   } else ui.question.textContent = decision.plan?.length ? `plan: ${decision.plan.join(", ")}` : "clear";
+  drawOptions(open ? decision.options || [] : []);
   drawDialogue();
   setAnswering(open);
   ui.execute.disabled = decision.label !== "clear";
@@ -180,6 +181,18 @@ function drawDialogue() {
     if (turn.answer) items.push(el("li", { class: "user", text: `you: ${turn.answer}` }));
   }
   ui.dialogue.replaceChildren(...items);
+}
+
+// The scene entities a grounded question offers, one button each: a click answers with it.
+function drawOptions(options) {
+  ui.options.replaceChildren(...options.map((option) => {
+    const button = el("button", { type: "button", text: option });
+    button.addEventListener("click", () => {
+      ui.answer.value = `the ${option}`;
+      busy(button, answer)();
+    });
+    return button;
+  }));
 }
 
 function setAnswering(open) {
