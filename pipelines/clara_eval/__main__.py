@@ -27,13 +27,19 @@ from typing import Any
 import httpx
 
 from pipelines.clara_eval import dataset, knowno
-from pipelines.clara_eval.harness import HarnessOptions, calibrate, evaluate_command
+from pipelines.clara_eval.harness import (
+    HarnessOptions,
+    augment_record,
+    calibrate,
+    evaluate_command,
+)
 from pipelines.clara_eval.memo_model import MemoModel
 from pipelines.clara_eval.report import roc_plot, tables
 from pipelines.llm_endpoint import language_model_url
 from services.clara.engine.builtin_robots import BUILTIN_ROBOTS, CALIBRATION_FILE
 from services.clara.engine.language_model import OpenAICompatibleModel
 from services.clara.engine.pipeline import Clara
+from shared.atomic_files import write_text_atomic
 from shared.clients.llm import LLMClient
 from shared.settings.llm import CLARA_PLANNER
 
@@ -70,7 +76,7 @@ async def run(args: argparse.Namespace, url: str) -> None:
     async with LLMClient(url, timeout_s=600) as client:
         model = MemoModel(OpenAICompatibleModel(client, args.llm_model))
         thresholds_path = out / "thresholds.json"
-        if args.resume and thresholds_path.exists():
+        if (args.resume or args.augment) and thresholds_path.exists():
             thresholds = json.loads(thresholds_path.read_text())
         else:
             thresholds = await calibrate(
@@ -84,29 +90,14 @@ async def run(args: argparse.Namespace, url: str) -> None:
             return
         knowno_summary = await _knowno(args, model, options, out / "knowno.json")
         quantile = knowno_summary["quantile"] if knowno_summary else None
-        done: dict[str, dict[str, Any]] = {}
-        if args.resume and records_path.exists():
-            for line in records_path.read_text().splitlines():
-                record = json.loads(line)
-                done[record["index"]] = record
-        else:
-            records_path.write_text("")
         values = {robot: t["threshold"] for robot, t in thresholds.items()}
-        with records_path.open("a") as sink:
-            for i, command in enumerate(test):
-                if command.index not in done:
-                    record = await evaluate_command(
-                        model, command, values, options, seed=i, knowno_quantile=quantile
-                    )
-                    sink.write(json.dumps(record) + "\n")
-                    sink.flush()
-                    done[command.index] = record
-                print(
-                    f"\revaluating {i + 1}/{len(test)} ({done[command.index]['seconds']:.1f} s)",
-                    end="",
-                    flush=True,
-                )
-        print()
+        if args.augment:
+            done = await _augment(model, test, records_path, options, quantile)
+            test = [c for c in test if c.index in done]
+        else:
+            done = await _evaluate(
+                model, test, records_path, values, options, quantile, args.resume
+            )
     records = [done[c.index] for c in test]
     report = tables(records, thresholds, knowno_summary)
     (out / "report.md").write_text(report)
@@ -115,6 +106,68 @@ async def run(args: argparse.Namespace, url: str) -> None:
     print(f"records, report.md and roc.png in {out}")
     if args.write_thresholds:
         await _write_thresholds(url, args.llm_model, thresholds)
+
+
+def _read_records(path: Path) -> dict[str, dict[str, Any]]:
+    if not path.exists():
+        return {}
+    records = (json.loads(line) for line in path.read_text().splitlines() if line.strip())
+    return {r["index"]: r for r in records}
+
+
+async def _evaluate(
+    model: MemoModel,
+    test: list[dataset.LabelledCommand],
+    records_path: Path,
+    thresholds: dict[str, float],
+    options: HarnessOptions,
+    quantile: float | None,
+    resume: bool,
+) -> dict[str, dict[str, Any]]:
+    """Every method on every command, one record per line as it is done."""
+    done = await asyncio.to_thread(_read_records, records_path) if resume else {}
+    if not resume:
+        await asyncio.to_thread(records_path.write_text, "")
+    with records_path.open("a") as sink:
+        for i, command in enumerate(test):
+            if command.index not in done:
+                record = await evaluate_command(
+                    model, command, thresholds, options, seed=i, knowno_quantile=quantile
+                )
+                sink.write(json.dumps(record) + "\n")
+                sink.flush()
+                done[command.index] = record
+            seconds = done[command.index]["seconds"]
+            print(f"\revaluating {i + 1}/{len(test)} ({seconds:.1f} s)", end="", flush=True)
+    print()
+    return done
+
+
+async def _augment(
+    model: MemoModel,
+    test: list[dataset.LabelledCommand],
+    records_path: Path,
+    options: HarnessOptions,
+    quantile: float | None,
+) -> dict[str, dict[str, Any]]:
+    """The methods the stored records lack, on their stored samples; the file is rewritten
+    whole (atomically) every ten commands, so an interrupted run goes on where it stopped."""
+    done = await asyncio.to_thread(_read_records, records_path)
+    if not done:
+        raise SystemExit(f"--augment: no records in {records_path}")
+
+    def save() -> None:
+        write_text_atomic(records_path, "".join(json.dumps(r) + "\n" for r in done.values()))
+
+    stored = [c for c in test if c.index in done]
+    for i, command in enumerate(stored):
+        await augment_record(model, done[command.index], command, options, i, quantile)
+        if (i + 1) % 10 == 0:
+            await asyncio.to_thread(save)
+        print(f"\raugmenting {i + 1}/{len(stored)}", end="", flush=True)
+    await asyncio.to_thread(save)
+    print()
+    return done
 
 
 def _count(show: Any, done: int, total: int) -> None:
@@ -128,7 +181,7 @@ async def _knowno(
     `path`, reused by --resume); None with --knowno-examples 0."""
     if args.knowno_examples <= 0:
         return None
-    if args.resume and await asyncio.to_thread(path.exists):
+    if (args.resume or args.augment) and await asyncio.to_thread(path.exists):
         summary: dict[str, Any] = json.loads(await asyncio.to_thread(path.read_text))
         return summary
     draws = []
@@ -215,6 +268,12 @@ def main() -> None:
     )
     parser.add_argument("--knowno-level", type=float, default=0.85, help="1 - epsilon")
     parser.add_argument("--resume", action="store_true", help="keep records already written")
+    parser.add_argument(
+        "--augment",
+        action="store_true",
+        help="add the methods the records in --out lack (KnowNo, the dialogue turn) from their "
+        "stored samples, keeping their thresholds; the first decisions are not sampled again",
+    )
     parser.add_argument(
         "--write-thresholds", action="store_true", help="store them as the built-in defaults"
     )

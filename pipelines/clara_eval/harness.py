@@ -18,9 +18,11 @@ from pipelines.clara_eval.dataset import LabelledCommand
 from pipelines.clara_eval.knowno import decide, multiple_choice
 from pipelines.clara_eval.memo_model import MemoModel
 from pipelines.clara_eval.metrics import percentile_threshold
+from services.clara.engine.action_grammar import grounded, parse_plan
 from services.clara.engine.builtin_robots import BUILTIN_ROBOTS
+from services.clara.engine.grounded_text import disagreement, scene_entities
 from services.clara.engine.pipeline import Clara, ClaraOptions, Decision
-from shared.models.clara import RobotProfileCreate
+from shared.models.clara import RobotProfileCreate, Scene
 
 Progress = Callable[[int, int, dict[str, Any]], None]
 
@@ -180,6 +182,13 @@ def plan_arguments(plan: Sequence[str] | None) -> list[str]:
     ]
 
 
+def _takes(decision: Decision, option: str, offered: Sequence[str]) -> bool:
+    """Clear, and the plan takes the option and none of the others offered."""
+    arguments = plan_arguments(decision.plan)
+    others = {o.lower() for o in offered} - {option.lower()}
+    return decision.label == "clear" and option.lower() in arguments and not others & set(arguments)
+
+
 async def _answer_once(
     clara: Clara,
     robot: RobotProfileCreate,
@@ -189,13 +198,17 @@ async def _answer_once(
     options: HarnessOptions,
     seed: int,
 ) -> dict[str, Any]:
-    """One scripted turn: the answer "the <option>" for an option drawn by the seed, then
-    CLARA again with the dialogue. Followed: the decision is clear and its plan takes the
-    option and none of the others offered."""
+    """One scripted turn: the answer "the <option>" for an option drawn by the seed. Two
+    ways on: as the service answers a session (read off the samples that chose the option,
+    engine/answers.py), and the seed's way (CLARA again with the dialogue in the prompt),
+    which measures whether the planner itself reads answers."""
     option = random.Random(seed).choice(asked.options)
     answer = f"the {option}"
     assert asked.question is not None
-    after = await clara.classify(
+    served = await clara.follow_answer(
+        robot, command.scene, threshold, asked.texts, asked.options, answer
+    )
+    resampled = await clara.classify(
         robot,
         command.goal,
         command.scene,
@@ -204,14 +217,68 @@ async def _answer_once(
         seed,
         dialogue=[(asked.question, answer)],
     )
-    arguments = plan_arguments(after.plan)
-    others = {o.lower() for o in asked.options} - {option.lower()}
+    served = served or resampled
     return {
         "question": asked.question,
         "answer": answer,
         "option": option,
-        "decision": _decision(after),
-        "followed": after.label == "clear"
-        and option.lower() in arguments
-        and not others & set(arguments),
+        "served": _decision(served),
+        "served_from_samples": served.answered_option is not None,
+        "served_followed": _takes(served, option, asked.options),
+        "resampled": _decision(resampled),
+        "resampled_followed": _takes(resampled, option, asked.options),
     }
+
+
+def stored_decision(record: dict[str, Any], robot: RobotProfileCreate) -> Decision:
+    """CLARA + grounding's decision as a record stored it, with the question's options read
+    again off its samples where the record predates them (the options are those of the
+    samples' split exactly when the stored question is that split's question)."""
+    stored = record["clara_grounded"]
+    scene = Scene(**record["scene"])
+    plans = [parse_plan(t) for t in stored["samples"]]
+    entities = scene_entities(scene)
+    options = tuple(stored.get("options", ()))
+    if "options" not in stored and stored["label"] == "ambiguous":
+        split = disagreement(plans, robot, scene)
+        if split is not None and split.question() == stored["question"]:
+            options = split.options
+    return Decision(
+        label=stored["label"],
+        sigma=stored["sigma"],
+        threshold=record["threshold"],
+        texts=list(stored["samples"]),
+        plans=plans,
+        grounded=[grounded(p, robot.actions, entities, robot.argument_types) for p in plans],
+        plan=stored["plan"],
+        explanation=stored["explanation"],
+        question=stored["question"],
+        options=options,
+    )
+
+
+async def augment_record(
+    model: MemoModel,
+    record: dict[str, Any],
+    command: LabelledCommand,
+    options: HarnessOptions,
+    seed: int,
+    knowno_quantile: float | None,
+) -> dict[str, Any]:
+    """The methods a stored record lacks (KnowNo, the dialogue turn), on its stored samples:
+    the first decisions are not sampled again."""
+    robot = BUILTIN_ROBOTS[command.robot]
+    ours = stored_decision(record, robot)
+    started = time.perf_counter()
+    model.forget_completions()
+    if knowno_quantile is not None and "knowno" not in record:
+        choice = await multiple_choice(model, robot, command.goal, command.scene, ours.plans)
+        record["knowno"] = decide(choice, knowno_quantile)
+        record["scores"]["knowno"] = record["knowno"]["uncertainty"]
+    wants_turn = options.dialogue and command.label == "ambiguous" and ours.label == "ambiguous"
+    if wants_turn and ours.options and "dialogue" not in record:
+        record["dialogue"] = await _answer_once(
+            Clara(model), robot, command, record["threshold"], ours, options, seed
+        )
+    record["augment_seconds"] = time.perf_counter() - started
+    return record

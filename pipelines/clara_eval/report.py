@@ -219,21 +219,32 @@ def knowno_lines(summary: dict[str, Any]) -> list[str]:
 
 def dialogue_lines(records: Sequence[dict[str, Any]]) -> list[str]:
     """Answer following: of the ambiguous commands CLARA (ours) asked a grounded question on,
-    the share clear after one scripted answer, and the share whose plan then takes it."""
+    the share whose plan takes one scripted answer, as a session serves it and the seed's way."""
     turns = [r["dialogue"] for r in records if "dialogue" in r]
     if not turns:
         return []
     n = len(turns)
-    clear = sum(t["decision"]["label"] == "clear" for t in turns)
-    followed = sum(t["followed"] for t in turns)
+
+    def share(key: str) -> str:
+        k = sum(bool(t[key]) for t in turns)
+        return f"{k}/{n} ({k / n:.2f})"
+
     return [
         "",
         "### Dialogue: one scripted answer to CLARA + grounding's question",
         "",
-        f"On {n} ambiguous commands it asked a question offering the scene's options, the "
-        "answer `the <option>` (option drawn by the command's seed), then CLARA again with "
-        f"the dialogue: clear after the answer {clear}/{n} ({clear / n:.2f}); the plan takes "
-        f"the answer and no other option {followed}/{n} ({followed / n:.2f}).",
+        f"{n} ambiguous commands got a question offering the scene's options; each is answered "
+        "`the <option>` (the option drawn by the command's seed). Followed: the next decision "
+        "is clear and its plan takes the option and no other offered.",
+        "",
+        "| | followed | clear after the answer |",
+        "|---|---|---|",
+        f"| as a session serves it (read off the samples that chose the option) | "
+        f"{share('served_followed')} | "
+        f"{sum(t['served']['label'] == 'clear' for t in turns)}/{n} |",
+        f"| the seed's way (sampled again with the dialogue in the prompt) | "
+        f"{share('resampled_followed')} | "
+        f"{sum(t['resampled']['label'] == 'clear' for t in turns)}/{n} |",
     ]
 
 

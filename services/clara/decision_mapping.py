@@ -27,6 +27,7 @@ def classify_response(decision: Decision, session_id: str | None = None) -> Clas
         explanation=decision.explanation,
         question=decision.question,
         options=list(decision.options),
+        answered_option=decision.answered_option,
         session_id=session_id,
         timing_ms={k: round(v, 2) for k, v in decision.timing_ms.items()},
     )

@@ -182,6 +182,12 @@ class ClassifyResponse(BaseModel):
         "is read off the samples' disagreement (empty for the model's own question): an app "
         "can show them as choices and send the one picked as the answer.",
     )
+    answered_option: str | None = Field(
+        default=None,
+        description="In a dialogue: the offered option the last answer named, when this "
+        "decision was read off the earlier samples that chose it instead of sampling again "
+        "(`samples` are then those samples).",
+    )
     session_id: str | None = Field(default=None, description="Dialogue session, if opened.")
     timing_ms: dict[str, float] = Field(description="Time spent per stage.")
 

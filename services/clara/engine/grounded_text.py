@@ -57,6 +57,20 @@ def _scene_name(argument: str, names: Sequence[str]) -> str | None:
     return near[0] if len(near) == 1 else None
 
 
+def named_entities(plan: ParsedPlan, robot: RobotProfileCreate, scene: Scene) -> set[str]:
+    """The scene entities a plan's arguments name (of the kind each action takes)."""
+    entities = scene_entities(scene)
+    everything = [n for names in entities.values() for n in names]
+    names = set()
+    for act in plan.actions:
+        if act.action in robot.actions and act.argument:
+            typed = robot.argument_types.get(act.action)
+            name = _scene_name(act.argument, entities[typed] if typed else everything)
+            if name is not None:
+                names.add(name)
+    return names
+
+
 def _common_kind(names: Sequence[str], entities: dict[str, list[str]]) -> str | None:
     kinds = [k for k, listed in entities.items() if all(n in listed for n in names)]
     return kinds[0] if len(kinds) == 1 else None
@@ -86,11 +100,14 @@ class Disagreement:
 
 
 def disagreement(
-    plans: Sequence[ParsedPlan], robot: RobotProfileCreate, scene: Scene
+    plans: Sequence[ParsedPlan],
+    robot: RobotProfileCreate,
+    scene: Scene,
+    across_actions: bool = True,
 ) -> Disagreement | None:
     """The earliest-used action whose scene arguments differ across the samples (the one
-    with more options on a tie), or else the scene entities the samples' actions name in
-    all; None when the samples agree on one entity or name none."""
+    with more options on a tie), or else (with `across_actions`) the scene entities the
+    samples' actions name in all; None when the samples agree on one entity or name none."""
     entities = scene_entities(scene)
     everything = [n for names in entities.values() for n in names]
     per_action: dict[str, Counter[str]] = {}
@@ -118,7 +135,7 @@ def disagreement(
         options = tuple(n for n, _ in per_action[action].most_common(MAX_OPTIONS))
         kind = robot.argument_types.get(action) or _common_kind(options, entities)
         return Disagreement(action, kind, options)
-    if len(overall) >= 2:
+    if across_actions and len(overall) >= 2:
         return Disagreement(None, None, tuple(n for n, _ in overall.most_common(MAX_OPTIONS)))
     return None
 

@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from services.clara.engine.action_grammar import ParsedPlan, grounded, parse_plan
+from services.clara.engine.answers import answered_option
 from services.clara.engine.feasibility import (
     INFEASIBLE_ANCHOR,
     boundary,
@@ -20,6 +21,7 @@ from services.clara.engine.grounded_text import (
     absent_consensus,
     disagreement,
     missing_capability,
+    named_entities,
     scene_entities,
 )
 from services.clara.engine.language_model import LanguageModel
@@ -49,6 +51,9 @@ class Decision:
     question: str | None = None
     # The scene entities a grounded question offers (the samples' split), most sampled first.
     options: tuple[str, ...] = ()
+    # The offered option an answer named, when this decision was read off the samples that
+    # chose it (engine/answers.py) rather than sampled again.
+    answered_option: str | None = None
     timing_ms: dict[str, float] = field(default_factory=dict)
 
     @property
@@ -154,6 +159,57 @@ class Clara:
             return decision
         await self._explain(decision, robot, goal, scene, prompts[0], options)
         timing["total"] = (time.perf_counter() - started) * 1000
+        return decision
+
+    async def follow_answer(
+        self,
+        robot: RobotProfileCreate,
+        scene: Scene,
+        threshold: float,
+        texts: Sequence[str],
+        options: Sequence[str],
+        answer: str,
+    ) -> Decision | None:
+        """The decision an answer to a grounded question makes, read off the samples it was
+        asked about (`texts`, the question's `options`): the grounded samples that chose the
+        named option are kept; where they still split on another entity, that is the next
+        question, else their consensus is the plan. None when the answer names no single
+        option or no grounded sample chose it: then classify again with the dialogue."""
+        option = answered_option(answer, options)
+        if option is None:
+            return None
+        started = time.perf_counter()
+        entities = scene_entities(scene)
+        kept = [
+            (text, plan)
+            for text, plan in ((t, parse_plan(t)) for t in texts)
+            if grounded(plan, robot.actions, entities, robot.argument_types)
+            and option in named_entities(plan, robot, scene)
+        ]
+        if not kept:
+            return None
+        plans = [plan for _, plan in kept]
+        dispersion = await context_sampling_sigma(plans, self.model.embed)
+        decision = Decision(
+            label="clear",
+            sigma=dispersion.sigma,
+            threshold=threshold,
+            texts=[text for text, _ in kept],
+            plans=plans,
+            grounded=[True] * len(kept),
+            answered_option=option,
+        )
+        # Only a split within one action is a question here: consistent plans naming several
+        # entities (a block and a bowl) are one plan.
+        split = disagreement(plans, robot, scene, across_actions=False)
+        if split is None:
+            decision.plan = self._consensus(plans, decision.grounded)
+        else:
+            decision.label = "ambiguous"
+            decision.question = split.question()
+            decision.options = split.options
+            decision.explanation = split.explanation()
+        decision.timing_ms["total"] = (time.perf_counter() - started) * 1000
         return decision
 
     @staticmethod

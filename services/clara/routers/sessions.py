@@ -57,22 +57,38 @@ async def answer(
         max_plan_tokens=settings.max_plan_tokens,
         max_text_tokens=settings.max_text_tokens,
     )
+    last = record["last"]
     async with gate.interactive(), llm_guard(settings.decision_timeout_s):
-        decision = await asyncio.wait_for(
-            unless_disconnected(
-                request,
-                clara.classify(
-                    profile,
-                    record["goal"],
-                    Scene(**record["scene"]),
-                    threshold,
-                    options,
-                    seed=record["seed"],
-                    dialogue=dialogue,
-                ),
-            ),
-            settings.decision_timeout_s,
+        # An answer naming one of a grounded question's options is read off the samples
+        # asked about (engine/answers.py); any other is classified again with the dialogue.
+        decision = (
+            await clara.follow_answer(
+                profile,
+                Scene(**record["scene"]),
+                threshold,
+                [sample["text"] for sample in last["samples"]],
+                last.get("options", []),  # sessions opened before the field
+                body.answer,
+            )
+            if options.grounded_text and last.get("options")
+            else None
         )
+        if decision is None:
+            decision = await asyncio.wait_for(
+                unless_disconnected(
+                    request,
+                    clara.classify(
+                        profile,
+                        record["goal"],
+                        Scene(**record["scene"]),
+                        threshold,
+                        options,
+                        seed=record["seed"],
+                        dialogue=dialogue,
+                    ),
+                ),
+                settings.decision_timeout_s,
+            )
     record["last"] = classify_response(decision, session_id).model_dump()
     if decision.label == "ambiguous":
         if len(record["turns"]) >= settings.max_questions:

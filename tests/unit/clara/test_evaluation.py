@@ -263,7 +263,13 @@ def test_the_scripted_answer_is_followed_only_by_a_model_that_reads_it(follows: 
     assert sorted(record["clara_grounded"]["options"]) == ["blue block", "red block"]
     turn = record["dialogue"]
     assert turn["answer"] == f"the {turn['option']}"
-    assert turn["followed"] is follows
-    assert (turn["decision"]["label"] == "clear") is follows
+    assert turn["resampled_followed"] is follows
+    assert (turn["resampled"]["label"] == "clear") is follows
+    # Served, the answer is read off the samples that chose it, whatever the model does.
+    assert turn["served_from_samples"] and turn["served_followed"]
     report = tables([record], {})
-    assert f"no other option {int(follows)}/1" in report
+    assert (
+        f"| the seed's way (sampled again with the dialogue in the prompt) | {int(follows)}/1"
+        in report
+    )
+    assert "read off the samples that chose the option) | 1/1" in report
