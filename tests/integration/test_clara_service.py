@@ -181,3 +181,45 @@ def test_an_unreachable_llm_is_a_clear_503(log_dir: Path, redis_url: str) -> Non
     assert response.status_code == 503
     assert "LLM" in response.json()["detail"] and response.headers["retry-after"]
     assert {c["name"]: c["ok"] for c in ready["checks"]}["llm"] is False
+
+
+def test_an_answer_naming_an_offered_option_is_read_off_the_samples(clara_url: str) -> None:
+    # Threshold 0 makes any split between samples a question, so the grounded question and
+    # its options appear whatever the small model prefers.
+    tabletop = httpx.get(f"{clara_url}/robots/tabletop").json()
+    profile = {k: tabletop[k] for k in ("type", "description", "actions", "demonstrations")}
+    httpx.delete(f"{clara_url}/robots/arm-options")  # left by a killed run
+    created = httpx.post(
+        f"{clara_url}/robots", json={**profile, "name": "arm-options", "threshold": 0.0}
+    )
+    assert created.status_code == 201, created.text
+    body = None
+    for goal in ("pick a block", "put a block in a bowl", "give me a block", "move a block"):
+        candidate = httpx.post(
+            f"{clara_url}/classify",
+            timeout=deadline_s(300),
+            json={"goal": goal, "scene": SCENE, "robot": "arm-options", "samples": 8, "seed": 3},
+        ).json()
+        assert "label" in candidate, candidate
+        if candidate["label"] == "ambiguous" and candidate["options"]:
+            body = candidate
+            break
+    assert body is not None, "no grounded question among the candidate commands"
+    assert set(body["options"]) <= set(SCENE["objects"]) and len(body["options"]) >= 2
+    option = body["options"][-1]  # the least sampled: the samples' majority is not enough
+    after = httpx.post(
+        f"{clara_url}/sessions/{body['session_id']}/answer",
+        timeout=deadline_s(300),
+        json={"answer": f"the {option}, please"},
+    ).json()
+    last = after["last"]
+    assert last["answered_option"] == option
+    # The decision's samples are the earlier grounded ones that chose the option.
+    earlier = [s["text"] for s in body["samples"] if s["grounded"]]
+    assert last["samples"] and all(s["text"] in earlier for s in last["samples"])
+    assert all(option in s["text"].lower() for s in last["samples"])
+    if after["status"] == "clear":
+        assert any(f"({option})" in step for step in last["plan"])
+    else:  # the samples that chose it still split: the next question is about that
+        assert after["status"] == "open" and last["options"] and option not in last["options"]
+    httpx.delete(f"{clara_url}/robots/arm-options")

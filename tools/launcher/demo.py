@@ -140,7 +140,12 @@ async def step_clara(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> N
             ).json()
             last = after["last"]
             detail = last.get("plan") or last.get("question") or last.get("explanation")
-            print(f"      user: {answer!r} -> {after['status']}: {detail}")
+            how = (
+                f" (read off the samples that chose {last['answered_option']})"
+                if last.get("answered_option")
+                else ""
+            )
+            print(f"      user: {answer!r} -> {after['status']}: {detail}{how}")
 
 
 async def step_sim(gateway: str, http: httpx.AsyncClient, llm: LLMClient) -> None:

@@ -235,8 +235,10 @@ class AnsweringModel(ScriptedModel):
     def __init__(self, follows: bool) -> None:
         super().__init__()
         self.follows = follows
+        self.prompts: list[str] = []
 
     async def complete(self, prompts, *, max_tokens, temperature, stop, seed=None, logprobs=None):  # type: ignore[no-untyped-def]
+        self.prompts += prompts
         out = await super().complete(
             prompts, max_tokens=max_tokens, temperature=temperature, stop=stop, logprobs=logprobs
         )
@@ -273,3 +275,27 @@ def test_the_scripted_answer_is_followed_only_by_a_model_that_reads_it(follows: 
         in report
     )
     assert "read off the samples that chose the option) | 1/1" in report
+
+
+def test_augmenting_a_stored_record_adds_knowno_and_the_turn_without_sampling_again() -> None:
+    from pipelines.clara_eval.harness import augment_record, stored_decision
+
+    scene = dataset.Scene(objects=["red block", "blue block", "green bowl"])
+    command = dataset.LabelledCommand("0", "pick a block", scene, "ambiguous", "tabletop")
+    model = MemoModel(AnsweringModel(follows=False))
+    options = HarnessOptions(samples=4)
+    record = asyncio.run(evaluate_command(model, command, {"tabletop": 0.05}, options, seed=0))
+    asked = record["clara_grounded"]
+    # A record written before the options were stored: they are read again off its samples.
+    older = json.loads(json.dumps(record))
+    del older["clara_grounded"]["options"], older["dialogue"]
+    rebuilt = stored_decision(older, BUILTIN_ROBOTS["tabletop"])
+    assert rebuilt.options == tuple(asked["options"]) and rebuilt.question == asked["question"]
+    fresh = AnsweringModel(follows=False)
+    augmented = asyncio.run(augment_record(MemoModel(fresh), older, command, options, 0, 0.5))
+    assert augmented["dialogue"]["option"] in asked["options"]
+    assert augmented["knowno"]["options"][-1] == "an option not listed here"
+    assert "knowno" in augmented["scores"]
+    assert augmented["clara_grounded"] == older["clara_grounded"]  # the first turn is kept
+    plans_asked = [p for p in fresh.prompts if p.endswith("robot action: robot.")]
+    assert plans_asked and all("user answer: " in p for p in plans_asked)  # only the turn
