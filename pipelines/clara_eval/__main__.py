@@ -55,7 +55,10 @@ def _bar(prefix: str) -> Any:
 
 async def run(args: argparse.Namespace, url: str) -> None:
     options = HarnessOptions(
-        samples=args.samples, percentile=args.percentile, ablations=args.ablations
+        samples=args.samples,
+        percentile=args.percentile,
+        ablations=args.ablations,
+        resample=not args.no_resample,
     )
     # Rows are validated against every built-in robot, then narrowed to --robots.
     robots = set(args.robots or BUILTIN_ROBOTS)
@@ -265,6 +268,12 @@ def main() -> None:
         type=int,
         default=60,
         help="KnowNo's corpus examples, for its calibration and again for its coverage (0: off)",
+    )
+    parser.add_argument(
+        "--no-resample",
+        action="store_true",
+        help="the dialogue turn only as a session serves it, not also sampled again the "
+        "seed's way (one H-sample batch less per ambiguous command asked)",
     )
     parser.add_argument("--knowno-level", type=float, default=0.85, help="1 - epsilon")
     parser.add_argument("--resume", action="store_true", help="keep records already written")

@@ -35,8 +35,10 @@ class HarnessOptions:
     max_text_tokens: int = 32
     ablations: bool = False  # w/o UAP: one more batch of H samples per command
     # Answer CLARA's grounded question on ambiguous commands with one of its options and
-    # classify again: does the plan then take the answer?
+    # decide again: as a session serves it and, with `resample`, the seed's way (one more
+    # batch of H samples per such command).
     dialogue: bool = True
+    resample: bool = True
     seed: int = 0
 
     def clara(self, **changes: Any) -> ClaraOptions:
@@ -208,26 +210,31 @@ async def _answer_once(
     served = await clara.follow_answer(
         robot, command.scene, threshold, asked.texts, asked.options, answer
     )
-    resampled = await clara.classify(
-        robot,
-        command.goal,
-        command.scene,
-        threshold,
-        options.clara(grounding=True),
-        seed,
-        dialogue=[(asked.question, answer)],
-    )
+    resampled = None
+    if options.resample or served is None:
+        resampled = await clara.classify(
+            robot,
+            command.goal,
+            command.scene,
+            threshold,
+            options.clara(grounding=True),
+            seed,
+            dialogue=[(asked.question, answer)],
+        )
     served = served or resampled
-    return {
+    assert served is not None
+    turn: dict[str, Any] = {
         "question": asked.question,
         "answer": answer,
         "option": option,
         "served": _decision(served),
         "served_from_samples": served.answered_option is not None,
         "served_followed": _takes(served, option, asked.options),
-        "resampled": _decision(resampled),
-        "resampled_followed": _takes(resampled, option, asked.options),
     }
+    if options.resample and resampled is not None:
+        turn["resampled"] = _decision(resampled)
+        turn["resampled_followed"] = _takes(resampled, option, asked.options)
+    return turn
 
 
 def stored_decision(record: dict[str, Any], robot: RobotProfileCreate) -> Decision:

@@ -242,9 +242,15 @@ def dialogue_lines(records: Sequence[dict[str, Any]]) -> list[str]:
         f"| as a session serves it (read off the samples that chose the option) | "
         f"{share('served_followed')} | "
         f"{sum(t['served']['label'] == 'clear' for t in turns)}/{n} |",
-        f"| the seed's way (sampled again with the dialogue in the prompt) | "
-        f"{share('resampled_followed')} | "
-        f"{sum(t['resampled']['label'] == 'clear' for t in turns)}/{n} |",
+        *(
+            [
+                "| the seed's way (sampled again with the dialogue in the prompt) | "
+                f"{share('resampled_followed')} | "
+                f"{sum(t['resampled']['label'] == 'clear' for t in turns)}/{n} |"
+            ]
+            if all("resampled" in t for t in turns)
+            else []
+        ),
     ]
 
 

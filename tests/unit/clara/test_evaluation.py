@@ -299,3 +299,17 @@ def test_augmenting_a_stored_record_adds_knowno_and_the_turn_without_sampling_ag
     assert augmented["clara_grounded"] == older["clara_grounded"]  # the first turn is kept
     plans_asked = [p for p in fresh.prompts if p.endswith("robot action: robot.")]
     assert plans_asked and all("user answer: " in p for p in plans_asked)  # only the turn
+
+
+def test_without_resampling_the_turn_is_only_the_served_one() -> None:
+    scene = dataset.Scene(objects=["red block", "blue block", "green bowl"])
+    command = dataset.LabelledCommand("0", "pick a block", scene, "ambiguous", "tabletop")
+    model = AnsweringModel(follows=True)
+    options = HarnessOptions(samples=4, resample=False)
+    record = asyncio.run(
+        evaluate_command(MemoModel(model), command, {"tabletop": 0.05}, options, seed=0)
+    )
+    assert record["dialogue"]["served_followed"] and "resampled" not in record["dialogue"]
+    assert not [p for p in model.prompts if "user answer: " in p]  # nothing sampled again
+    report = tables([record], {})
+    assert "read off the samples" in report and "the seed's way" not in report
