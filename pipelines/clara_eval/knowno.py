@@ -204,4 +204,8 @@ def calibration_summary(
         "held_out_single_option": sum(len(kept) == 1 for kept, _ in sets) / max(len(sets), 1),
         "right_option_not_listed": sum(r == NOT_LISTED for _, r in held_out)
         / max(len(held_out), 1),
+        # Every example's scores, so another level can be read off without sampling again.
+        "calibration_scores": [round(nonconformity(c, r), 4) for c, r in calibration],
+        "held_out_scores": [round(nonconformity(c, r), 4) for c, r in held_out],
+        "held_out_options": [len(c.options) for c, _ in held_out],
     }
