@@ -179,9 +179,8 @@ async def evaluate_command(
 
 def plan_arguments(plan: Sequence[str] | None) -> list[str]:
     """The arguments of a plan's `robot.x(y)` lines, lowercased."""
-    return [
-        line[line.find("(") + 1 : line.rfind(")")].lower() for line in plan or () if "(" in line
-    ]
+    parsed = parse_plan("\n".join(plan or ()))
+    return [a.argument.lower() for a in parsed.actions if a.argument]
 
 
 def _takes(decision: Decision, option: str, offered: Sequence[str]) -> bool:
