@@ -10,6 +10,7 @@ whose adapted planner (`clara-planner`) CLARA uses unless --llm-model names anot
     .venv/bin/python -m pipelines.clara_eval --robots plug_insertion drawer_packing \
         --calibrate-only --write-thresholds   # new robots' thresholds, the others kept
     .venv/bin/python -m pipelines.clara_eval --llm-model SmolLM2-135M-Instruct  # the base
+    .venv/bin/python -m pipelines.clara_eval --llm-gguf PATH  # another model, served alone
 """
 
 from __future__ import annotations
@@ -240,6 +241,13 @@ def main() -> None:
         "from an embedded llm service for the run",
     )
     parser.add_argument(
+        "--llm-gguf",
+        type=Path,
+        default=None,
+        help="serve this GGUF file (e.g. Gemma 3 270M's, docs/clara.md) from an embedded llm "
+        "service for the run, under its file's stem as model id",
+    )
+    parser.add_argument(
         "--llm-model",
         default=None,
         help=f"completion model id (default: {CLARA_PLANNER} on an embedded llm service, the "
@@ -297,12 +305,23 @@ def main() -> None:
     # SIGTERM unwinds like Ctrl-C, so an embedded llm service started here is stopped too.
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
     try:
-        if args.llm_checkpoint is not None and args.llm_url is not None:
-            parser.error("--llm-checkpoint serves its own model: drop --llm-url")
+        own = [
+            f
+            for f, v in (("--llm-checkpoint", args.llm_checkpoint), ("--llm-gguf", args.llm_gguf))
+            if v
+        ]
+        if len(own) > 1 or (own and args.llm_url is not None):
+            parser.error(f"{own[0]} serves its own model: drop --llm-url and keep one of them")
+        if args.llm_gguf is not None:
+            if not args.llm_gguf.is_file():
+                parser.error(f"--llm-gguf {args.llm_gguf} is not a file")
+            args.llm_model = args.llm_model or args.llm_gguf.stem
         foreign = args.llm_url or os.environ.get("LLM_BASE_URL")
-        if args.llm_model is None and not foreign and args.llm_checkpoint is None:
+        if args.llm_model is None and not foreign and not own:
             args.llm_model = CLARA_PLANNER
-        with language_model_url(args.llm_url, "clara-eval", args.llm_checkpoint) as url:
+        with language_model_url(
+            args.llm_url, "clara-eval", args.llm_checkpoint, args.llm_gguf
+        ) as url:
             asyncio.run(run(args, url))
     except dataset.DatasetError as error:
         parser.exit(2, f"error: {error}\n")

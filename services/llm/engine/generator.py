@@ -7,6 +7,9 @@ left-padded into one decode batch: prefill is compute-bound on a CPU, and paddin
 prompt to the longest (CLARA's context samples differ by up to 2x in length) wasted a third
 of it; a batch whose prompts are equally long is prefilled in one forward. Rows
 that finish (EOS, stop string, length) leave the batch so the rest decode at full speed.
+A model with sliding-window attention layers (Gemma 3) keeps a cache whose windowed
+layers can be neither left-padded nor extended from a stored prefix: its rows are batched
+per prompt (the `n` samples of one prompt still share a prefill) and no prefix is cached.
 One generation runs at a time (a lock), so concurrent requests never share a cache or RNG.
 """
 
@@ -45,6 +48,18 @@ __all__ = [
 ]
 
 
+def has_windowed_layers(config: Any) -> bool:
+    """Whether some attention layer of the model sees a sliding window only (Gemma 2 and 3,
+    Mistral-style `sliding_window`): its cache keeps the window, not every position."""
+    config = getattr(config, "text_config", config)
+    layer_types = getattr(config, "layer_types", None)
+    if layer_types:
+        return any(kind != "full_attention" for kind in layer_types)
+    return getattr(config, "sliding_window", None) is not None and bool(
+        getattr(config, "use_sliding_window", True)
+    )
+
+
 class TextGenerator(TextEngine):
     """The transformers engine (`LLM_SERVER_ENGINE=transformers`), in float32 or bfloat16."""
 
@@ -62,7 +77,8 @@ class TextGenerator(TextEngine):
         super().__init__(tokenizer, context_length=context_length, eos_ids=eos_ids)
         self.model = model.eval()
         self.max_batch_rows = max_batch_rows
-        self.prefix_cache = PrefixCache(prefix_cache_entries)
+        self.windowed = has_windowed_layers(model.config)
+        self.prefix_cache = PrefixCache(0 if self.windowed else prefix_cache_entries)
 
     @classmethod
     def from_checkpoint(cls, path: Path, *, dtype: torch.dtype, **kwargs: Any) -> TextGenerator:
@@ -82,11 +98,18 @@ class TextGenerator(TextEngine):
         slots = [Sample(p, j) for p in range(len(prompts)) for j in range(params.n)]
         rng = request_generator(params.seed)
         cancel = cancel or threading.Event()
+        # A windowed cache cannot be padded: one prompt's rows at a time.
+        groups = (
+            [slots[p * params.n : (p + 1) * params.n] for p in range(len(prompts))]
+            if self.windowed
+            else [slots]
+        )
         with self.lock, torch.inference_mode():
-            for start in range(0, len(slots), self.max_batch_rows):
-                self._decode_batch(
-                    encoded, slots[start : start + self.max_batch_rows], params, rng, cancel
-                )
+            for group in groups:
+                for start in range(0, len(group), self.max_batch_rows):
+                    self._decode_batch(
+                        encoded, group[start : start + self.max_batch_rows], params, rng, cancel
+                    )
         return GenerationResult(slots, prompt_tokens=sum(len(e) for e in encoded))
 
     def _prefill(self, encoded: list[list[int]], rows: list[Sample]) -> tuple[Any, ...]:

@@ -50,8 +50,8 @@ def _transformers(
         prefix_cache_entries=settings.prefix_cache_entries,
     )
     # At most 8 shared prefixes (~12 MB of KV each at 250 tokens in float32), off with
-    # the generator's prefix cache.
-    scorer = PromptScorer(generator, prefix_entries=min(8, settings.prefix_cache_entries))
+    # the generator's prefix cache (which a model with windowed layers has off).
+    scorer = PromptScorer(generator, prefix_entries=min(8, generator.prefix_cache.entries))
     return generator, scorer
 
 
