@@ -1,5 +1,6 @@
-"""A randomly initialised two-layer Llama, seeded: a causal LM of the packaged model's
-architecture small enough for unit tests of training, merging and serving code."""
+"""Randomly initialised two-layer causal LMs, seeded, small enough for unit tests of
+training, merging and serving code: a Llama (the packaged model's architecture) and a
+Gemma 3 (one sliding-window layer, one full-attention layer)."""
 
 from __future__ import annotations
 
@@ -27,3 +28,23 @@ def tiny_llama(
     )
     torch.manual_seed(seed)
     return transformers.LlamaForCausalLM(config)
+
+
+def tiny_gemma3(vocab_size: int = 64, sliding_window: int = 4, seed: int = 0) -> Any:
+    import torch
+    import transformers
+
+    config = transformers.Gemma3TextConfig(
+        vocab_size=vocab_size,
+        hidden_size=32,
+        intermediate_size=64,
+        num_hidden_layers=2,
+        num_attention_heads=4,
+        num_key_value_heads=2,
+        head_dim=8,
+        sliding_window=sliding_window,
+        layer_types=["sliding_attention", "full_attention"],
+        max_position_embeddings=128,
+    )
+    torch.manual_seed(seed)
+    return transformers.Gemma3ForCausalLM(config).eval()

@@ -2,8 +2,6 @@
 rows are batched per prompt, never left-padded together, so prompts of different lengths,
 some longer than the window, decode as each would alone; scoring stays exact past it."""
 
-from typing import Any
-
 import pytest
 import torch
 import transformers
@@ -13,30 +11,11 @@ from services.llm.engine.generator import TextGenerator, has_windowed_layers
 from services.llm.engine.prompt_scoring import PromptScorer
 from shared.llm_weights import cached_checkpoint, packaged_gguf
 from shared.settings.llm import LLMServerSettings
-from tests.support.tiny_llama import tiny_llama
-
-WINDOW = 4
-
-
-def _tiny_gemma3(vocab_size: int) -> Any:
-    config = transformers.Gemma3TextConfig(
-        vocab_size=vocab_size,
-        hidden_size=32,
-        intermediate_size=64,
-        num_hidden_layers=2,
-        num_attention_heads=4,
-        num_key_value_heads=2,
-        head_dim=8,
-        sliding_window=WINDOW,
-        layer_types=["sliding_attention", "full_attention"],
-        max_position_embeddings=128,
-    )
-    torch.manual_seed(0)
-    return transformers.Gemma3ForCausalLM(config).eval()
+from tests.support.tiny_llama import tiny_gemma3, tiny_llama
 
 
 def test_windowed_layers_are_told_from_full_attention() -> None:
-    assert has_windowed_layers(_tiny_gemma3(64).config)
+    assert has_windowed_layers(tiny_gemma3(64).config)
     assert not has_windowed_layers(tiny_llama().config)
 
 
@@ -44,7 +23,7 @@ def test_prompts_of_different_lengths_decode_as_each_alone() -> None:
     tokenizer = transformers.AutoTokenizer.from_pretrained(
         cached_checkpoint(packaged_gguf(), LLMServerSettings().cache_dir)
     )
-    model = _tiny_gemma3(len(tokenizer))
+    model = tiny_gemma3(len(tokenizer))
     engine = TextGenerator(model, tokenizer, prefix_cache_entries=16)
     assert engine.windowed and engine.prefix_cache.entries == 0
     prompts = [[5, 6, 7], [8, 9, 10, 11, 12, 13, 14], list(range(20, 32))]  # 3 to 3x window
@@ -64,7 +43,7 @@ def test_rows_of_each_prompt_stay_in_request_order(n: int) -> None:
     tokenizer = transformers.AutoTokenizer.from_pretrained(
         cached_checkpoint(packaged_gguf(), LLMServerSettings().cache_dir)
     )
-    engine = TextGenerator(_tiny_gemma3(len(tokenizer)), tokenizer)
+    engine = TextGenerator(tiny_gemma3(len(tokenizer)), tokenizer)
     result = engine.generate([[5, 6], [7, 8, 9]], GenerationParams(n=n, max_tokens=2, seed=1))
     assert [(s.prompt_index, s.sample_index) for s in result.samples] == [
         (p, j) for p in range(2) for j in range(n)
@@ -75,7 +54,7 @@ def test_scoring_equals_a_plain_forward_past_the_window() -> None:
     tokenizer = transformers.AutoTokenizer.from_pretrained(
         cached_checkpoint(packaged_gguf(), LLMServerSettings().cache_dir)
     )
-    model = _tiny_gemma3(len(tokenizer))
+    model = tiny_gemma3(len(tokenizer))
     # A shared prefix three windows long, run in chunks shorter than the prompts.
     scorer = PromptScorer(TextGenerator(model, tokenizer), prefix_entries=0, tokens_per_forward=5)
     prompts = [[*range(10, 22), 40, 41], [*range(10, 22), 50]]

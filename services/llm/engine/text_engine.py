@@ -114,6 +114,13 @@ class PromptScoring(Protocol):
     ) -> list[PromptScore]: ...
 
 
+class NoChatTemplate(ValueError):
+    """The model's tokenizer has no chat template (a pretrained model such as Gemma 3 270M):
+    it completes text but cannot be given a conversation."""
+
+
 def chat_prompt(tokenizer: Any, messages: list[dict[str, str]]) -> str:
     """The model's own chat template, ending where the assistant's reply begins."""
+    if not getattr(tokenizer, "chat_template", None):
+        raise NoChatTemplate("this model has no chat template: send it /v1/completions instead")
     return str(tokenizer.apply_chat_template(messages, tokenize=False, add_generation_prompt=True))

@@ -6,7 +6,7 @@ from fastapi import APIRouter, Request
 
 from services.llm.dependencies import RuntimeDep, SettingsDep
 from services.llm.engine.generation import GenerationParams
-from services.llm.engine.text_engine import chat_prompt
+from services.llm.engine.text_engine import NoChatTemplate, chat_prompt
 from services.llm.event_stream import GenerationResponse, chat_events
 from services.llm.generation_call import StreamingGeneration, check_prompts, generate
 from services.llm.openai_mapping import chat_response
@@ -17,6 +17,7 @@ from services.llm.request_checks import (
     completion_model,
 )
 from shared.models.llm import ChatCompletionRequest, ChatCompletionResponse
+from shared.problem import ProblemError
 
 router = APIRouter(prefix="/v1", tags=["chat"])
 
@@ -34,7 +35,10 @@ async def create(
     model = served.name
     max_tokens = body.max_completion_tokens or body.max_tokens
     check_sampling(body, settings, max_tokens)
-    prompt = chat_prompt(served.generator.tokenizer, [m.model_dump() for m in body.messages])
+    try:
+        prompt = chat_prompt(served.generator.tokenizer, [m.model_dump() for m in body.messages])
+    except NoChatTemplate as exc:
+        raise ProblemError.invalid_field("body.model", f"{model}: {exc}", status=400) from None
     top = (body.top_logprobs or 0) if body.logprobs else None
     params = GenerationParams(
         n=body.n,
