@@ -271,8 +271,8 @@ async def augment_record(
     seed: int,
     knowno_quantile: float | None,
 ) -> dict[str, Any]:
-    """The methods a stored record lacks (KnowNo, the dialogue turn), on its stored samples:
-    the first decisions are not sampled again."""
+    """The methods a stored record lacks (KnowNo, the dialogue turn or its seed's way), on
+    its stored samples: the first decisions are not sampled again."""
     robot = BUILTIN_ROBOTS[command.robot]
     ours = stored_decision(record, robot)
     started = time.perf_counter()
@@ -282,7 +282,11 @@ async def augment_record(
         record["knowno"] = decide(choice, knowno_quantile)
         record["scores"]["knowno"] = record["knowno"]["uncertainty"]
     wants_turn = options.dialogue and command.label == "ambiguous" and ours.label == "ambiguous"
-    if wants_turn and ours.options and "dialogue" not in record:
+    # A turn measured as served only (--no-resample) is done again for the seed's way: the
+    # served half is read off the stored samples, so it comes out as it was.
+    turn = record.get("dialogue")
+    lacks_turn = turn is None or (options.resample and "resampled" not in turn)
+    if wants_turn and ours.options and lacks_turn:
         record["dialogue"] = await _answer_once(
             Clara(model), robot, command, record["threshold"], ours, options, seed
         )

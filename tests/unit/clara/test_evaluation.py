@@ -313,3 +313,23 @@ def test_without_resampling_the_turn_is_only_the_served_one() -> None:
     assert not [p for p in model.prompts if "user answer: " in p]  # nothing sampled again
     report = tables([record], {})
     assert "read off the samples" in report and "the seed's way" not in report
+
+
+def test_augmenting_a_served_only_turn_adds_the_seeds_way_and_keeps_the_served_half() -> None:
+    from pipelines.clara_eval.harness import augment_record
+
+    scene = dataset.Scene(objects=["red block", "blue block", "green bowl"])
+    command = dataset.LabelledCommand("0", "pick a block", scene, "ambiguous", "tabletop")
+    options = HarnessOptions(samples=4)
+    served_only = HarnessOptions(samples=4, resample=False)
+    model = MemoModel(AnsweringModel(follows=True))
+    record = asyncio.run(evaluate_command(model, command, {"tabletop": 0.05}, served_only, 0))
+    assert "resampled" not in record["dialogue"]
+    stored = json.loads(json.dumps(record))
+    again = asyncio.run(augment_record(model, stored, command, served_only, 0, None))
+    assert "resampled" not in again["dialogue"]  # nothing asked for: nothing added
+    augmented = asyncio.run(augment_record(model, stored, command, options, 0, None))
+    turn = augmented["dialogue"]
+    assert turn["resampled_followed"] is True and turn["resampled"]["label"] == "clear"
+    for key in ("option", "answer", "served", "served_followed", "served_from_samples"):
+        assert turn[key] == record["dialogue"][key]
