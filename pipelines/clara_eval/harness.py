@@ -282,13 +282,15 @@ async def augment_record(
         record["knowno"] = decide(choice, knowno_quantile)
         record["scores"]["knowno"] = record["knowno"]["uncertainty"]
     wants_turn = options.dialogue and command.label == "ambiguous" and ours.label == "ambiguous"
-    # A turn measured as served only (--no-resample) is done again for the seed's way: the
-    # served half is read off the stored samples, so it comes out as it was.
+    # A turn measured as served only (--no-resample) gets the seed's way added; its stored
+    # served half is kept (where that half had to sample, another machine's numerics
+    # would sample it differently).
     turn = record.get("dialogue")
     lacks_turn = turn is None or (options.resample and "resampled" not in turn)
     if wants_turn and ours.options and lacks_turn:
-        record["dialogue"] = await _answer_once(
+        again = await _answer_once(
             Clara(model), robot, command, record["threshold"], ours, options, seed
         )
+        record["dialogue"] = again if turn is None else {**again, **turn}
     record["augment_seconds"] = time.perf_counter() - started
     return record

@@ -333,3 +333,8 @@ def test_augmenting_a_served_only_turn_adds_the_seeds_way_and_keeps_the_served_h
     assert turn["resampled_followed"] is True and turn["resampled"]["label"] == "clear"
     for key in ("option", "answer", "served", "served_followed", "served_from_samples"):
         assert turn[key] == record["dialogue"][key]
+    # The stored served half is kept as it was, whatever a new pass would read.
+    marked = json.loads(json.dumps(record))
+    marked["dialogue"]["served"]["sigma"] = -1.0
+    kept = asyncio.run(augment_record(model, marked, command, options, 0, None))
+    assert kept["dialogue"]["served"]["sigma"] == -1.0 and "resampled" in kept["dialogue"]
