@@ -28,11 +28,9 @@ from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.llm import _clara_prompts, _rss_mb, _timed
+from bench.llm import _clara_prompts, _rss_mb, _timed, _workloads
 from services.clara.engine.pipeline import STOP
-from services.llm.engine.generation import GenerationParams
 from services.llm.engine.runtime import load_engine
-from services.llm.engine.text_engine import TextEngine
 from shared.llm_weights import packaged_gguf
 from shared.settings.llm import LLMServerSettings
 
@@ -141,26 +139,13 @@ def _llamacpp_round(llm: Any, round_: int) -> dict[str, float]:
 
 
 def _transformers(threads: int, round_: int) -> dict[str, float]:
+    """bench/llm.py's own workloads on the engine as served; the rows this table shows."""
     before, started = _rss_mb(), time.perf_counter()
-    engine, _ = load_engine(LLMServerSettings(engine="transformers", torch_threads=threads))
+    engine, scorer = load_engine(LLMServerSettings(engine="transformers", torch_threads=threads))
     out = {"load": time.perf_counter() - started, "rss": _rss_mb() - before}
-    _transformers_round(engine, -1)
-    return out | _transformers_round(engine, round_)
-
-
-def _transformers_round(engine: TextEngine, round_: int) -> dict[str, float]:
-    unique = f"Request {round_}.\n"
-    prompts = _clara_prompts(round_)
-    prefill = unique + prompts[0]
-    greedy = GenerationParams(temperature=0.0, max_tokens=1)
-    decode = GenerationParams(temperature=0.0, max_tokens=64)
-    sampling = GenerationParams(temperature=0.0, max_tokens=40, stop=tuple(STOP))
-    tokens = len(engine.encode(prefill))
-    return {
-        "prefill": tokens / _timed(lambda: engine.generate([prefill], greedy)),
-        "decode": 64 / _timed(lambda: engine.generate([unique + "Once upon a time"], decode)),
-        "clara_sampling": _timed(lambda: engine.generate(prompts, sampling)),
-    }
+    _workloads(engine, scorer, -1)
+    measured = _workloads(engine, scorer, round_)
+    return out | {key: measured[key] for key in ("prefill", "decode", "clara_sampling")}
 
 
 def _child(variant: str, threads: int, round_: int) -> None:

@@ -6,6 +6,15 @@ from __future__ import annotations
 
 from typing import Any
 
+# Two layers, four heads over two KV heads, 32 wide: the shape both tiny models share.
+_SIZES = dict(
+    hidden_size=32,
+    intermediate_size=64,
+    num_hidden_layers=2,
+    num_attention_heads=4,
+    num_key_value_heads=2,
+)
+
 
 def tiny_llama(
     vocab_size: int = 64,
@@ -18,11 +27,7 @@ def tiny_llama(
 
     config = transformers.LlamaConfig(
         vocab_size=vocab_size,
-        hidden_size=32,
-        intermediate_size=64,
-        num_hidden_layers=2,
-        num_attention_heads=4,
-        num_key_value_heads=2,
+        **_SIZES,
         max_position_embeddings=max_position_embeddings,
         tie_word_embeddings=tie_word_embeddings,
     )
@@ -36,11 +41,7 @@ def tiny_gemma3(vocab_size: int = 64, sliding_window: int = 4, seed: int = 0) ->
 
     config = transformers.Gemma3TextConfig(
         vocab_size=vocab_size,
-        hidden_size=32,
-        intermediate_size=64,
-        num_hidden_layers=2,
-        num_attention_heads=4,
-        num_key_value_heads=2,
+        **_SIZES,
         head_dim=8,
         sliding_window=sliding_window,
         layer_types=["sliding_attention", "full_attention"],
