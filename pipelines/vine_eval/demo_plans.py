@@ -15,7 +15,14 @@ a planner's nodes from its choice of edges. Each record says whether the planner
 on the episode (`planner_held_out`) and how far it wrote each edge's object from the
 recorded next node (`node_error_px`, the larger axis).
 
+`--trace FILE` also writes every tick of every episode (the edge under way, the gripper
+command, the end effector and the objects' positions) as one JSON line per episode, and
+each record names the edge an unfinished run ended in (`ended_in`) and, where the gripper
+last opened, the tick, edge and end-effector height (`last_release`): where a can was let
+go on the drawer's wall rather than its floor, or a charger above its socket.
+
     python -m pipelines.vine_eval.demo_plans --task plug_insertion [--limit 11]
+    python -m pipelines.vine_eval.demo_plans --task drawer_packing --limit 20 --trace F
     python -m pipelines.vine_eval.demo_plans \
         --planner-nodes .cache/checkpoints/planner/plug_insertion-chain
 """
@@ -25,9 +32,12 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
+import re
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from services.controller.engine.checkpoint import LoadedPolicy, load_checkpoint
 from services.controller.engine.dataset import (
@@ -35,7 +45,12 @@ from services.controller.engine.dataset import (
     load_demonstrations,
     split_episodes,
 )
-from services.controller.engine.executor import ExecutionOptions, Executor, PlanStep
+from services.controller.engine.executor import (
+    ExecutionOptions,
+    Executor,
+    LinkObservation,
+    PlanStep,
+)
 from services.controller.engine.local_link import LocalLink
 from services.controller.policy_registry import PolicyRegistry
 from services.planner.engine.checkpoint import LoadedPlanner
@@ -47,6 +62,7 @@ from services.planner.engine.text.sequences import PlanContext
 from shared.scene_text import node_centers, normalized_relation_lines, parse_edge
 from shared.settings.controller import ControllerSettings
 from sim.core.tasks import load_task
+from sim.core.tasks.base import ManipulationTask, State
 
 
 def planner_steps(planner: LoadedPlanner, episode: dict[str, Any], effects: str) -> list[PlanStep]:
@@ -82,16 +98,57 @@ def node_error_px(edge: str, written: str, recorded: str) -> int | None:
     return max(abs(wrote[0] - went[0]), abs(wrote[1] - went[1]))
 
 
+class TracingLink(LocalLink):
+    """A LocalLink that keeps every tick: the edge under way, the gripper command, the end
+    effector and each object's position (m, rounded to 0.1 mm)."""
+
+    def __init__(self, task: ManipulationTask, state: State) -> None:
+        super().__init__(task, state)
+        self.edge = -1
+        self.ticks: list[dict[str, Any]] = []
+
+    async def act(self, actions: np.ndarray) -> LinkObservation:
+        for action in np.asarray(actions, dtype=np.float64):
+            if self.state.outcome.done:
+                break
+            self.state = self.task.step(self.state, action)
+            obs = self.task.observe(self.state)
+            self.ticks.append(
+                {
+                    "tick": self.state.tick,
+                    "edge": self.edge,
+                    "gripper": float(action[-1]),
+                    "eef": _rounded(obs["eef_pos"]),
+                    "objects": {name: _rounded(pose[:3]) for name, pose in obs["objects"].items()},
+                }
+            )
+        return self._observation()
+
+
+def _rounded(values: Any) -> list[float]:
+    return [round(float(v), 4) for v in values]
+
+
+def last_release(ticks: list[dict[str, Any]], edges: list[str]) -> dict[str, Any] | None:
+    """Where the gripper command last went from closed to open: tick, edge, eef height."""
+    for before, after in zip(reversed(ticks[:-1]), reversed(ticks[1:]), strict=True):
+        if before["gripper"] >= 0.5 > after["gripper"] and after["edge"] >= 0:
+            return {"tick": after["tick"], "edge": edges[after["edge"]], "eef_z": after["eef"][2]}
+    return None
+
+
 def run_demo_plan(
     policy: LoadedPolicy,
     episode: dict[str, Any],
     options: ExecutionOptions,
     steps: list[PlanStep] | None = None,
+    trace: list[dict[str, Any]] | None = None,
 ) -> dict[str, Any]:
-    """Execute `steps` (default: the demonstration's own plan) on the episode's seed."""
+    """Execute `steps` (default: the demonstration's own plan) on the episode's seed; with
+    `trace` (a list), append its ticks (TracingLink) to it."""
     task = load_task(episode["task"])
     state = task.reset(int(episode["seed"]), task.config(episode["config"]))
-    link = LocalLink(task, state)
+    link = TracingLink(task, state)
     keyframes, subgoals = episode["keyframes"], episode["subgoals"]
     steps = steps or demonstration_plan(episode)
     edges: list[dict[str, Any]] = []
@@ -100,6 +157,7 @@ def run_demo_plan(
     async def on_event(event: dict[str, Any]) -> None:
         if event["type"] == "edge_started":
             started["tick"] = link.state.tick
+            link.edge = event["index"]
         elif event["type"] == "edge_done":
             k = event["index"]
             expected = normalized_relation_lines(keyframes[k + 1]["text"])
@@ -120,6 +178,9 @@ def run_demo_plan(
 
     executor = Executor(policy, link, replace(options, seed=int(episode["seed"])), on_event)
     report = asyncio.run(executor.run(episode["instruction"], steps))
+    if trace is not None:
+        trace.extend(link.ticks)
+    labels = [step.edge for step in steps]
     return {
         "index": episode["index"],
         "config": episode["config"],
@@ -130,6 +191,8 @@ def run_demo_plan(
         "ticks": link.state.tick,
         "demo_ticks": len(episode["action"]),
         "edges": edges,
+        "ended_in": labels[len(edges)] if len(edges) < len(labels) else None,
+        "last_release": last_release(link.ticks, labels),
     }
 
 
@@ -148,6 +211,9 @@ def main() -> None:
     parser.add_argument("--flow-steps", type=int, default=10, help="Euler steps of the flow")
     parser.add_argument("--config", default=None, help="only episodes of this config")
     parser.add_argument("--out", type=Path, default=None, help="JSONL of the records")
+    parser.add_argument(
+        "--trace", type=Path, default=None, help="JSONL of every episode's ticks (TracingLink)"
+    )
     parser.add_argument(
         "--planner-nodes",
         type=Path,
@@ -190,19 +256,41 @@ def main() -> None:
             for t in planner_split(transitions, training["holdout_fraction"], training["seed"])[1]
         }
     successes = 0
+    records: list[dict[str, Any]] = []
     out = args.out.open("w") if args.out else None
+    traces = args.trace.open("w") if args.trace else None
     for episode in held_out:
         steps = None if planner is None else planner_steps(planner, episode, args.effects)
-        record = run_demo_plan(policy, episode, options, steps)
+        ticks: list[dict[str, Any]] = []
+        record = run_demo_plan(policy, episode, options, steps, ticks)
+        if traces:
+            traces.write(json.dumps({"index": episode["index"], "ticks": ticks}) + "\n")
         record["nodes"] = "recorded" if planner is None else str(args.planner_nodes)
         if planner is not None:
             record["planner_held_out"] = episode["index"] in planner_held
         successes += record["outcome"] == "success"
+        records.append(record)
         line = json.dumps(record)
         print(line, flush=True)
         if out:
             out.write(line + "\n")
     print(f"{checkpoint}: {successes}/{len(held_out)} held-out demonstration plans succeeded")
+    for (verb, reason), count in failure_phases(records).items():
+        print(f"  {count:3d} ended in {verb}: {reason}")
+
+
+def failure_phases(records: list[dict[str, Any]]) -> dict[tuple[str, str], int]:
+    """(verb of the edge a failed run ended in, its reason with tick counts dropped) ->
+    how many, most first: which phase of the task System 1 fails in."""
+    counts: dict[tuple[str, str], int] = {}
+    for record in records:
+        if record["outcome"] == "success":
+            continue
+        ended = record.get("ended_in") or ""
+        verb = ended.split("(", 1)[0] if ended else "(every edge done)"
+        reason = re.sub(r"edge '.*' not done after \d+ ticks", "stalled", record["reason"])
+        counts[(verb, reason)] = counts.get((verb, reason), 0) + 1
+    return dict(sorted(counts.items(), key=lambda item: (-item[1], item[0])))
 
 
 if __name__ == "__main__":

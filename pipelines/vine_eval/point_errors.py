@@ -3,9 +3,11 @@ held-out successful demonstrations: for each edge, the second argument's point (
 and the goal point (the object in the next node), back-projected from the scene graph's
 pixel centres onto planes of the given heights, against the object's position at the end
 of the edge. This is the error System 1's geometry features carry (camera.py back-projects
-onto the table plane, z = 0). `--goal-shifts` adds the goal points as a System 1 trained
-now sees them: on the table plane plus the per-verb shift fitted on the training split
-(FeatureSpec.goal_shifts; rows `goal+shift`).
+onto the table plane, z = 0). `--goal-shifts` adds the goal points as System 1 sees them,
+fitted on the training split: on the table plane plus a per-verb shift (FeatureSpec.
+goal_shifts alone; rows `goal+shift`), and, as a System 1 trained now sees them, on the
+verb's fitted plane plus the shift fitted there (FeatureSpec.goal_planes; rows
+`goal+plane`, at the fitted height).
 
     python -m pipelines.vine_eval.point_errors --task plug_insertion --heights 0 0.03
     python -m pipelines.vine_eval.point_errors --task drawer_packing --goal-shifts
@@ -23,6 +25,7 @@ import numpy as np
 
 from services.controller.engine.camera import edge_geometry, pixel_middle, scene_camera
 from services.controller.engine.dataset import (
+    fit_goal_planes,
     fit_goal_shifts,
     load_demonstrations,
     split_episodes,
@@ -36,10 +39,12 @@ def point_errors(
     episodes: Iterable[dict[str, Any]],
     heights: Sequence[float],
     goal_shifts: FeatureSpec | None = None,
+    goal_planes: FeatureSpec | None = None,
 ) -> dict[tuple[str, str, float], list[float]]:
     """(verb, "second" | "goal", height) -> the errors (cm, in the table's plane) of every
     edge with that point whose object was matched; with `goal_shifts` (a spec holding
-    them), also (verb, "goal+shift", 0.0): the shifted goal point the features carry."""
+    them), also (verb, "goal+shift", 0.0): the shifted goal point the features carry; with
+    `goal_planes` (a spec holding planes and the shifts on them), (verb, "goal+plane", z)."""
     camera = scene_camera(task)
     errors: dict[tuple[str, str, float], list[float]] = defaultdict(list)
     for episode in episodes:
@@ -59,12 +64,13 @@ def point_errors(
                 "goal": node_centers(after).get(args[0]),
             }
             verb = read_subgoal(edge).verb
-            shift = None if goal_shifts is None else goal_shifts.goal_shift(verb)
-            if shift is not None and geometry.goal_point is not None:
-                shifted = geometry.goal_point[:2] + shift[:2]
-                errors[(verb, "goal+shift", 0.0)].append(
-                    float(np.linalg.norm(shifted - end) * 100.0)
-                )
+            for kind, spec in (("goal+shift", goal_shifts), ("goal+plane", goal_planes)):
+                shift = None if spec is None else spec.goal_shift(verb)
+                if spec is None or shift is None or points["goal"] is None:
+                    continue
+                z = spec.goal_plane(verb)
+                point = camera.backproject(pixel_middle(points["goal"]), z)[:2] + shift[:2]
+                errors[(verb, kind, z)].append(float(np.linalg.norm(point - end) * 100.0))
             for kind, pixel in points.items():
                 if pixel is None:
                     continue
@@ -84,11 +90,15 @@ def main() -> None:
     )
     args = parser.parse_args()
     train, held_out = split_episodes(load_demonstrations(args.data / args.task))
-    spec = FeatureSpec(goal_shifts=fit_goal_shifts(train)) if args.goal_shifts else None
+    shifts = planes = None
+    if args.goal_shifts:
+        shifts = FeatureSpec(goal_shifts=fit_goal_shifts(train))
+        fitted = fit_goal_planes(train)
+        planes = FeatureSpec(goal_planes=fitted, goal_shifts=fit_goal_shifts(train, planes=fitted))
     successes = [e for e in held_out if e["outcome"]["status"] == "success"]
     print(f"{args.task}: {len(successes)} held-out successful demonstrations")
     print(f"  {'edge':<8}{'point':<11}{'z (m)':>7}{'n':>5}{'p50 (cm)':>10}{'p90 (cm)':>10}")
-    found = point_errors(args.task, successes, args.heights, spec)
+    found = point_errors(args.task, successes, args.heights, shifts, planes)
     for (verb, kind, z), values in sorted(found.items()):
         print(
             f"  {verb:<8}{kind:<11}{z:>7.3f}{len(values):>5}"

@@ -26,6 +26,7 @@ import torch
 from services.controller.engine.checkpoint import save_checkpoint
 from services.controller.engine.dataset import (
     build_frames,
+    fit_goal_planes,
     fit_goal_shifts,
     load_demonstrations,
     split_episodes,
@@ -60,12 +61,20 @@ def feature_spec(
     *,
     fine_offsets: bool = True,
     goal_shifts: bool = True,
+    goal_planes: bool = False,
+    progress_cap: int | None = None,
 ) -> FeatureSpec:
     """The features of `policy_name` (FEATURES), with System 1's goal shifts fitted on its
-    training episodes (FeatureSpec.goal_shifts)."""
+    training episodes (FeatureSpec.goal_shifts), with `goal_planes` on per-verb planes
+    fitted there too (FeatureSpec.goal_planes)."""
     spec = FeatureSpec(**FEATURES[policy_name], fine_offsets=fine_offsets)
+    if progress_cap is not None:
+        spec = replace(spec, progress_cap=progress_cap)
     if goal_shifts and spec.conditioning == "subgoal" and spec.eef_relative:
-        spec = replace(spec, goal_shifts=fit_goal_shifts(train_episodes))
+        planes = fit_goal_planes(train_episodes) if goal_planes else ()
+        spec = replace(
+            spec, goal_planes=planes, goal_shifts=fit_goal_shifts(train_episodes, planes=planes)
+        )
     return spec
 
 
@@ -92,6 +101,8 @@ def train_one(task: str, policy_name: str, args: argparse.Namespace) -> dict[str
         train_eps,
         fine_offsets=not args.no_fine_offsets,
         goal_shifts=not args.no_goal_shift,
+        goal_planes=args.goal_planes,
+        progress_cap=args.progress_cap,
     )
     train_frames = build_frames(train_eps, spec, args.horizon)
     held_frames = build_frames(held_eps, spec, args.horizon)
@@ -173,6 +184,20 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="ablation: goal points as back-projected onto the table, without the per-verb "
         "shift fitted on the training demonstrations (FeatureSpec.goal_shifts)",
+    )
+    parser.add_argument(
+        "--goal-planes",
+        action="store_true",
+        help="goal points back-projected onto a plane fitted per verb, the shifts fitted "
+        "there (FeatureSpec.goal_planes; nearer offline, not better in closed loop: "
+        "docs/controller.md)",
+    )
+    parser.add_argument(
+        "--progress-cap",
+        type=int,
+        default=None,
+        help="ticks of the edge's progress the policy sees, constant after "
+        "(FeatureSpec.progress_cap; default: the policy's own)",
     )
     parser.add_argument(
         "--no-noisy",

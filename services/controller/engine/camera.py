@@ -123,10 +123,12 @@ def edge_geometry(
     next_node: str,
     objects: Sequence[np.ndarray],
     goal_shift: np.ndarray | None = None,
+    goal_plane: float = 0.0,
 ) -> EdgeGeometry:
     """The edge's geometry, matched in the scene graph `node` the edge starts from (call it
     once, where the edge starts: the object then moves, and its start position is what the
-    node text says). `goal_shift` (m) is added to the goal point (FeatureSpec.goal_shifts)."""
+    node text says). The goal point is back-projected onto the plane at height `goal_plane`
+    (m, FeatureSpec.goal_planes), then `goal_shift` (m) is added (FeatureSpec.goal_shifts)."""
     from shared.scene_text import boxed_node_centers, node_centers, read_subgoal
 
     args = read_subgoal(edge).args
@@ -136,7 +138,7 @@ def edge_geometry(
     now, after = node_centers(node), node_centers(next_node)
     second = now.get(args[1]) if len(args) > 1 else None
     goal = after.get(args[0])
-    goal_point = None if goal is None else camera.backproject(pixel_middle(goal))
+    goal_point = None if goal is None else camera.backproject(pixel_middle(goal), goal_plane)
     if goal_point is not None and goal_shift is not None:
         goal_point = (goal_point + goal_shift).astype(np.float32)
     return EdgeGeometry(

@@ -72,6 +72,7 @@ class LoadedPolicy:
             condition.next_node,
             list(state.objects),
             self.spec.goal_shift(read_subgoal(condition.edge).verb),
+            self.spec.goal_plane(read_subgoal(condition.edge).verb),
         )
 
     @property

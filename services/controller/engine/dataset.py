@@ -23,7 +23,13 @@ from typing import Any
 import numpy as np
 import torch
 
-from services.controller.engine.camera import EdgeGeometry, edge_geometry, scene_geometry
+from services.controller.engine.camera import (
+    EdgeGeometry,
+    edge_geometry,
+    pixel_middle,
+    scene_camera,
+    scene_geometry,
+)
 from services.controller.engine.executor import PlanStep
 from services.controller.engine.features import (
     ARM_JOINTS,
@@ -36,7 +42,7 @@ from services.controller.engine.features import (
 from services.controller.engine.kinematics import forward_kinematics
 from shared import msgpack_numpy
 from shared.conventions import OBSERVED_BEFORE_ACTION
-from shared.scene_text import read_subgoal
+from shared.scene_text import node_centers, read_subgoal
 
 # Conditionings of a policy without subgoals: an episode is one segment.
 EPISODE_CONDITIONINGS = frozenset({"instruction", "scene"})
@@ -190,14 +196,13 @@ def _segments(episode: dict[str, Any], spec: FeatureSpec) -> list[tuple[int, int
 MIN_GOAL_SHIFT_EDGES = 5
 
 
-def fit_goal_shifts(
-    episodes: Iterable[dict[str, Any]], min_edges: int = MIN_GOAL_SHIFT_EDGES
-) -> tuple[tuple[str, float, float, float], ...]:
-    """FeatureSpec.goal_shifts from successful demonstrations: per edge verb, the mean of
-    (where the edge's object was at the edge's end) - (its goal point on the table plane),
-    over the edges whose object was matched and whose next node places it. Fit on the
-    training episodes only; the held-out ones then measure it."""
-    residuals: dict[str, list[np.ndarray]] = {}
+def _goal_pixels(
+    episodes: Iterable[dict[str, Any]],
+) -> list[tuple[str, tuple[float, float], np.ndarray]]:
+    """(verb, the goal's continuous pixel in the next node, where the edge's object was at
+    the edge's end) for every edge of the successful `episodes` whose object was matched
+    and whose next node places it."""
+    found = []
     for episode in episodes:
         if episode["outcome"]["status"] != "success":
             continue
@@ -208,20 +213,91 @@ def fit_goal_shifts(
             began = episode.get("first_edge_poses") if subgoal["start"] < 0 else None
             objects = list(poses[first] if began is None else began)
             edge = subgoal["label"]
-            geometry = edge_geometry(
-                episode["task"], edge, keyframes[k]["text"], keyframes[k + 1]["text"], objects
-            )
+            after = keyframes[k + 1]["text"]
+            geometry = edge_geometry(episode["task"], edge, keyframes[k]["text"], after, objects)
             if geometry.goal_point is None or geometry.argument_object is None:
                 continue
+            subject = read_subgoal(edge).args[0]
             ended = np.asarray(poses[min(subgoal["end"], last)][geometry.argument_object][:3])
-            verb = read_subgoal(edge).verb
-            residuals.setdefault(verb, []).append(ended - geometry.goal_point)
+            found.append(
+                (read_subgoal(edge).verb, pixel_middle(node_centers(after)[subject]), ended)
+            )
+    return found
+
+
+def _by_verb(
+    episodes: Iterable[dict[str, Any]], min_edges: int
+) -> tuple[str, dict[str, list[tuple[tuple[float, float], np.ndarray]]]]:
+    """The task of `episodes` and their goal pixels by verb, verbs with `min_edges` or more."""
+    episodes = list(episodes)
+    grouped: dict[str, list[tuple[tuple[float, float], np.ndarray]]] = {}
+    for verb, pixel, ended in _goal_pixels(episodes):
+        grouped.setdefault(verb, []).append((pixel, ended))
+    task = str(episodes[0]["task"]) if episodes else ""
+    return task, {v: found for v, found in sorted(grouped.items()) if len(found) >= min_edges}
+
+
+def _residuals(
+    task: str, found: list[tuple[tuple[float, float], np.ndarray]], z: float
+) -> np.ndarray:
+    camera = scene_camera(task)
+    return np.array([ended - camera.backproject(pixel, z) for pixel, ended in found])
+
+
+def fit_goal_shifts(
+    episodes: Iterable[dict[str, Any]],
+    min_edges: int = MIN_GOAL_SHIFT_EDGES,
+    planes: tuple[tuple[str, float], ...] = (),
+) -> tuple[tuple[str, float, float, float], ...]:
+    """FeatureSpec.goal_shifts from successful demonstrations: per edge verb, the mean of
+    (where the edge's object was at the edge's end) - (its goal point back-projected onto
+    the verb's plane in `planes`, else the table's), over the edges whose object was matched
+    and whose next node places it. Fit on the training episodes only; the held-out ones
+    then measure it."""
+    task, grouped = _by_verb(episodes, min_edges)
     shifts = []
-    for verb, found in sorted(residuals.items()):
-        if len(found) >= min_edges:
-            x, y, z = (round(float(v), 4) for v in np.mean(found, axis=0))
-            shifts.append((verb, x, y, z))
+    for verb, found in grouped.items():
+        mean = _residuals(task, found, dict(planes).get(verb, 0.0)).mean(axis=0)
+        x, y, z = (round(float(v), 4) for v in mean)
+        shifts.append((verb, x, y, z))
     return tuple(shifts)
+
+
+def best_goal_plane(
+    task: str,
+    found: list[tuple[tuple[float, float], np.ndarray]],
+    heights: Iterable[float] = (),
+) -> tuple[float, float]:
+    """(height, mean error in m): of `heights`, the plane whose back-projections of the
+    pixels in `found`, each paired with the point it should give, plus their mean residual,
+    come nearest to those points in the table's plane."""
+    best: tuple[float, float] | None = None
+    for z in heights:
+        residuals = _residuals(task, found, z)
+        error = float(np.linalg.norm((residuals - residuals.mean(axis=0))[:, :2], axis=1).mean())
+        if best is None or error < best[1]:
+            best = (float(z), error)
+    if best is None:
+        raise ValueError("no heights to try")
+    return best
+
+
+# Heights (m) tried for a verb's goal plane: the table up to an object held aloft.
+GOAL_PLANE_HEIGHTS = tuple(round(0.005 * i, 3) for i in range(61))
+
+
+def fit_goal_planes(
+    episodes: Iterable[dict[str, Any]],
+    min_edges: int = MIN_GOAL_SHIFT_EDGES,
+    heights: Iterable[float] = GOAL_PLANE_HEIGHTS,
+) -> tuple[tuple[str, float], ...]:
+    """FeatureSpec.goal_planes from successful demonstrations: per edge verb, the height
+    whose back-projected goal points, plus their mean residual on that plane (the verb's
+    goal shift), come nearest (mean distance in the table's plane) to where the edges'
+    objects ended up. Fit on the training episodes only."""
+    task, grouped = _by_verb(episodes, min_edges)
+    planes = [(verb, best_goal_plane(task, found, heights)[0]) for verb, found in grouped.items()]
+    return tuple(planes)
 
 
 def build_frames(
@@ -253,6 +329,7 @@ def build_frames(
                     condition.next_node,
                     poses,
                     spec.goal_shift(read_subgoal(condition.edge).verb),
+                    spec.goal_plane(read_subgoal(condition.edge).verb),
                 )
             elif spec.scene_points:  # as the executor does where the flat policy starts
                 poses = list(episode["object_poses"][first])

@@ -71,6 +71,18 @@ class FeatureSpec:
     # FINE_CM, and the fine copy of the goal offset is saturated exactly where it should
     # guide the last centimetres. Empty: uncorrected (checkpoints from before it).
     goal_shifts: tuple[tuple[str, float, float, float], ...] = ()
+    # Per edge verb, the height (m) of the plane its goal points are back-projected onto
+    # (dataset.fit_goal_planes; the shifts above are then fitted on that plane). The bias of
+    # a point back-projected onto the wrong plane grows with its distance from the camera,
+    # so no one shift removes it: a grasped object ends up in the air (about 0.2 m), a can
+    # on a drawer's floor near 0.08 m. Empty: every goal point on the table plane.
+    goal_planes: tuple[tuple[str, float], ...] = ()
+    # The edge's progress is seen up to this many ticks, constant after. It tells a move
+    # that has just begun (and barely moves yet) from one that has not; beyond that, a
+    # policy that sees the clock learns to lower and let go when the demonstrations did,
+    # whether or not it is above its goal yet (seen in closed loop: cans set down on the
+    # drawer's wall, short of the spot, after a slower carry than the demonstration's).
+    progress_cap: int = 400
 
     def __post_init__(self) -> None:
         if self.conditioning not in CONDITIONINGS:
@@ -107,6 +119,10 @@ class FeatureSpec:
                 return np.asarray(offset, dtype=np.float32)
         return None
 
+    def goal_plane(self, verb: str) -> float:
+        """The height (m) the goal points of edges of `verb` are back-projected onto."""
+        return dict(self.goal_planes).get(verb, 0.0)
+
     def to_json(self) -> dict[str, Any]:
         return asdict(self)
 
@@ -117,6 +133,7 @@ class FeatureSpec:
         fields["goal_shifts"] = tuple(
             (str(v), float(x), float(y), float(z)) for v, x, y, z in fields.get("goal_shifts", ())
         )
+        fields["goal_planes"] = tuple((str(v), float(z)) for v, z in fields.get("goal_planes", ()))
         return cls(**fields)
 
 
@@ -178,7 +195,7 @@ def encode_state(spec: FeatureSpec, state: RobotState) -> np.ndarray:
     base = ARM_JOINTS
     out[base] = state.gripper
     out[base + 1] = state.opening * 10.0  # ~0..0.8, the scale of the others
-    out[base + 2] = min(state.edge_ticks, 400) / 100.0
+    out[base + 2] = min(state.edge_ticks, spec.progress_cap) / 100.0
     for i, pose in enumerate(list(state.objects)[: spec.max_objects]):
         start = base + 3 + 8 * i
         out[start : start + 7] = pose[:7]

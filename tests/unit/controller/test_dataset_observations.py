@@ -95,6 +95,7 @@ def _goal_errors(episode: dict[str, Any], spec: Any, verb: str) -> list[float]:
             keyframes[k + 1]["text"],
             list(poses[subgoal["start"]]),
             spec.goal_shift(verb),
+            spec.goal_plane(verb),
         )
         assert geometry.goal_point is not None and geometry.argument_object is not None
         ended = np.asarray(poses[min(subgoal["end"], len(poses) - 1)][geometry.argument_object][:3])
@@ -122,6 +123,57 @@ def test_goal_shifts_fitted_on_one_demonstration_correct_anothers_goal_points() 
     assert max(after) < 0.03 and np.median(after) < 0.5 * np.median(before)
 
 
+def test_the_goal_plane_fit_finds_the_height_its_points_lie_at() -> None:
+    from services.controller.engine.camera import edge_geometry, pixel_middle, scene_camera
+    from services.controller.engine.dataset import GOAL_PLANE_HEIGHTS, best_goal_plane
+
+    camera = scene_camera("plug_insertion")
+    grid = np.stack(np.meshgrid(np.linspace(0.35, 0.65, 4), np.linspace(-0.2, 0.2, 4)), -1)
+    for height in (0.0, 0.08, 0.195):
+        points = np.column_stack([grid.reshape(-1, 2), np.full(16, height)])
+        pixels = camera.project(points)
+        found = [(tuple(pixel), point) for pixel, point in zip(pixels, points, strict=True)]
+        z, error = best_goal_plane("plug_insertion", found, GOAL_PLANE_HEIGHTS)
+        assert z == pytest.approx(height, abs=0.005) and error < 0.002
+        # on the table's plane, one shift cannot bring every point back
+        if height > 0.05:
+            assert best_goal_plane("plug_insertion", found, (0.0,))[1] > 0.01
+    # edge_geometry back-projects a goal point onto the plane it is given
+    node = "gripper at (10, 10)"
+    after = "small charger at (150, 100)"
+    geometry = edge_geometry("plug_insertion", "grasp(small charger)", node, after, [], None, 0.2)
+    assert geometry.goal_point is not None
+    expected = camera.backproject(pixel_middle((150, 100)), 0.2)
+    np.testing.assert_allclose(geometry.goal_point, expected, atol=1e-6)
+
+
+def test_goal_planes_and_their_shifts_are_fitted_per_verb_and_saved() -> None:
+    import json
+
+    from services.controller.engine.dataset import fit_goal_planes, fit_goal_shifts
+    from services.controller.engine.features import FeatureSpec
+
+    demonstrations = recorded_demonstrations(2)
+    planes = fit_goal_planes(demonstrations, min_edges=1)
+    assert {verb for verb, _ in planes} == {"grasp", "insert"}
+    assert fit_goal_planes(demonstrations, min_edges=100) == ()
+    spec = FeatureSpec(
+        goal_planes=planes, goal_shifts=fit_goal_shifts(demonstrations, 1, planes=planes)
+    )
+    assert spec.goal_shifts != fit_goal_shifts(demonstrations, 1)  # fitted on the planes
+    assert FeatureSpec.from_json(json.loads(json.dumps(spec.to_json()))) == spec
+    assert spec.goal_plane("grasp") == dict(planes)["grasp"] and spec.goal_plane("wave") == 0.0
+
+
+def test_a_feature_spec_saved_before_goal_planes_loads_without_them() -> None:
+    from services.controller.engine.features import FeatureSpec
+
+    saved = FeatureSpec(goal_shifts=(("insert", 0.01, -0.02, 0.03),)).to_json()
+    del saved["goal_planes"]
+    loaded = FeatureSpec.from_json(saved)
+    assert loaded.goal_planes == () and loaded.goal_plane("insert") == 0.0
+
+
 def test_training_frames_carry_the_shifted_goal_point(episode: dict[str, Any]) -> None:
     from services.controller.engine.dataset import build_frames
     from services.controller.engine.features import ARM_JOINTS, FeatureSpec
@@ -136,3 +188,16 @@ def test_training_frames_carry_the_shifted_goal_point(episode: dict[str, Any]) -
     np.testing.assert_allclose(
         offsets[moved], np.tile([1.0, -2.0, 3.0], (moved.sum(), 1)), atol=1e-3
     )
+
+
+def test_system_1s_features_take_goal_planes_and_a_progress_cap_only_when_asked() -> None:
+    from services.controller.train import feature_spec
+
+    demonstrations = recorded_demonstrations(2)
+    default = feature_spec("subgoal", demonstrations)
+    assert default.goal_planes == () and default.goal_shifts and default.progress_cap == 400
+    asked = feature_spec("subgoal", demonstrations, goal_planes=True, progress_cap=24)
+    assert {verb for verb, _ in asked.goal_planes} == {"grasp", "insert"}
+    assert asked.goal_shifts != default.goal_shifts and asked.progress_cap == 24
+    flat = feature_spec("flat", demonstrations, goal_planes=True)
+    assert flat.goal_planes == () and flat.goal_shifts == ()  # no edge, no goal point

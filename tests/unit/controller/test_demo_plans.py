@@ -66,3 +66,63 @@ def test_node_error_is_the_larger_axis_of_the_edge_s_object() -> None:
     assert node_error_px("grasp(red block)", holding("red"), holding("red")) == 0
     assert node_error_px("grasp(green block)", written, holding("red")) is None
     assert node_error_px("<done>", written, holding("red")) is None
+
+
+def _tick(tick: int, edge: int, gripper: float, z: float) -> dict[str, Any]:
+    return {"tick": tick, "edge": edge, "gripper": gripper, "eef": [0.5, 0.0, z], "objects": {}}
+
+
+def test_the_last_release_is_where_the_gripper_last_opened() -> None:
+    from pipelines.vine_eval.demo_plans import last_release
+
+    ticks = [
+        _tick(1, 0, 0.0, 0.2),
+        _tick(2, 0, 1.0, 0.05),  # grasp closes
+        _tick(3, 1, 1.0, 0.10),
+        _tick(4, 1, 0.0, 0.09),  # let go during the place, 9 cm up
+        _tick(5, 1, 0.0, 0.12),
+    ]
+    assert last_release(ticks, EDGES) == {"tick": 4, "edge": EDGES[1], "eef_z": 0.09}
+    assert last_release(ticks[:3], EDGES) is None  # closed, never opened again
+    assert last_release([], EDGES) is None
+
+
+def test_the_tracing_link_keeps_every_tick_of_a_real_episode() -> None:
+    import asyncio
+
+    import numpy as np
+
+    from pipelines.vine_eval.demo_plans import TracingLink
+    from sim.core.tasks import load_task
+
+    task = load_task("drawer_packing")
+    link = TracingLink(task, task.reset(3, task.config("centre-box-spam")))
+    link.edge = 2
+    start = link.state.arm_target.copy()
+    actions = np.tile(np.append(start, 1.0), (5, 1))
+    asyncio.run(link.act(actions))
+    assert [t["tick"] for t in link.ticks] == [1, 2, 3, 4, 5]
+    assert {t["edge"] for t in link.ticks} == {2} and link.ticks[0]["gripper"] == 1.0
+    assert set(link.ticks[0]["objects"]) == {"target", "distractor", "drawer"}
+    assert len(link.ticks[0]["eef"]) == 3
+
+
+def test_failures_are_counted_by_the_phase_they_ended_in() -> None:
+    from pipelines.vine_eval.demo_plans import failure_phases
+
+    records = [
+        {"outcome": "success", "reason": "in", "ended_in": None},
+        {"outcome": "failure", "reason": "left outside", "ended_in": "put(can, drawer)"},
+        {"outcome": "failure", "reason": "left outside", "ended_in": "put(can, drawer)"},
+        {
+            "outcome": "running",
+            "reason": "edge 'grasp(can)' not done after 400 ticks",
+            "ended_in": "grasp(can)",
+        },
+        {"outcome": "running", "reason": "every edge done", "ended_in": None},
+    ]
+    assert failure_phases(records) == {
+        ("put", "left outside"): 2,
+        ("(every edge done)", "every edge done"): 1,
+        ("grasp", "stalled"): 1,
+    }

@@ -77,6 +77,23 @@ def test_state_carries_joints_gripper_and_present_objects() -> None:
     assert not relative[9:].any()
 
 
+def test_the_edge_progress_is_seen_up_to_the_specs_cap() -> None:
+    spec = FeatureSpec()
+    capped = replace(spec, progress_cap=24)
+    at = spec.progress_index
+    for ticks, plain, seen in (
+        (10, 0.1, 0.1),
+        (24, 0.24, 0.24),
+        (100, 1.0, 0.24),
+        (900, 4.0, 0.24),
+    ):
+        state = replace(_state(2), edge_ticks=ticks)
+        assert encode_state(spec, state)[at] == pytest.approx(plain)
+        assert encode_state(capped, state)[at] == pytest.approx(seen)
+    old = {k: v for k, v in spec.to_json().items() if k != "progress_cap"}
+    assert FeatureSpec.from_json(old).progress_cap == 400  # as checkpoints were trained
+
+
 def test_an_eef_relative_policy_refuses_a_state_without_the_end_effector() -> None:
     state = RobotState(np.zeros(7, np.float32), 0.0, 0.0, [])
     with pytest.raises(ValueError, match="end-effector"):
