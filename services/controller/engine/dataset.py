@@ -266,7 +266,7 @@ def fit_goal_shifts(
 def best_goal_plane(
     task: str,
     found: list[tuple[tuple[float, float], np.ndarray]],
-    heights: Iterable[float] = (),
+    heights: Iterable[float],
 ) -> tuple[float, float]:
     """(height, mean error in m): of `heights`, the plane whose back-projections of the
     pixels in `found`, each paired with the point it should give, plus their mean residual,

@@ -77,11 +77,12 @@ class FeatureSpec:
     # so no one shift removes it: a grasped object ends up in the air (about 0.2 m), a can
     # on a drawer's floor near 0.08 m. Empty: every goal point on the table plane.
     goal_planes: tuple[tuple[str, float], ...] = ()
-    # The edge's progress is seen up to this many ticks, constant after. It tells a move
-    # that has just begun (and barely moves yet) from one that has not; beyond that, a
-    # policy that sees the clock learns to lower and let go when the demonstrations did,
-    # whether or not it is above its goal yet (seen in closed loop: cans set down on the
-    # drawer's wall, short of the spot, after a slower carry than the demonstration's).
+    # The edge's progress is seen up to this many ticks, constant after. Early on it tells
+    # a move that has just begun (and barely moves yet) from one that has not; later, a
+    # policy that sees the clock lowers and lets go when the demonstrations did, above its
+    # goal or not (drawer packing's cans set down on the drawer's wall after a slow carry).
+    # Capped at 24 ticks there, the puts hovered instead: the clock is what starts the
+    # demonstrations' descents (docs/controller.md). 400: as every checkpoint was trained.
     progress_cap: int = 400
 
     def __post_init__(self) -> None:
