@@ -108,10 +108,11 @@ class TracingLink(LocalLink):
         self.ticks: list[dict[str, Any]] = []
 
     async def act(self, actions: np.ndarray) -> LinkObservation:
+        observation = self._observation()
         for action in np.asarray(actions, dtype=np.float64):
             if self.state.outcome.done:
                 break
-            self.state = self.task.step(self.state, action)
+            observation = await super().act(action[None])
             obs = self.task.observe(self.state)
             self.ticks.append(
                 {
@@ -122,7 +123,7 @@ class TracingLink(LocalLink):
                     "objects": {name: _rounded(pose[:3]) for name, pose in obs["objects"].items()},
                 }
             )
-        return self._observation()
+        return observation
 
 
 def _rounded(values: Any) -> list[float]:
